@@ -1,0 +1,131 @@
+"""The sampling baselines of the paper: SMP1 and SMP2.
+
+Both walk the skeleton in order and sample what it leaves open: a hand orientation
+θ ∈ {0, π/2} at every grasp and release, and a pose on the table for every buffer placement.
+Each sampled step is handed to the motion backend's step check, as the baseline of
+Dantam et al. does with its motion planner. On the first step that fails, SMP1 gives up and
+reports the step, so the feedback policy blocks that state-action pair. SMP2 first retries the
+failed step with the other hand orientation, and gives up only if that fails too.
+
+The random stream is seeded once per solve, so a run is reproducible for a pipeline seed.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterator
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from tamp_core.domains import GroundedTask
+from tamp_core.grounding import (
+    GroundedStep,
+    Grounding,
+    GroundingResult,
+    GroundingStatus,
+    World,
+)
+from tamp_core.model import Pose, Problem
+from tamp_core.model.geometry import same_footprint
+from tamp_core.roles import Grounder, StepCheck
+from tamp_core.skeleton import Skeleton, SkeletonStep
+
+ORIENTATIONS = (0.0, math.pi / 2)
+
+
+class SamplingOptions(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    mode: Literal["smp1", "smp2"] = "smp2"
+    buffer_samples: int = Field(
+        default=1, ge=1, description="buffer poses tried per placement before giving up"
+    )
+
+
+class SamplingGrounder(Grounder):
+    name = "sampling"
+    Options = SamplingOptions
+
+    def __init__(self, problem: Problem, task: GroundedTask, options: SamplingOptions, seed: int):
+        super().__init__(problem, task, options, seed)
+        self.options: SamplingOptions = options
+        self.rng = np.random.default_rng(seed)
+
+    def ground(self, skeleton: Skeleton, check: StepCheck, deadline: float) -> GroundingResult:
+        world = World.initial(self.problem)
+        steps: list[GroundedStep] = []
+        for sk in skeleton.steps:
+            if time.monotonic() > deadline:
+                return GroundingResult(GroundingStatus.TIMEOUT, reason="deadline reached")
+            reason = "no candidate"
+            for step in self._candidates(world, sk):
+                failure = check(world, step)
+                if failure is None:
+                    break
+                reason = failure.reason
+            else:
+                return GroundingResult(
+                    GroundingStatus.FAILED,
+                    failed_step=sk.step,
+                    reason=f"step {sk.step} ({sk.action.name}): {reason}",
+                )
+            world = world.apply(step)
+            steps.append(step)
+        return GroundingResult(GroundingStatus.GROUNDED, Grounding(tuple(steps)))
+
+    def _orientations(self) -> list[float]:
+        """The sampled hand orientation, then (SMP2 only) the other one."""
+        first = int(self.rng.integers(2))
+        order = [ORIENTATIONS[first], ORIENTATIONS[1 - first]]
+        return order if self.options.mode == "smp2" else order[:1]
+
+    def _candidates(self, world: World, sk: SkeletonStep) -> Iterator[GroundedStep]:
+        obj, role = sk.role.object, sk.role
+
+        def make(hand: Pose, pose: Pose) -> GroundedStep:
+            return GroundedStep(sk.step, sk.action.name, obj, role.kind, role.location, hand, pose)
+
+        if role.kind == "grasp":
+            x, y, _ = world.poses[obj]
+            for theta in self._orientations():
+                yield make((x, y, theta), world.poses[obj])
+        elif role.location == "goal":
+            goal = self.problem.goal_of(obj)
+            assert goal is not None, f"{obj} has no goal pose"
+            for theta in self._orientations():
+                hand = (goal[0], goal[1], theta)
+                pose = world.released_pose(obj, hand)
+                if self._matches(obj, pose, goal):
+                    yield make(hand, pose)
+        else:
+            for _ in range(self.options.buffer_samples):
+                x, y = self._table_point(obj)
+                for theta in self._orientations():
+                    hand = (x, y, theta)
+                    yield make(hand, world.released_pose(obj, hand))
+
+    def _matches(self, obj: str, pose: Pose, goal: Pose) -> bool:
+        o = self.problem.by_name[obj]
+        return all(
+            same_footprint(a, b)
+            for (a, _), (b, _) in zip(o.footprint(pose), o.footprint(goal), strict=True)
+        )
+
+    def _table_point(self, obj: str) -> tuple[float, float]:
+        """A uniform point where the object's bounding disc fits on the table."""
+        o = self.problem.by_name[obj]
+        reach = max(_extent(p.primitive) for p in o.parts)
+        cx, cy = self.problem.table.center
+        w, d = self.problem.table.size
+        hx, hy = max(w / 2 - reach, 0.0), max(d / 2 - reach, 0.0)
+        return float(cx + self.rng.uniform(-hx, hx)), float(cy + self.rng.uniform(-hy, hy))
+
+
+def _extent(prim) -> float:
+    """Distance from the object's origin to the farthest point of a primitive."""
+    if hasattr(prim, "r"):
+        return math.hypot(prim.cx, prim.cy) + prim.r
+    return math.hypot(abs(prim.cx) + prim.w / 2, abs(prim.cy) + prim.d / 2)

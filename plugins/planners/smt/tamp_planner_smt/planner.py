@@ -1,0 +1,153 @@
+"""Incremental SMT planning over a growing horizon (the task planner of Dantam et al.).
+
+The encoding is sequential: one action per step, preconditions and effects as implications,
+explanatory frame axioms. Steps are added to one solver as the horizon grows and never
+retracted; the goal at horizon ``H`` is switched on by an assumption literal ``goal@H``, so a
+horizon that is unsatisfiable is left behind without rebuilding anything, and plans come
+shortest first.
+
+Feedback constraints ``(l_1 & ... & l_n) -> not a`` hold at every step: they are asserted for
+each step already encoded and for every step added later. A rejected skeleton is blocked only
+at its own horizon (guarded by ``goal@H``), so its prefixes stay available to longer plans.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+from pydantic import BaseModel, ConfigDict, Field
+from pysmt.exceptions import SolverReturnedUnknownResultError
+from pysmt.fnode import FNode
+from pysmt.shortcuts import FALSE, And, ExactlyOne, Implies, Not, Or, Solver, Symbol
+from pysmt.typing import BOOL
+
+from tamp_core.domains import GroundedTask, Literal_
+from tamp_core.feedback import Constraint
+from tamp_core.model import Problem
+from tamp_core.roles import PlanningTimeout, TaskPlanner
+from tamp_core.skeleton import Skeleton
+
+
+class SmtOptions(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    solver: str = Field(default="z3", description="PySMT solver name")
+    max_horizon: int = Field(default=40, ge=0)
+    min_horizon: int = Field(default=0, ge=0)
+
+
+class SmtPlanner(TaskPlanner):
+    name = "smt"
+    Options = SmtOptions
+
+    def __init__(self, problem: Problem, task: GroundedTask, options: SmtOptions, seed: int):
+        super().__init__(problem, task, options, seed)
+        self.options: SmtOptions = options
+        self._solver = Solver(name=options.solver)
+        self._constraints: list[Constraint] = []
+        self._steps = 0  # number of encoded transitions
+        self._horizon = options.min_horizon
+        self._goal_lits: dict[int, FNode] = {}
+        self._assert_init()
+
+    # ----------------------------------------------------------------- symbols
+    def _atom(self, atom: str, t: int) -> FNode:
+        return Symbol(f"{atom}@{t}", BOOL)
+
+    def _act(self, action: str, t: int) -> FNode:
+        return Symbol(f"{action}#{t}", BOOL)
+
+    def _literal(self, lit: Literal_, t: int) -> FNode:
+        atom, value = lit
+        return self._atom(atom, t) if value else Not(self._atom(atom, t))
+
+    # ----------------------------------------------------------------- encoding
+    def _assert_init(self) -> None:
+        for atom in self.task.atoms:
+            self._solver.add_assertion(self._literal((atom, atom in self.task.init), 0))
+
+    def _encode_step(self, t: int) -> None:
+        """The transition from state t to state t+1, with every known constraint at t."""
+        acts = self.task.actions
+        add = self._solver.add_assertion
+        add(ExactlyOne(self._act(a.name, t) for a in acts) if acts else FALSE())
+        adders: dict[str, list[FNode]] = {atom: [] for atom in self.task.atoms}
+        deleters: dict[str, list[FNode]] = {atom: [] for atom in self.task.atoms}
+        for a in acts:
+            var = self._act(a.name, t)
+            pre = [self._literal(lit, t) for lit in a.pre]
+            post = [self._literal(lit, t + 1) for lit in a.effects]
+            add(Implies(var, And(pre + post)))
+            for atom, value in a.effects:
+                (adders if value else deleters)[atom].append(var)
+        for atom in self.task.atoms:
+            now, nxt = self._atom(atom, t), self._atom(atom, t + 1)
+            add(Implies(And(Not(now), nxt), Or(adders[atom])))
+            add(Implies(And(now, Not(nxt)), Or(deleters[atom])))
+        for c in self._constraints:
+            add(self._constraint_at(c, t))
+        self._steps = t + 1
+
+    def _constraint_at(self, c: Constraint, t: int) -> FNode:
+        return Implies(
+            And([self._literal(lit, t) for lit in c.literals]), Not(self._act(c.action, t))
+        )
+
+    def _goal_at(self, h: int) -> FNode:
+        if h not in self._goal_lits:
+            lit = Symbol(f"goal@{h}", BOOL)
+            self._solver.add_assertion(
+                Implies(lit, And([self._literal(g, h) for g in self.task.goal]))
+            )
+            self._goal_lits[h] = lit
+        return self._goal_lits[h]
+
+    # ----------------------------------------------------------------- role API
+    @property
+    def horizon(self) -> int:
+        return self._horizon
+
+    def next_skeleton(self, deadline: float) -> Skeleton | None:
+        while self._horizon <= self.options.max_horizon:
+            while self._steps < self._horizon:
+                self._encode_step(self._steps)
+            if self._satisfiable(self._goal_at(self._horizon), deadline):
+                return self._extract(self._horizon)
+            self._horizon += 1
+        self._horizon = self.options.max_horizon
+        return None
+
+    def _satisfiable(self, goal: FNode, deadline: float) -> bool:
+        remaining = deadline - time.monotonic()
+        if remaining <= 0:
+            raise PlanningTimeout
+        z3 = getattr(self._solver, "z3", None)
+        if z3 is not None:
+            z3.set("timeout", max(1, int(remaining * 1000)))
+        try:
+            return bool(self._solver.solve([goal]))
+        except SolverReturnedUnknownResultError:
+            raise PlanningTimeout from None
+
+    def _extract(self, h: int) -> Skeleton:
+        names = []
+        for t in range(h):
+            chosen = [
+                a.name for a in self.task.actions if self._solver.get_py_value(self._act(a.name, t))
+            ]
+            names.append(chosen[0])
+        return Skeleton.from_actions(self.task, names)
+
+    def add_constraints(self, constraints: Sequence[Constraint]) -> None:
+        for c in constraints:
+            if c in self._constraints:
+                continue
+            self._constraints.append(c)
+            for t in range(self._steps):
+                self._solver.add_assertion(self._constraint_at(c, t))
+
+    def reject(self, skeleton: Skeleton) -> None:
+        h = len(skeleton)
+        chosen = [self._act(name, t) for t, name in enumerate(skeleton.names)]
+        self._solver.add_assertion(Implies(self._goal_at(h), Not(And(chosen))))

@@ -1,0 +1,135 @@
+"""Summaries of ``runs.jsonl`` in the layout of the paper's Table I, with the paper's rows."""
+
+from __future__ import annotations
+
+import statistics
+from collections import defaultdict
+
+from tamp_core.bench.paper import TABLE_I, PaperRow
+
+HEADER = (
+    "| Problem | Method | Source | Total (s) mean ± std | median | TP | GD | IIS | MP "
+    "| Makespan | EE disp. (m) | Success |\n"
+    "|---|---|---|---|---|---|---|---|---|---|---|---|"
+)
+
+
+def _mean_std(values: list[float]) -> str:
+    if not values:
+        return "-"
+    std = statistics.stdev(values) if len(values) > 1 else 0.0
+    return f"{statistics.fmean(values):.2f} ± {std:.2f}"
+
+
+def _pct(part: list[float], total: list[float]) -> str:
+    if not total or sum(total) == 0:
+        return "-"
+    return (
+        f"{100 * statistics.fmean(p / t for p, t in zip(part, total, strict=True) if t > 0):.0f}%"
+    )
+
+
+def summarize(records: list[dict]) -> dict[tuple[str, str], dict]:
+    """Per (suite, method): counts and the statistics of successful runs."""
+    groups: dict[tuple[str, str], list[dict]] = defaultdict(list)
+    for r in records:
+        groups[(r["suite"], r["method"])].append(r)
+    out = {}
+    for key, runs in groups.items():
+        ok = [r for r in runs if r["status"] == "solved"]
+        totals = [r["total_s"] for r in ok]
+        out[key] = {
+            "runs": len(runs),
+            "solved": len(ok),
+            "success": 100.0 * len(ok) / len(runs),
+            "total": _mean_std(totals),
+            "median": f"{statistics.median(totals):.2f}" if totals else "-",
+            "median_s": statistics.median(totals) if totals else None,
+            "tp": _pct([r["task_planning_s"] for r in ok], totals),
+            "gd": _pct([r["grounding_s"] for r in ok], totals),
+            "iis": _pct([r["iis_s"] for r in ok], totals),
+            "mp": _pct([r["motion_planning_s"] for r in ok], totals),
+            "makespan": _mean_std([r["makespan"] for r in ok]),
+            "ee": _mean_std([r["ee_displacement_m"] for r in ok]),
+        }
+    return out
+
+
+def _paper_cells(row: PaperRow) -> list[str]:
+    def ms(v):
+        return f"{v[0]:.2f} ± {v[1]:.2f}" if v else "-"
+
+    def pc(v):
+        return f"{v:.0f}%" if v is not None else "-"
+
+    return [
+        ms(row.total),
+        "-",
+        pc(row.tp),
+        pc(row.gd),
+        pc(row.iis),
+        pc(row.mp),
+        ms(row.makespan),
+        ms(row.ee),
+        f"{row.success:.0f}%",
+    ]
+
+
+def _order(key: tuple[str, str]) -> tuple:
+    suite, method = key
+    family, _, size = suite.partition("-")
+    methods = ["smp1", "smp2", "opt", "opt-iis"]
+    return (
+        family != "op",
+        int(size) if size.isdigit() else 0,
+        family,
+        methods.index(method) if method in methods else 99,
+        method,
+    )
+
+
+def table_markdown(records: list[dict]) -> str:
+    """Table I's layout: one row for ours and, where the paper has it, one for the paper."""
+    summary = summarize(records)
+    lines = [HEADER]
+    for key in sorted(summary, key=_order):
+        s = summary[key]
+        ours = [
+            s["total"],
+            s["median"],
+            s["tp"],
+            s["gd"],
+            s["iis"],
+            s["mp"],
+            s["makespan"],
+            s["ee"],
+            f"{s['success']:.0f}% ({s['solved']}/{s['runs']})",
+        ]
+        lines.append(f"| {key[0]} | {key[1]} | ours | " + " | ".join(ours) + " |")
+        if key in TABLE_I:
+            lines.append(
+                f"| {key[0]} | {key[1]} | paper | " + " | ".join(_paper_cells(TABLE_I[key])) + " |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def summary_csv(records: list[dict]) -> str:
+    summary = summarize(records)
+    cols = [
+        "runs",
+        "solved",
+        "success",
+        "median_s",
+        "total",
+        "tp",
+        "gd",
+        "iis",
+        "mp",
+        "makespan",
+        "ee",
+    ]
+    lines = ["suite,method," + ",".join(cols)]
+    for key in sorted(summary, key=_order):
+        s = summary[key]
+        lines.append(",".join([key[0], key[1], *(str(s[c]) for c in cols)]))
+    return "\n".join(lines) + "\n"

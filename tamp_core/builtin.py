@@ -1,0 +1,13 @@
+"""Components shipped inside tamp-core itself: feedback policies and problem families."""
+
+from __future__ import annotations
+
+from tamp_core.hookspecs import hookimpl
+
+
+@hookimpl
+def tamp_components() -> list[type]:
+    from tamp_core.families.op import OpFamily
+    from tamp_core.feedback import BlockPolicy
+
+    return [BlockPolicy, OpFamily]

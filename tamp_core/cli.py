@@ -1,0 +1,217 @@
+"""The ``tamp`` command: plugins, generate, solve, validate, show, bench.
+
+Exit codes are a contract: 0 solved (or valid), 1 no plan (infeasible, timeout, error) or an
+invalid plan, 2 bad input. Bad input is one line on stderr naming the file and the field.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from tamp_core.errors import InputError
+
+EXIT_OK, EXIT_NO_PLAN, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = _parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.run(args)
+    except InputError as err:
+        print(f"tamp: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("tamp: interrupted", file=sys.stderr)
+        return 130
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="tamp", description="Task and motion planning in clutter.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    s = sub.add_parser("plugins", help="list installed components")
+    s.set_defaults(run=cmd_plugins)
+
+    s = sub.add_parser("generate", help="generate a problem of a family")
+    s.add_argument("family")
+    s.add_argument("--size", type=int)
+    s.add_argument("--seed", type=int, required=True)
+    s.add_argument("-o", "--output", required=True, type=Path)
+    s.set_defaults(run=cmd_generate)
+
+    s = sub.add_parser("solve", help="solve a problem and write DIR/plan.json")
+    s.add_argument("problem", type=Path)
+    s.add_argument("--pipeline", default="smp2", help="built-in name or pipeline YAML")
+    s.add_argument("--timeout", type=float, help="overall timeout in seconds")
+    s.add_argument("--out", type=Path, default=Path("."), help="output directory")
+    s.add_argument("--render", action="store_true", help="also write DIR/storyboard.png")
+    s.add_argument("-v", "--verbose", action="store_true", help="print every skeleton tried")
+    s.set_defaults(run=cmd_solve)
+
+    s = sub.add_parser("validate", help="check a plan against its problem")
+    s.add_argument("problem", type=Path)
+    s.add_argument("plan", type=Path)
+    s.set_defaults(run=cmd_validate)
+
+    s = sub.add_parser("show", help="draw a problem (and a plan as a storyboard)")
+    s.add_argument("problem", type=Path)
+    s.add_argument("plan", type=Path, nargs="?")
+    s.add_argument("-o", "--output", required=True, type=Path)
+    s.set_defaults(run=cmd_show)
+
+    from tamp_core.bench.cli import add_bench_parser
+
+    add_bench_parser(sub)
+    return p
+
+
+def cmd_plugins(args: argparse.Namespace) -> int:
+    from tamp_core.plugins import load_registry
+
+    registry = load_registry()
+    rows = sorted(registry.entries.values(), key=lambda e: (e.role, e.name))
+    print(f"{'role':<13} {'name':<14} {'distribution':<24} version")
+    for e in rows:
+        print(f"{e.role:<13} {e.name:<14} {e.distribution:<24} {e.version}")
+    for b in registry.broken:
+        print(f"broken plugin {b.entry_point!r} from {b.distribution}: {b.error}")
+    return EXIT_OK
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    from tamp_core.model import save_problem
+    from tamp_core.plugins import load_registry
+
+    family = load_registry().get("family", args.family, "tamp generate", "FAMILY")()
+    if family.sizes is not None and args.size is not None and args.size not in family.sizes:
+        raise InputError(
+            "tamp generate",
+            "--size",
+            f"family {args.family!r} takes sizes {family.sizes.start}..{family.sizes.stop - 1}",
+        )
+    if family.sizes is None and args.size is not None:
+        raise InputError("tamp generate", "--size", f"family {args.family!r} has no size")
+    problem = family.generate(args.size, args.seed)
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    save_problem(problem, args.output)
+    print(f"wrote {args.output} ({problem.name}: {len(problem.objects)} objects)")
+    return EXIT_OK
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    from tamp_core.loop import solve
+    from tamp_core.model import load_problem
+    from tamp_core.pipeline import load_pipeline
+    from tamp_core.plan import save_plan
+    from tamp_core.plugins import load_registry
+
+    if args.timeout is not None and args.timeout <= 0:
+        raise InputError("tamp solve", "--timeout", "expected a positive number of seconds")
+    problem = load_problem(args.problem)
+    spec, label = load_pipeline(args.pipeline)
+    registry = load_registry()
+    with _progress(args.verbose) as say:
+        plan = solve(problem, spec, registry, label, args.timeout, say, source=args.pipeline)
+    args.out.mkdir(parents=True, exist_ok=True)
+    save_plan(plan, args.out / "plan.json")
+    print(_summary(plan, args.out / "plan.json"))
+    if args.render and plan.status == "solved":
+        from tamp_core.viz import draw_storyboard
+
+        draw_storyboard(problem, plan, args.out / "storyboard.png")
+        print(f"storyboard: {args.out / 'storyboard.png'}")
+    return EXIT_OK if plan.status == "solved" else EXIT_NO_PLAN
+
+
+def _summary(plan, path: Path) -> str:
+    s = plan.stats
+    lines = [
+        f"{plan.problem} with {plan.pipeline}: {plan.status}"
+        + (f" ({plan.message})" if plan.message else "")
+    ]
+    if plan.status == "solved":
+        lines.append(
+            f"  makespan {s.makespan}, end-effector displacement {s.ee_displacement_m:.3f} m"
+            + (f", objective {s.objective:.6g}" if s.objective is not None else "")
+        )
+    lines.append(
+        f"  total {s.total_s:.2f} s: task planning {s.task_planning_s:.2f}, grounding "
+        f"{s.grounding_s:.2f}, IIS {s.iis_s:.2f}, motion {s.motion_planning_s:.2f}"
+    )
+    lines.append(f"  {s.skeletons} skeletons, {s.constraints_added} constraints added")
+    lines.append(f"  plan: {path}")
+    return "\n".join(lines)
+
+
+class _progress:
+    """Progress on stderr: a live status line on a terminal, every event with --verbose."""
+
+    def __init__(self, verbose: bool) -> None:
+        self.verbose = verbose
+        self.status = None
+
+    def __enter__(self):
+        if sys.stderr.isatty() and not self.verbose:
+            from rich.console import Console
+
+            self.status = Console(stderr=True).status("planning...")
+            self.status.start()
+        return self.say
+
+    def say(self, message: str) -> None:
+        if self.verbose:
+            print(message, file=sys.stderr, flush=True)
+        elif self.status is not None:
+            self.status.update(message)
+
+    def __exit__(self, *exc) -> None:
+        if self.status is not None:
+            self.status.stop()
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    from tamp_core.model import load_problem
+    from tamp_core.plan import load_plan
+    from tamp_core.validate import validate
+
+    problem = load_problem(args.problem)
+    plan = load_plan(args.plan)
+    if plan.problem != problem.name:
+        raise InputError(
+            str(args.plan), "problem", f"the plan is for {plan.problem!r}, not {problem.name!r}"
+        )
+    violations = validate(problem, plan)
+    if not violations:
+        print(f"valid: {len(plan.actions)} actions reach the goal of {problem.name}")
+        return EXIT_OK
+    print(f"invalid: {len(violations)} violation(s)")
+    for v in violations:
+        print(f"  {v}")
+    return EXIT_NO_PLAN
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    from tamp_core.model import load_problem
+    from tamp_core.plan import load_plan
+    from tamp_core.viz import draw_problem, draw_storyboard
+
+    problem = load_problem(args.problem)
+    if args.plan is None:
+        draw_problem(problem, args.output)
+    else:
+        plan = load_plan(args.plan)
+        if plan.status != "solved":
+            raise InputError(
+                str(args.plan), "status", f"the plan is {plan.status!r}: nothing to draw"
+            )
+        draw_storyboard(problem, plan, args.output)
+    print(f"wrote {args.output}")
+    return EXIT_OK
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,155 @@
+"""Shipped PDDL domains, the PDDL problem written for a :class:`Problem`, and their grounding.
+
+Parsing and grounding go through unified-planning, so PDDL errors carry line and column and
+the grounded actions are the ones a standard planner would see. What the rest of the framework
+needs from a ground action is small: its literals, and which object it grasps or releases at
+which abstract location; :func:`interpret` reads that off the action's effects.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from functools import cache
+from importlib import resources
+from pathlib import Path
+from typing import Literal
+
+from tamp_core.errors import InputError
+from tamp_core.model import Problem
+
+Literal_ = tuple[str, bool]
+"""A ground atom such as ``"at(a, start)"`` and the truth value asked of it."""
+
+SHIPPED = ("op",)
+
+
+@dataclass(frozen=True)
+class GroundAction:
+    """A ground action: ``pick(a)`` with its precondition and effect literals."""
+
+    name: str
+    schema: str
+    args: tuple[str, ...]
+    pre: tuple[Literal_, ...]
+    effects: tuple[Literal_, ...]
+
+
+@dataclass(frozen=True)
+class ActionRole:
+    """What an action does geometrically: grasp or release ``object`` at ``location``."""
+
+    object: str
+    kind: Literal["grasp", "release"]
+    location: str
+
+
+@dataclass(frozen=True)
+class GroundedTask:
+    """A grounded planning task: atoms, initial state, goal and ground actions."""
+
+    atoms: tuple[str, ...]
+    init: frozenset[str]
+    goal: tuple[Literal_, ...]
+    actions: tuple[GroundAction, ...]
+    domain_file: Path
+    problem_text: str
+
+    def action(self, name: str) -> GroundAction:
+        return self._by_name()[name]
+
+    @cache  # noqa: B019 - a task is immutable and lives as long as its solve
+    def _by_name(self) -> dict[str, GroundAction]:
+        return {a.name: a for a in self.actions}
+
+
+def domain_file(name: str, source: str = "<problem>") -> Path:
+    """The path of a shipped domain, or a clear error naming the field."""
+    if name not in SHIPPED:
+        raise InputError(
+            source, "domain", f"unknown domain {name!r}; shipped: {', '.join(SHIPPED)}"
+        )
+    return Path(str(resources.files("tamp_core.domains").joinpath(f"{name}.pddl")))
+
+
+def problem_pddl(problem: Problem) -> str:
+    """The PDDL problem for the op domain: every object at its start, goals at `goal`."""
+    items = " ".join(o.name for o in problem.objects)
+    init = ["(handempty)"]
+    init += [f"(at {o.name} start)" for o in problem.objects]
+    init += [f"(has-goal {g.object})" for g in problem.goals]
+    goal = " ".join(f"(at {g.object} goal)" for g in problem.goals)
+    return (
+        f"(define (problem {problem.name})\n  (:domain {problem.domain})\n"
+        f"  (:objects {items} - item)\n  (:init {' '.join(init)})\n"
+        f"  (:goal (and {goal})))\n"
+    )
+
+
+def parse(problem: Problem):
+    """The lifted unified-planning problem for ``problem`` (used for grounding and validation)."""
+    from unified_planning.io import PDDLReader
+
+    text = problem_pddl(problem)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "problem.pddl"
+        path.write_text(text)
+        return PDDLReader().parse_problem(str(domain_file(problem.domain)), str(path)), text
+
+
+def ground(problem: Problem) -> GroundedTask:
+    """Ground the problem's domain with unified-planning's grounder."""
+    import unified_planning.shortcuts as ups
+    from unified_planning.engines import CompilationKind
+    from unified_planning.plans import ActionInstance
+
+    ups.get_environment().credits_stream = None
+    lifted, text = parse(problem)
+    with ups.Compiler(name="up_grounder") as compiler:
+        result = compiler.compile(lifted, CompilationKind.GROUNDING)
+    grounded = result.problem
+    actions = []
+    for act in grounded.actions:
+        lifted_instance = result.map_back_action_instance(ActionInstance(act))
+        args = tuple(str(p) for p in lifted_instance.actual_parameters)
+        pre = tuple(lit for p in act.preconditions for lit in _literals(p))
+        effects = []
+        for e in act.effects:
+            if not e.condition.is_true():
+                raise InputError(str(domain_file(problem.domain)), act.name, "conditional effects")
+            effects.append((str(e.fluent), e.value.bool_constant_value()))
+        name = f"{lifted_instance.action.name}({', '.join(args)})"
+        actions.append(GroundAction(name, lifted_instance.action.name, args, pre, tuple(effects)))
+    values = grounded.initial_values
+    atoms = tuple(sorted(str(f) for f in values))
+    init = frozenset(str(f) for f, v in values.items() if v.bool_constant_value())
+    goal = tuple(lit for g in grounded.goals for lit in _literals(g))
+    return GroundedTask(atoms, init, goal, tuple(actions), domain_file(problem.domain), text)
+
+
+def _literals(expr) -> list[Literal_]:
+    """A conjunction of (negated) ground atoms as literals."""
+    if expr.is_and():
+        return [lit for arg in expr.args for lit in _literals(arg)]
+    if expr.is_not() and expr.arg(0).is_fluent_exp():
+        return [(str(expr.arg(0)), False)]
+    if expr.is_fluent_exp():
+        return [(str(expr), True)]
+    raise ValueError(f"only conjunctions of literals are supported, got {expr}")
+
+
+def interpret(action: GroundAction) -> ActionRole:
+    """Read off a ground action which object it grasps or releases, and where."""
+    obj = action.args[0]
+    holding = f"holding({obj})"
+    kind: Literal["grasp", "release"] | None = None
+    for atom, value in action.effects:
+        if atom == holding:
+            kind = "grasp" if value else "release"
+    if kind is None:
+        raise ValueError(f"{action.name} neither grasps nor releases {obj}")
+    literals = action.pre if kind == "grasp" else action.effects
+    for atom, value in literals:
+        if value and atom.startswith(f"at({obj}, "):
+            return ActionRole(obj, kind, atom[len(f"at({obj}, ") : -1])
+    raise ValueError(f"{action.name} names no location of {obj}")

@@ -1,0 +1,89 @@
+"""Groundings: the geometric values a grounder gives a skeleton, and the world they produce.
+
+A grounded step fixes the hand pose ``(x, y, theta)`` at a grasp or release; the object's pose
+follows from it. The grasp is rigid, so an object released with the hand turned by a quarter
+turn more than at its grasp is itself turned by a quarter turn more.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from enum import StrEnum
+from typing import Literal
+
+from tamp_core.model import Pose, Problem
+
+
+@dataclass(frozen=True)
+class GroundedStep:
+    step: int
+    action: str
+    object: str
+    kind: Literal["grasp", "release"]
+    location: str
+    hand_pose: Pose
+    object_pose: Pose
+    """The object's pose while the hand holds it at this step (where it is grasped or placed)."""
+
+
+@dataclass(frozen=True)
+class Grounding:
+    steps: tuple[GroundedStep, ...]
+    objective: float | None = None
+    optimal: bool = False
+
+
+@dataclass(frozen=True)
+class Conflict:
+    """Why a skeleton cannot be grounded: at ``step``, ``object`` against ``other`` under ``rule``."""
+
+    step: int
+    action: str
+    object: str
+    other: str | None
+    rule: str
+
+
+class GroundingStatus(StrEnum):
+    GROUNDED = "grounded"
+    INFEASIBLE = "infeasible"  # proven: no grounding exists (conflicts say why)
+    FAILED = "failed"  # a sampler gave up at ``failed_step``; nothing is proven
+    TIMEOUT = "timeout"
+    ERROR = "error"
+
+
+@dataclass(frozen=True)
+class GroundingResult:
+    status: GroundingStatus
+    grounding: Grounding | None = None
+    conflicts: tuple[Conflict, ...] = ()
+    failed_step: int | None = None
+    reason: str = ""
+    iis_s: float = 0.0
+    """Of the grounding time, how much went into computing an IIS (reported as its own phase)."""
+
+
+@dataclass
+class World:
+    """Object poses and what the hand holds, between two steps of a grounding."""
+
+    poses: dict[str, Pose]
+    held: tuple[str, float] | None = None  # object, hand theta at its grasp
+    history: list[GroundedStep] = field(default_factory=list)
+
+    @classmethod
+    def initial(cls, problem: Problem) -> World:
+        return cls({o.name: tuple(o.start) for o in problem.objects})
+
+    def released_pose(self, obj: str, hand_pose: Pose) -> Pose:
+        """Where ``obj`` lands when the hand, holding it, releases at ``hand_pose``."""
+        assert self.held is not None and self.held[0] == obj
+        x, y, theta = hand_pose
+        return (x, y, self.poses[obj][2] + theta - self.held[1])
+
+    def apply(self, step: GroundedStep) -> World:
+        """The world after ``step``; the object's pose is taken from the step."""
+        poses = dict(self.poses)
+        poses[step.object] = step.object_pose
+        held = (step.object, step.hand_pose[2]) if step.kind == "grasp" else None
+        return replace(self, poses=poses, held=held, history=[*self.history, step])

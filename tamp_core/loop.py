@@ -1,0 +1,183 @@
+"""The TAMP loop of the paper's Fig. 3b: plan a skeleton, ground it, refine its motions, learn.
+
+The loop owns the clock: one overall deadline that every role receives, and the time spent in
+each phase (task planning, grounding, IIS, motion planning). It never raises for a planning
+outcome: infeasible problems, timeouts and component errors all come back as a :class:`Plan`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+
+from tamp_core.domains import ground
+from tamp_core.grounding import GroundedStep, Grounding, GroundingResult, GroundingStatus, World
+from tamp_core.model import Problem
+from tamp_core.pipeline import Assembly, PipelineSpec, assemble
+from tamp_core.plan import Plan, PlanAction, Stats
+from tamp_core.plugins import Registry
+from tamp_core.roles import PlanningTimeout, StepFailure
+from tamp_core.skeleton import Skeleton
+
+PHASES = ("task_planning", "grounding", "iis", "motion_planning")
+Progress = Callable[[str], None]
+
+
+class PhaseClock:
+    """Wall time per phase; a phase entered inside another pauses the outer one."""
+
+    def __init__(self) -> None:
+        self.start = time.monotonic()
+        self.spent = dict.fromkeys(PHASES, 0.0)
+        self._stack: list[str] = []
+        self._mark = self.start
+
+    def _charge(self) -> None:
+        now = time.monotonic()
+        if self._stack:
+            self.spent[self._stack[-1]] += now - self._mark
+        self._mark = now
+
+    @contextmanager
+    def phase(self, name: str) -> Iterator[None]:
+        self._charge()
+        self._stack.append(name)
+        try:
+            yield
+        finally:
+            self._charge()
+            self._stack.pop()
+
+    def move(self, seconds: float, source: str, target: str) -> None:
+        """Re-attribute time a component reports (e.g. IIS inside grounding)."""
+        seconds = min(seconds, self.spent[source])
+        self.spent[source] -= seconds
+        self.spent[target] += seconds
+
+    def elapsed(self) -> float:
+        return time.monotonic() - self.start
+
+
+def ee_displacement(steps: tuple[GroundedStep, ...]) -> float:
+    """Planar path length of the hand through its grasp and release positions."""
+    return sum(
+        math.dist(a.hand_pose[:2], b.hand_pose[:2]) for a, b in zip(steps, steps[1:], strict=False)
+    )
+
+
+class _Run:
+    """One solve: the components, the clock and the statistics being gathered."""
+
+    def __init__(self, problem: Problem, parts: Assembly, clock: PhaseClock, deadline: float):
+        self.problem, self.parts, self.clock, self.deadline = problem, parts, clock, deadline
+        self.stats = Stats()
+
+    def timed_check(self, world: World, step: GroundedStep) -> StepFailure | None:
+        with self.clock.phase("motion_planning"):
+            return self.parts.motion.check_step(world, step)
+
+    def ground(self, skeleton: Skeleton) -> GroundingResult:
+        with self.clock.phase("grounding"):
+            result = self.parts.grounder.ground(skeleton, self.timed_check, self.deadline)
+            fallback = self.parts.fallback_grounder
+            if result.status == GroundingStatus.INFEASIBLE and fallback is not None:
+                result = fallback.ground(skeleton, self.timed_check, self.deadline)
+        self.clock.move(result.iis_s, "grounding", "iis")
+        return result
+
+    def learn(self, skeleton: Skeleton, constraints) -> None:
+        with self.clock.phase("task_planning"):
+            self.parts.task_planner.add_constraints(constraints)
+            self.parts.task_planner.reject(skeleton)
+        self.stats.constraints_added += len(constraints)
+
+
+def solve(
+    problem: Problem,
+    spec: PipelineSpec,
+    registry: Registry,
+    label: str,
+    timeout_s: float | None = None,
+    progress: Progress | None = None,
+    source: str = "pipeline",
+) -> Plan:
+    """Run the loop on ``problem`` with the pipeline ``spec``; never raises for an outcome."""
+    say = progress or (lambda _msg: None)
+    setup_start = time.monotonic()
+    task = ground(problem)
+    parts = assemble(spec, registry, problem, task, source)
+    clock = PhaseClock()
+    deadline = setup_start + (timeout_s if timeout_s is not None else spec.timeout_s)
+    run = _Run(problem, parts, clock, deadline)
+    run.stats.setup_s = round(clock.start - setup_start, 6)
+    try:
+        plan = _iterate(run, say)
+    except PlanningTimeout:
+        plan = _finish(run, "timeout", "the overall timeout was reached")
+    except Exception as err:  # noqa: BLE001 - a component's crash is an outcome, reported
+        plan = _finish(run, "error", f"{type(err).__name__}: {err}")
+    plan.problem = problem.name
+    plan.pipeline = label
+    return plan
+
+
+def _iterate(run: _Run, say: Progress) -> Plan:
+    planner = run.parts.task_planner
+    while True:
+        if time.monotonic() > run.deadline:
+            raise PlanningTimeout
+        with run.clock.phase("task_planning"):
+            skeleton = planner.next_skeleton(run.deadline)
+        run.stats.horizon = planner.horizon
+        if skeleton is None:
+            return _finish(run, "infeasible", f"no skeleton up to horizon {planner.horizon}")
+        run.stats.skeletons += 1
+        result = run.ground(skeleton)
+        head = f"[{run.clock.elapsed():7.1f}s] skeleton {run.stats.skeletons} ({len(skeleton)} actions)"
+        if result.status == GroundingStatus.TIMEOUT:
+            raise PlanningTimeout
+        if result.status == GroundingStatus.ERROR:
+            return _finish(run, "error", f"grounder: {result.reason}")
+        if result.status != GroundingStatus.GROUNDED:
+            say(f"{head}: grounding {result.status}: {result.reason}")
+            run.learn(skeleton, run.parts.feedback.after_grounding(skeleton, result))
+            continue
+        assert result.grounding is not None
+        with run.clock.phase("motion_planning"):
+            motion = run.parts.motion.refine(skeleton, result.grounding, run.deadline)
+        if not motion.ok:
+            if time.monotonic() > run.deadline:
+                raise PlanningTimeout
+            say(f"{head}: motion failed at step {motion.failed_step}: {motion.reason}")
+            run.learn(skeleton, run.parts.feedback.after_motion(skeleton, motion))
+            continue
+        say(f"{head}: solved")
+        return _finish(run, "solved", "", result.grounding, motion.trajectories)
+
+
+def _finish(
+    run: _Run,
+    status: str,
+    message: str,
+    grounding: Grounding | None = None,
+    trajectories: tuple[object, ...] | None = None,
+) -> Plan:
+    stats = run.stats
+    for phase, seconds in run.clock.spent.items():
+        setattr(stats, f"{phase}_s", round(seconds, 6))
+    stats.total_s = round(run.clock.elapsed(), 6)
+    actions = []
+    if grounding is not None:
+        stats.makespan = len(grounding.steps)
+        stats.ee_displacement_m = round(ee_displacement(grounding.steps), 6)
+        stats.objective = grounding.objective
+        for i, step in enumerate(grounding.steps):
+            action = PlanAction.of(step)
+            if trajectories is not None and trajectories[i] is not None:
+                action.trajectory = [list(map(float, q)) for q in trajectories[i]]
+            actions.append(action)
+    return Plan(
+        problem="", pipeline="", status=status, message=message, actions=actions, stats=stats
+    )

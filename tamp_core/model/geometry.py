@@ -1,0 +1,116 @@
+"""Planar primitives on the plane of manipulation and the tests between them.
+
+Everything the framework decides about geometry under Assumption 1 reduces to two questions
+about footprints in the table plane: do two primitives overlap, and is a primitive inside a
+region. Both are answered here, once, with an explicit tolerance, so the validator, the planar
+backend and the sampling grounder agree by construction.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+TOLERANCE_M = 1e-6
+"""Penetration (metres) below which two footprints are considered touching, not intersecting."""
+
+Pose = tuple[float, float, float]
+"""A planar pose ``(x, y, theta)`` in metres and radians."""
+
+
+@dataclass(frozen=True)
+class Rect:
+    """An axis-aligned rectangle: centre ``(cx, cy)``, extent ``w`` along x and ``d`` along y."""
+
+    cx: float
+    cy: float
+    w: float
+    d: float
+
+    def bounds(self) -> tuple[float, float, float, float]:
+        return (
+            self.cx - self.w / 2,
+            self.cy - self.d / 2,
+            self.cx + self.w / 2,
+            self.cy + self.d / 2,
+        )
+
+
+@dataclass(frozen=True)
+class Circle:
+    """A disc of radius ``r`` centred at ``(cx, cy)``."""
+
+    cx: float
+    cy: float
+    r: float
+
+
+Primitive = Rect | Circle
+
+
+def quarter_turns(theta: float) -> int | None:
+    """The number of quarter turns (0..3) that ``theta`` is, or None if it is not axis-aligned."""
+    k = round(theta / (math.pi / 2))
+    if abs(theta - k * math.pi / 2) > 1e-6:
+        return None
+    return k % 4
+
+
+def transform(prim: Primitive, pose: Pose) -> Primitive:
+    """Place a primitive given in a local frame at ``pose``.
+
+    Rectangles stay axis-aligned, so they only accept multiples of a quarter turn: that is the
+    AABB model of the paper (Eq. 2), where an orientation swaps width and depth.
+    """
+    x, y, theta = pose
+    c, s = math.cos(theta), math.sin(theta)
+    cx = x + c * prim.cx - s * prim.cy
+    cy = y + s * prim.cx + c * prim.cy
+    if isinstance(prim, Circle):
+        return Circle(cx, cy, prim.r)
+    turns = quarter_turns(theta)
+    if turns is None:
+        raise ValueError(f"a box can only be turned by multiples of pi/2, got theta={theta}")
+    w, d = (prim.w, prim.d) if turns % 2 == 0 else (prim.d, prim.w)
+    return Rect(cx, cy, w, d)
+
+
+def penetration(a: Primitive, b: Primitive) -> float:
+    """How deep ``a`` and ``b`` overlap (metres); zero or negative means they do not."""
+    if isinstance(a, Rect) and isinstance(b, Rect):
+        ax0, ay0, ax1, ay1 = a.bounds()
+        bx0, by0, bx1, by1 = b.bounds()
+        return min(ax1 - bx0, bx1 - ax0, ay1 - by0, by1 - ay0)
+    if isinstance(a, Circle) and isinstance(b, Circle):
+        return a.r + b.r - math.hypot(a.cx - b.cx, a.cy - b.cy)
+    circle, rect = (a, b) if isinstance(a, Circle) else (b, a)
+    x0, y0, x1, y1 = rect.bounds()
+    dx = max(x0 - circle.cx, 0.0, circle.cx - x1)
+    dy = max(y0 - circle.cy, 0.0, circle.cy - y1)
+    if dx == 0.0 and dy == 0.0:  # centre inside the rectangle
+        return circle.r + min(circle.cx - x0, x1 - circle.cx, circle.cy - y0, y1 - circle.cy)
+    return circle.r - math.hypot(dx, dy)
+
+
+def intersects(a: Primitive, b: Primitive, tol: float = TOLERANCE_M) -> bool:
+    """True when the two footprints overlap by more than ``tol``."""
+    return penetration(a, b) > tol
+
+
+def outside_by(prim: Primitive, region: Rect) -> float:
+    """How far (metres) ``prim`` sticks out of ``region``; zero or negative when inside."""
+    x0, y0, x1, y1 = region.bounds()
+    if isinstance(prim, Circle):
+        px0, py0, px1, py1 = prim.cx - prim.r, prim.cy - prim.r, prim.cx + prim.r, prim.cy + prim.r
+    else:
+        px0, py0, px1, py1 = prim.bounds()
+    return max(x0 - px0, y0 - py0, px1 - x1, py1 - y1)
+
+
+def same_footprint(a: Primitive, b: Primitive, tol: float = TOLERANCE_M) -> bool:
+    """True when two placed primitives cover the same set (up to ``tol``)."""
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, Circle):
+        return max(abs(a.cx - b.cx), abs(a.cy - b.cy), abs(a.r - b.r)) <= tol
+    return max(abs(p - q) for p, q in zip(a.bounds(), b.bounds(), strict=True)) <= tol

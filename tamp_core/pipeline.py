@@ -1,0 +1,116 @@
+"""Pipelines: which component fills each role, with what options; built-in ones by name.
+
+A pipeline file is YAML with a strict schema, so a typo in a key or a wrong type stops the run
+with the file, the key and what was expected. Components validate their own ``options`` against
+their ``Options`` model when the pipeline is assembled for a problem.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from tamp_core.domains import GroundedTask
+from tamp_core.errors import InputError, from_validation_error
+from tamp_core.model import Problem
+from tamp_core.model.problem import load_yaml
+from tamp_core.plugins import Registry
+from tamp_core.roles import FeedbackPolicy, Grounder, MotionBackend, TaskPlanner
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class ComponentRef(_Strict):
+    name: str
+    options: dict[str, Any] = Field(default_factory=dict)
+
+
+class PipelineSpec(_Strict):
+    task_planner: ComponentRef
+    grounder: ComponentRef
+    fallback_grounder: ComponentRef | None = Field(
+        default=None,
+        description="tried on a skeleton the grounder proves infeasible (the paper's OPT)",
+    )
+    feedback: str = "block"
+    motion: ComponentRef
+    timeout_s: float = Field(default=1000.0, gt=0)
+    seed: int = 0
+
+
+_SMT = {"name": "smt", "options": {"max_horizon": 40}}
+_PLANAR = {"name": "planar"}
+
+BUILTIN: dict[str, dict[str, Any]] = {
+    "smp1": {
+        "task_planner": _SMT,
+        "grounder": {"name": "sampling", "options": {"mode": "smp1"}},
+        "feedback": "block",
+        "motion": _PLANAR,
+    },
+    "smp2": {
+        "task_planner": _SMT,
+        "grounder": {"name": "sampling", "options": {"mode": "smp2"}},
+        "feedback": "block",
+        "motion": _PLANAR,
+    },
+}
+"""The paper's methods with the planar backend; each ``<name>-sapien`` swaps the backend."""
+
+
+def load_pipeline(name_or_file: str) -> tuple[PipelineSpec, str]:
+    """A built-in pipeline by name, or a pipeline YAML file; returns it and its label."""
+    if name_or_file in BUILTIN:
+        return PipelineSpec.model_validate(BUILTIN[name_or_file]), name_or_file
+    path = Path(name_or_file)
+    if not path.exists():
+        raise InputError(
+            name_or_file,
+            "",
+            f"no such pipeline: neither a built-in ({', '.join(BUILTIN)}) nor a file",
+        )
+    try:
+        return PipelineSpec.model_validate(load_yaml(path)), path.stem
+    except ValidationError as err:
+        raise from_validation_error(str(path), err) from None
+
+
+@dataclass
+class Assembly:
+    """The components of one solve, built from a pipeline for one problem."""
+
+    task_planner: TaskPlanner
+    grounder: Grounder
+    fallback_grounder: Grounder | None
+    feedback: FeedbackPolicy
+    motion: MotionBackend
+
+
+def assemble(
+    spec: PipelineSpec, registry: Registry, problem: Problem, task: GroundedTask, source: str
+) -> Assembly:
+    """Instantiate every role, checking each component's options against its schema."""
+
+    def build(role: str, ref: ComponentRef, field: str):
+        cls = registry.get(role, ref.name, source, f"{field}.name")
+        try:
+            options = cls.Options.model_validate(ref.options)
+        except ValidationError as err:
+            inner = from_validation_error(source, err)
+            raise InputError(source, f"{field}.options.{inner.field}", inner.message) from None
+        return cls(problem, task, options, spec.seed)
+
+    feedback_cls = registry.get("feedback", spec.feedback, source, "feedback")
+    fallback = spec.fallback_grounder
+    return Assembly(
+        task_planner=build("task_planner", spec.task_planner, "task_planner"),
+        grounder=build("grounder", spec.grounder, "grounder"),
+        fallback_grounder=build("grounder", fallback, "fallback_grounder") if fallback else None,
+        feedback=feedback_cls(task),
+        motion=build("motion", spec.motion, "motion"),
+    )

@@ -1,0 +1,154 @@
+"""The four roles of the TAMP loop (paper Fig. 3b) as interfaces a plugin implements.
+
+Each role is constructed once per solve with the problem, its grounded task and the options
+the pipeline gives (validated against the class's ``Options`` model), and then called by the
+loop. Every call gets the absolute ``deadline`` (``time.monotonic()`` seconds) and must return
+by it: a timeout is a result, not an exception that escapes.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, ClassVar
+
+from pydantic import BaseModel, ConfigDict
+
+from tamp_core.domains import GroundedTask
+from tamp_core.grounding import Grounding, GroundingResult, World
+from tamp_core.model import Problem
+from tamp_core.skeleton import Skeleton
+
+if TYPE_CHECKING:
+    from tamp_core.feedback import Constraint
+    from tamp_core.grounding import GroundedStep
+
+
+class NoOptions(BaseModel):
+    """Options model of a component that takes none: any key is an error."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
+class PlanningTimeout(Exception):
+    """Raised inside a role when its deadline passes; the loop reports status ``timeout``."""
+
+
+class Component(ABC):
+    """What every role shares: a name, an options schema, construction from a problem."""
+
+    name: ClassVar[str]
+    Options: ClassVar[type[BaseModel]] = NoOptions
+
+    def __init__(self, problem: Problem, task: GroundedTask, options: BaseModel, seed: int) -> None:
+        self.problem, self.task, self.options, self.seed = problem, task, options, seed
+
+
+class TaskPlanner(Component):
+    """Proposes plan skeletons, shortest first, and honours constraints at every step."""
+
+    @abstractmethod
+    def next_skeleton(self, deadline: float) -> Skeleton | None:
+        """The next skeleton not yet rejected, or None when none exists up to the max horizon."""
+
+    @abstractmethod
+    def add_constraints(self, constraints: Sequence[Constraint]) -> None:
+        """Constraints that hold at every step of every later skeleton."""
+
+    @abstractmethod
+    def reject(self, skeleton: Skeleton) -> None:
+        """Never propose exactly this skeleton again."""
+
+    @property
+    def horizon(self) -> int:
+        """The horizon currently searched (for progress reports)."""
+        return 0
+
+
+StepCheck = Callable[["World", "GroundedStep"], "StepFailure | None"]
+"""A fast check of one grasp or release in a world, as the motion backend sees it."""
+
+
+@dataclass(frozen=True)
+class StepFailure:
+    step: int
+    reason: str
+    objects: tuple[str, ...] = ()
+
+
+class Grounder(Component):
+    """Chooses grasp orientations and placements for every step of a skeleton."""
+
+    @abstractmethod
+    def ground(self, skeleton: Skeleton, check: StepCheck, deadline: float) -> GroundingResult:
+        """Ground ``skeleton``. Samplers may test each choice with ``check``; optimisers prove."""
+
+
+@dataclass(frozen=True)
+class MotionResult:
+    ok: bool
+    failed_step: int | None = None
+    reason: str = ""
+    objects: tuple[str, ...] = ()
+    trajectories: tuple[object, ...] | None = None
+    timed_out: bool = False
+
+
+class MotionBackend(Component):
+    """Checks and plans the motions of a grounded skeleton."""
+
+    @abstractmethod
+    def check_step(self, world: World, step: GroundedStep) -> StepFailure | None:
+        """Can the hand perform this one grasp or release in ``world``?"""
+
+    @abstractmethod
+    def refine(self, skeleton: Skeleton, grounding: Grounding, deadline: float) -> MotionResult:
+        """Plan (or check) the motions of every step; report the first step that fails."""
+
+
+class FeedbackPolicy(ABC):
+    """Turns a failed grounding or motion into constraints for the task planner."""
+
+    name: ClassVar[str]
+
+    def __init__(self, task: GroundedTask) -> None:
+        self.task = task
+
+    @abstractmethod
+    def after_grounding(self, skeleton: Skeleton, result: GroundingResult) -> Sequence[Constraint]:
+        """Constraints learnt from a grounding that is not ``grounded``."""
+
+    @abstractmethod
+    def after_motion(self, skeleton: Skeleton, result: MotionResult) -> Sequence[Constraint]:
+        """Constraints learnt from a motion failure."""
+
+
+class Family(ABC):
+    """A generator of problems, fully determined by its size and seed."""
+
+    name: ClassVar[str]
+    sizes: ClassVar[range | None] = None
+    """The sizes it accepts, or None when it has no size parameter."""
+    default_size: ClassVar[int | None] = None
+
+    @abstractmethod
+    def generate(self, size: int | None, seed: int) -> Problem:
+        """A well-formed problem for ``size`` and ``seed``, the same on every call."""
+
+
+ROLES: dict[str, type] = {
+    "task_planner": TaskPlanner,
+    "grounder": Grounder,
+    "motion": MotionBackend,
+    "feedback": FeedbackPolicy,
+    "family": Family,
+}
+"""Role names as used by the registry, pipelines and ``tamp plugins``."""
+
+
+def role_of(cls: type) -> str:
+    for role, base in ROLES.items():
+        if issubclass(cls, base):
+            return role
+    raise TypeError(f"{cls.__name__} implements none of the roles {', '.join(ROLES)}")

@@ -1,0 +1,173 @@
+"""Independent replay validation of a plan against its problem.
+
+The validator trusts nothing a solver wrote but the actions' names and hand poses. The symbolic
+plan is checked by unified-planning's own plan validator on the lifted PDDL problem; what each
+action grasps or releases is re-derived from the domain; the geometry is replayed step by step
+under the rules of :mod:`tamp_core.rules` with an explicit tolerance. Every violation names the
+rule, the step and the objects, so a failing plan says exactly what is wrong with it.
+"""
+
+from __future__ import annotations
+
+from tamp_core.domains import GroundedTask, ground, interpret, parse
+from tamp_core.grounding import World
+from tamp_core.model import TOLERANCE_M, Problem
+from tamp_core.model.geometry import quarter_turns, same_footprint
+from tamp_core.plan import Plan, PlanAction
+from tamp_core.rules import Violation, check_step
+
+
+def validate(problem: Problem, plan: Plan, task: GroundedTask | None = None) -> list[Violation]:
+    """Every violation of the plan; an empty list means the plan is valid."""
+    if plan.status != "solved":
+        return [Violation("status", 0, (), f"the plan's status is {plan.status!r}, not 'solved'")]
+    task = task or ground(problem)
+    out = _symbolic(problem, plan, task)
+    if out:
+        return out
+    world = World.initial(problem)
+    for i, action in enumerate(plan.actions):
+        found = _geometry(problem, task, world, i, action)
+        out += found
+        if any(v.rule in _FATAL for v in found):
+            return out
+        world = world.apply(action.grounded())
+    for goal in problem.goals:
+        if not _same_place(problem, goal.object, world.poses[goal.object], goal.pose):
+            out.append(
+                Violation(
+                    "goal",
+                    len(plan.actions),
+                    (goal.object,),
+                    f"{goal.object!r} ends at {_fmt(world.poses[goal.object])}, "
+                    f"not at its goal {_fmt(goal.pose)}",
+                )
+            )
+    return out
+
+
+_FATAL = {"hand-orientation", "action"}
+"""Violations after which the replay cannot go on meaningfully."""
+
+
+def _symbolic(problem: Problem, plan: Plan, task: GroundedTask) -> list[Violation]:
+    """The action sequence is executable and reaches the goal (unified-planning's validator)."""
+    import unified_planning.shortcuts as ups
+    from unified_planning.plans import ActionInstance, SequentialPlan
+
+    lifted, _ = parse(problem)
+    instances = []
+    for i, action in enumerate(plan.actions):
+        if action.step != i:
+            return [Violation("action", i, (), f"action {i} is numbered step {action.step}")]
+        schema, _, rest = action.name.partition("(")
+        args = [a.strip() for a in rest.rstrip(")").split(",") if a.strip()]
+        if not lifted.has_action(schema) or not all(lifted.has_object(a) for a in args):
+            return [Violation("action", i, (), f"{action.name!r} is not an action of the domain")]
+        instances.append(ActionInstance(lifted.action(schema), [lifted.object(a) for a in args]))
+    ups.get_environment().credits_stream = None
+    with ups.PlanValidator(name="sequential_plan_validator") as validator:
+        result = validator.validate(lifted, SequentialPlan(instances))
+    if result.status.name != "VALID":
+        step = _failed_index(result, instances)
+        return [
+            Violation(
+                "symbolic", step, (), f"PDDL plan invalid: {result.reason or result.status.name}"
+            )
+        ]
+    return []
+
+
+def _failed_index(result, instances) -> int:
+    inapplicable = getattr(result, "inapplicable_action", None)
+    for i, inst in enumerate(instances):
+        if inapplicable is not None and inst is inapplicable:
+            return i
+    return len(instances)
+
+
+def _geometry(
+    problem: Problem, task: GroundedTask, world: World, i: int, action: PlanAction
+) -> list[Violation]:
+    role = interpret(task.action(action.name))
+    obj = role.object
+    if (action.object, action.kind, action.location) != (role.object, role.kind, role.location):
+        return [
+            Violation(
+                "action",
+                i,
+                (obj,),
+                f"{action.name} {role.kind}s {obj!r} at {role.location!r}, but the plan says "
+                f"{action.kind} {action.object!r} at {action.location!r}",
+            )
+        ]
+    hand = action.hand_pose
+    if quarter_turns(hand[2]) is None:
+        return [
+            Violation(
+                "hand-orientation", i, (obj,), f"hand theta {hand[2]} is not a multiple of pi/2"
+            )
+        ]
+    out: list[Violation] = []
+    current = world.poses[obj]
+    if role.kind == "grasp":
+        if max(abs(hand[0] - current[0]), abs(hand[1] - current[1])) > TOLERANCE_M:
+            out.append(
+                Violation(
+                    "grasp-pose",
+                    i,
+                    (obj,),
+                    f"hand at {_fmt(hand)} is not over {obj!r} at {_fmt(current)}",
+                )
+            )
+        if not _same_place(problem, obj, action.object_pose, current):
+            out.append(
+                Violation(
+                    "grasp-pose",
+                    i,
+                    (obj,),
+                    f"{obj!r} is at {_fmt(current)}, not {_fmt(action.object_pose)}",
+                )
+            )
+    else:
+        landed = world.released_pose(obj, hand)
+        if not _same_place(problem, obj, action.object_pose, landed):
+            out.append(
+                Violation(
+                    "release-pose",
+                    i,
+                    (obj,),
+                    f"the hand at {_fmt(hand)} puts {obj!r} at {_fmt(landed)}, not {_fmt(action.object_pose)}",
+                )
+            )
+        goal = problem.goal_of(obj)
+        if (
+            role.location == "goal"
+            and goal is not None
+            and not _same_place(problem, obj, landed, goal)
+        ):
+            out.append(
+                Violation(
+                    "goal",
+                    i,
+                    (obj,),
+                    f"{obj!r} placed at {_fmt(landed)}, not at its goal {_fmt(goal)}",
+                )
+            )
+    out += check_step(problem, world.poses, obj, role.kind, hand, action.object_pose, i)
+    return out
+
+
+def _same_place(problem: Problem, obj: str, a, b) -> bool:
+    o = problem.by_name[obj]
+    try:
+        return all(
+            same_footprint(p, q, tol=1e-5)
+            for (p, _), (q, _) in zip(o.footprint(a), o.footprint(b), strict=True)
+        )
+    except ValueError:  # a box turned by other than a quarter turn: never the same place
+        return False
+
+
+def _fmt(pose) -> str:
+    return "(" + ", ".join(f"{v:.4f}" for v in pose) + ")"
