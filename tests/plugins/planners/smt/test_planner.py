@@ -1,0 +1,155 @@
+"""The SMT planner against breadth-first search over the same grounded PDDL task."""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from tamp_planner_smt.planner import SmtOptions, SmtPlanner
+
+from tamp_core.domains import GroundedTask, ground
+from tamp_core.feedback import Constraint
+from tamp_core.skeleton import apply_effects
+from tests.conftest import op_problem, with_goals
+
+FAR = 1e9
+
+
+def _allowed(state: frozenset[str], action: str, constraints: list[Constraint]) -> bool:
+    return not any(
+        c.action == action and all((a in state) == v for a, v in c.literals) for c in constraints
+    )
+
+
+def bfs_length(task: GroundedTask, constraints: list[Constraint], limit: int) -> int | None:
+    """Length of a shortest plan honouring ``constraints`` at every step, by plain BFS."""
+    start = frozenset(task.init)
+    seen, queue = {start}, deque([(start, 0)])
+    while queue:
+        state, depth = queue.popleft()
+        if all((a in state) == v for a, v in task.goal):
+            return depth
+        if depth == limit:
+            continue
+        for act in task.actions:
+            if all((a in state) == v for a, v in act.pre) and _allowed(
+                state, act.name, constraints
+            ):
+                nxt = frozenset(apply_effects(state, act))
+                if nxt not in seen:
+                    seen.add(nxt)
+                    queue.append((nxt, depth + 1))
+    return None
+
+
+def _planner(task, problem, max_horizon=10) -> SmtPlanner:
+    return SmtPlanner(problem, task, SmtOptions(max_horizon=max_horizon), seed=0)
+
+
+TASKS = {}
+
+
+def _task(goal_names: tuple[str, ...]):
+    if goal_names not in TASKS:
+        problem = with_goals(op_problem(3, 0), list(goal_names))
+        TASKS[goal_names] = (problem, ground(problem))
+    return TASKS[goal_names]
+
+
+goal_sets = st.sampled_from([("target",), ("b1",), ("target", "b2"), ("target", "b1", "b2")])
+
+
+@st.composite
+def constraints(draw, task: GroundedTask) -> list[Constraint]:
+    out = []
+    for _ in range(draw(st.integers(0, 4))):
+        atoms = draw(st.lists(st.sampled_from(task.atoms), min_size=1, max_size=2, unique=True))
+        lits = frozenset((a, draw(st.booleans())) for a in atoms)
+        action = draw(st.sampled_from([a.name for a in task.actions]))
+        out.append(Constraint(lits, action))
+    return out
+
+
+@settings(max_examples=25, deadline=None)
+@given(data=st.data(), goals=goal_sets)
+def test_first_skeleton_is_as_short_as_bfs(data, goals):
+    """With any feedback constraints, the first skeleton's length equals BFS's shortest plan."""
+    problem, task = _task(goals)
+    cons = data.draw(constraints(task))
+    planner = _planner(task, problem, max_horizon=8)
+    planner.add_constraints(cons)
+    skeleton = planner.next_skeleton(time.monotonic() + FAR)
+    expected = bfs_length(task, cons, limit=8)
+    assert (None if skeleton is None else len(skeleton)) == expected
+
+
+@settings(max_examples=15, deadline=None)
+@given(data=st.data(), goals=goal_sets)
+def test_constraints_hold_at_every_step_of_every_skeleton(data, goals):
+    """Constraints added before and between skeletons are honoured at every step."""
+    problem, task = _task(goals)
+    planner = _planner(task, problem, max_horizon=6)
+    active: list[Constraint] = []
+    for _ in range(6):
+        new = data.draw(constraints(task))
+        planner.add_constraints(new)
+        active += new
+        skeleton = planner.next_skeleton(time.monotonic() + FAR)
+        if skeleton is None:  # rejected skeletons may have used up every plan: nothing to check
+            return
+        for step in skeleton.steps:
+            assert _allowed(step.state, step.action.name, active), (step.step, step.action.name)
+        planner.reject(skeleton)
+
+
+def test_rejecting_enumerates_every_shortest_plan_once():
+    """reject() blocks exactly one skeleton: enumeration finds all shortest plans, no repeats."""
+    problem, task = _task(("target", "b1"))
+    planner = _planner(task, problem, max_horizon=4)
+    seen = []
+    while (sk := planner.next_skeleton(time.monotonic() + FAR)) is not None:
+        assert sk.names not in seen
+        seen.append(sk.names)
+        planner.reject(sk)
+    # two objects to carry to their goals, in either order; nothing shorter or at 3 steps
+    assert sorted(seen) == sorted(
+        [
+            ("pick(target)", "place(target)", "pick(b1)", "place(b1)"),
+            ("pick(b1)", "place(b1)", "pick(target)", "place(target)"),
+        ]
+    )
+
+
+def test_reject_does_not_block_longer_plans_with_the_same_prefix():
+    """A rejected skeleton of length H leaves longer plans that extend it available."""
+    problem, task = _task(("target",))
+    planner = _planner(task, problem, max_horizon=6)
+    first = planner.next_skeleton(time.monotonic() + FAR)
+    assert first.names == ("pick(target)", "place(target)")
+    planner.reject(first)
+    second = planner.next_skeleton(time.monotonic() + FAR)
+    # the goal holds after pick+place; one more pick of another object is a 3-step plan
+    assert len(second) == 3 and second.names[:2] == first.names
+
+
+def test_op_makespan_is_2x_without_geometry():
+    """Symbolically, OP-X with one goal needs two actions; geometry is what makes it 2X."""
+    problem = op_problem(5, 1)
+    task = ground(problem)
+    planner = _planner(task, problem)
+    assert len(planner.next_skeleton(time.monotonic() + FAR)) == 2
+
+
+def test_state_action_block_forces_the_longer_plan():
+    """Blocking pick(target) in the start state makes the shortest plan move a blocker first."""
+    from tamp_core.feedback import block_state_action
+
+    problem, task = _task(("target",))
+    planner = _planner(task, problem)
+    first = planner.next_skeleton(time.monotonic() + FAR)
+    planner.add_constraints([block_state_action(task, first.steps[0])])
+    second = planner.next_skeleton(time.monotonic() + FAR)
+    assert len(second) == 4 and second.names[0] != "pick(target)"
+    assert len(second) == bfs_length(task, [block_state_action(task, first.steps[0])], 10)
