@@ -4,6 +4,13 @@ Every constraint has one shape, which the SMT planner enforces at every step ``s
 ``(l_1[s] and ... and l_n[s]) -> not action[s]``. A blocked state-action pair (the baseline of
 Dantam et al.) lists the whole state; an IIS conflict (the paper's Sec. V-D) lists the
 location of the conflicting object only, so one conflict prunes many skeletons.
+
+A constraint can be limited to the horizon it was learnt at (``horizon``): it then holds at
+every step of skeletons of that length only. The baseline blocks a state-action pair "for all
+the steps in the horizon" (paper Sec. VI-C) after a *sampling* failure, which proves nothing,
+so a longer horizon tries the pair again with new samples. Without that limit, one unlucky
+sample at the first step (a state that never recurs) would make the baseline give up on a
+solvable problem.
 """
 
 from __future__ import annotations
@@ -23,29 +30,37 @@ class Constraint:
 
     literals: frozenset[Literal_]
     action: str
+    horizon: int | None = None
+    """Holds in skeletons of this length only; None: in every skeleton."""
 
     def __str__(self) -> str:
         lits = " & ".join(sorted(a if v else f"!{a}" for a, v in self.literals)) or "true"
-        return f"[{lits}] -> !{self.action}"
+        scope = "" if self.horizon is None else f" (horizon {self.horizon})"
+        return f"[{lits}] -> !{self.action}{scope}"
 
 
-def block_state_action(task: GroundedTask, step: SkeletonStep) -> Constraint:
+def block_state_action(
+    task: GroundedTask, step: SkeletonStep, horizon: int | None = None
+) -> Constraint:
     """Forbid ``step.action`` in exactly the state it was tried in."""
     literals = frozenset((atom, atom in step.state) for atom in task.atoms)
-    return Constraint(literals, step.action.name)
+    return Constraint(literals, step.action.name, horizon)
 
 
 class BlockPolicy(FeedbackPolicy):
-    """The baseline: a failure at step t blocks the state-action pair of step t."""
+    """The baseline: a failure at step t blocks the state-action pair of step t at every step
+    of the skeleton's horizon."""
 
     name = "block"
+    sound = False
+
+    def _block(self, skeleton: Skeleton, step: int | None) -> Sequence[Constraint]:
+        if step is None:
+            return []
+        return [block_state_action(self.task, skeleton.steps[step], horizon=len(skeleton))]
 
     def after_grounding(self, skeleton: Skeleton, result: GroundingResult) -> Sequence[Constraint]:
-        if result.failed_step is None:
-            return []
-        return [block_state_action(self.task, skeleton.steps[result.failed_step])]
+        return self._block(skeleton, result.failed_step)
 
     def after_motion(self, skeleton: Skeleton, result: MotionResult) -> Sequence[Constraint]:
-        if result.failed_step is None:
-            return []
-        return [block_state_action(self.task, skeleton.steps[result.failed_step])]
+        return self._block(skeleton, result.failed_step)

@@ -132,7 +132,7 @@ def _iterate(run: _Run, say: Progress) -> Plan:
             skeleton = planner.next_skeleton(run.deadline)
         run.stats.horizon = planner.horizon
         if skeleton is None:
-            return _finish(run, "infeasible", f"no skeleton up to horizon {planner.horizon}")
+            return _no_skeleton_left(run, planner.horizon)
         run.stats.skeletons += 1
         result = run.ground(skeleton)
         head = f"[{run.clock.elapsed():7.1f}s] skeleton {run.stats.skeletons} ({len(skeleton)} actions)"
@@ -155,6 +155,17 @@ def _iterate(run: _Run, say: Progress) -> Plan:
             continue
         say(f"{head}: solved")
         return _finish(run, "solved", "", result.grounding, motion.trajectories)
+
+
+def _no_skeleton_left(run: _Run, horizon: int) -> Plan:
+    """Infeasible; a proof only if every constraint learnt on the way was one."""
+    proven = run.parts.feedback.sound or run.stats.constraints_added == 0
+    message = f"no skeleton up to horizon {horizon}"
+    if not proven:
+        message += " left after blocking sampling failures, which prove nothing"
+    plan = _finish(run, "infeasible", message)
+    plan.infeasibility_proven = proven
+    return plan
 
 
 def _finish(

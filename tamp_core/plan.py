@@ -84,6 +84,11 @@ class Plan(_Strict):
     pipeline: str
     status: Status
     message: str = ""
+    infeasibility_proven: bool | None = Field(
+        default=None,
+        description="for status infeasible: true when every constraint learnt was a proof, "
+        "false when sampling failures pruned the search (the problem may still be solvable)",
+    )
     actions: list[PlanAction] = Field(default_factory=list)
     stats: Stats = Field(default_factory=Stats)
 

@@ -111,6 +111,9 @@ class FeedbackPolicy(ABC):
     """Turns a failed grounding or motion into constraints for the task planner."""
 
     name: ClassVar[str]
+    sound: ClassVar[bool] = True
+    """Whether its constraints only remove skeletons that cannot be grounded (proofs), so that
+    running out of skeletons proves the problem infeasible."""
 
     def __init__(self, task: GroundedTask) -> None:
         self.task = task

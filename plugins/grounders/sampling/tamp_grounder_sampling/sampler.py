@@ -76,10 +76,9 @@ class SamplingGrounder(Grounder):
             steps.append(step)
         return GroundingResult(GroundingStatus.GROUNDED, Grounding(tuple(steps)))
 
-    def _orientations(self) -> list[float]:
-        """The sampled hand orientation, then (SMP2 only) the other one."""
-        first = int(self.rng.integers(2))
-        order = [ORIENTATIONS[first], ORIENTATIONS[1 - first]]
+    def _orientations(self, allowed: tuple[float, ...] = ORIENTATIONS) -> list[float]:
+        """A sampled hand orientation among ``allowed``, then (SMP2 only) the others."""
+        order = [allowed[i] for i in self.rng.permutation(len(allowed))]
         return order if self.options.mode == "smp2" else order[:1]
 
     def _candidates(self, world: World, sk: SkeletonStep) -> Iterator[GroundedStep]:
@@ -95,11 +94,15 @@ class SamplingGrounder(Grounder):
         elif role.location == "goal":
             goal = self.problem.goal_of(obj)
             assert goal is not None, f"{obj} has no goal pose"
-            for theta in self._orientations():
+            # only the orientations that put the object in its goal orientation are choices
+            fitting = tuple(
+                th
+                for th in ORIENTATIONS
+                if self._matches(obj, world.released_pose(obj, (goal[0], goal[1], th)), goal)
+            )
+            for theta in self._orientations(fitting):
                 hand = (goal[0], goal[1], theta)
-                pose = world.released_pose(obj, hand)
-                if self._matches(obj, pose, goal):
-                    yield make(hand, pose)
+                yield make(hand, world.released_pose(obj, hand))
         else:
             for _ in range(self.options.buffer_samples):
                 x, y = self._table_point(obj)

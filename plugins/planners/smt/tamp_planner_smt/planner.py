@@ -7,7 +7,8 @@ horizon that is unsatisfiable is left behind without rebuilding anything, and pl
 shortest first.
 
 Feedback constraints ``(l_1 & ... & l_n) -> not a`` hold at every step: they are asserted for
-each step already encoded and for every step added later. A rejected skeleton is blocked only
+each step already encoded and for every step added later. A constraint scoped to one horizon
+(the baseline's blocked state-action pairs) is guarded by ``goal@H`` like a rejected skeleton. A rejected skeleton is blocked only
 at its own horizon (guarded by ``goal@H``), so its prefixes stay available to longer plans.
 """
 
@@ -86,7 +87,8 @@ class SmtPlanner(TaskPlanner):
             add(Implies(And(Not(now), nxt), Or(adders[atom])))
             add(Implies(And(now, Not(nxt)), Or(deleters[atom])))
         for c in self._constraints:
-            add(self._constraint_at(c, t))
+            if c.horizon is None:
+                add(self._constraint_at(c, t))
         self._steps = t + 1
 
     def _constraint_at(self, c: Constraint, t: int) -> FNode:
@@ -144,8 +146,15 @@ class SmtPlanner(TaskPlanner):
             if c in self._constraints:
                 continue
             self._constraints.append(c)
-            for t in range(self._steps):
-                self._solver.add_assertion(self._constraint_at(c, t))
+            if c.horizon is None:
+                for t in range(self._steps):
+                    self._solver.add_assertion(self._constraint_at(c, t))
+                continue
+            while self._steps < c.horizon:
+                self._encode_step(self._steps)
+            guard = self._goal_at(c.horizon)
+            for t in range(c.horizon):
+                self._solver.add_assertion(Implies(guard, self._constraint_at(c, t)))
 
     def reject(self, skeleton: Skeleton) -> None:
         h = len(skeleton)

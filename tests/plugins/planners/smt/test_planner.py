@@ -153,3 +153,18 @@ def test_state_action_block_forces_the_longer_plan():
     second = planner.next_skeleton(time.monotonic() + FAR)
     assert len(second) == 4 and second.names[0] != "pick(target)"
     assert len(second) == bfs_length(task, [block_state_action(task, first.steps[0])], 10)
+
+
+def test_horizon_scoped_block_expires_at_longer_horizons():
+    """The baseline's block holds at every step of its own horizon, and not beyond it."""
+    from tamp_core.feedback import block_state_action
+
+    problem, task = _task(("target",))
+    planner = _planner(task, problem)
+    first = planner.next_skeleton(time.monotonic() + FAR)
+    block = block_state_action(task, first.steps[0], horizon=len(first))
+    planner.add_constraints([block])
+    second = planner.next_skeleton(time.monotonic() + FAR)
+    assert len(second) > len(first)
+    # at the longer horizon the blocked pair may be used again
+    assert second.names[0] == "pick(target)"

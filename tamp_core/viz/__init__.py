@@ -1,0 +1,21 @@
+"""Pictures of problems and plans (top-down, matplotlib, headless)."""
+
+from tamp_core.viz.topdown import (
+    action_title,
+    draw_problem,
+    draw_storyboard,
+    problem_figure,
+    storyboard_figure,
+    storyboard_frames,
+    storyboard_layout,
+)
+
+__all__ = [
+    "action_title",
+    "draw_problem",
+    "draw_storyboard",
+    "problem_figure",
+    "storyboard_figure",
+    "storyboard_frames",
+    "storyboard_layout",
+]

@@ -1,0 +1,428 @@
+"""Top-down pictures of a problem and of a plan, for ``tamp show`` and ``tamp solve --render``.
+
+Everything the framework decides happens in the table plane (Assumption 1), so a view from
+above shows all that matters: footprints, goals and where the hand goes. Height, the one
+dimension such a view loses, is carried by colour, because it is what makes an object block a
+grasp or not.
+
+Figures are built by :func:`problem_figure` and :func:`storyboard_figure` (handy in notebooks
+and tests) and written by :func:`draw_problem` and :func:`draw_storyboard`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless: the CLI renders on servers and in CI
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib import colors, patches, patheffects  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.cm import ScalarMappable  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+
+from tamp_core.grounding import World  # noqa: E402
+from tamp_core.model import Circle, Pose, Primitive, Problem, Rect  # noqa: E402
+from tamp_core.model.geometry import quarter_turns, transform  # noqa: E402
+from tamp_core.plan import Plan, PlanAction  # noqa: E402
+
+DPI = 120
+COLUMNS = 4
+"""Storyboard panels per row."""
+PANEL_IN = 3.6
+"""Storyboard panel width (inches): fixed, so a long plan grows the figure, not shrinks the text."""
+STORYBOARD_MARGIN_IN = (1.3, 1.4)
+"""Extra storyboard width (colour bar) and height (title, legend, axis labels), in inches."""
+PROBLEM_AXES_IN = 6.8
+"""Width of the problem view; its height follows the scene's aspect ratio."""
+PROBLEM_MARGIN_IN = (1.7, 1.5)
+ASPECT_RANGE = (0.5, 1.6)
+"""Height/width limits of a view, so an odd scene cannot make a panel a sliver."""
+
+TABLE_FACE, TABLE_EDGE = "#f3eee2", "#a89f8a"
+HIGHLIGHT = "#d62728"
+FINGER, PALM = "#1f4e9e", "#e07b00"
+# viridis without its pale yellow end, which would vanish on the light table
+CMAP = colors.ListedColormap(plt.get_cmap("viridis")(np.linspace(0.0, 0.82, 256)), "height")
+HALO = [patheffects.withStroke(linewidth=2.5, foreground="white")]
+
+_Bounds = tuple[float, float, float, float]
+"""A view's ``(x0, y0, x1, y1)`` in metres."""
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One storyboard panel: a title, the world to show and the action whose hand is drawn."""
+
+    title: str
+    world: World
+    action: PlanAction | None = None
+
+
+# --- public API -------------------------------------------------------------------------------
+
+
+def draw_problem(problem: Problem, path: Path | str) -> None:
+    """Write a top-down picture of ``problem``: what must move where, and what is in the way."""
+    _save(problem_figure(problem), path)
+
+
+def draw_storyboard(problem: Problem, plan: Plan, path: Path | str) -> None:
+    """Write one panel per plan step, so a plan can be checked by eye step by step."""
+    _save(storyboard_figure(problem, plan), path)
+
+
+def problem_figure(problem: Problem) -> Figure:
+    """The figure :func:`draw_problem` writes; the caller owns it (close it with ``plt.close``)."""
+    norm, bounds = _height_norm(problem), _problem_bounds(problem)
+    size = _figsize(PROBLEM_AXES_IN, bounds, 1, 1, PROBLEM_MARGIN_IN)
+    fig, ax = plt.subplots(figsize=size, layout="constrained")
+    _draw_table(ax, problem)
+    _draw_goals(ax, problem, norm)
+    _draw_objects(ax, problem, _start_poses(problem), norm, fontsize=10)
+    _draw_goal_arrows(ax, problem)
+    _draw_robot(ax, problem)
+    _set_view(ax, bounds, fontsize=9)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(problem.name, fontsize=13, fontweight="bold")
+    _height_colorbar(fig, ax, norm)
+    fig.legend(handles=_problem_legend(), loc="outside lower center", ncols=3, fontsize=9)
+    return fig
+
+
+def storyboard_figure(problem: Problem, plan: Plan) -> Figure:
+    """The figure :func:`draw_storyboard` writes; the caller owns it (close it with ``plt.close``)."""
+    frames = storyboard_frames(problem, plan)
+    rows, cols, _ = storyboard_layout(len(plan.actions))
+    norm, bounds = _height_norm(problem), _storyboard_bounds(problem, frames)
+    size = _figsize(PANEL_IN, bounds, rows, cols, STORYBOARD_MARGIN_IN)
+    fig, axes = plt.subplots(rows, cols, figsize=size, layout="constrained", squeeze=False)
+    for i, (ax, frame) in enumerate(zip(axes.flat, frames, strict=False)):
+        _draw_frame(ax, problem, frame, norm, bounds)
+        _label_outer(ax, i, len(frames), cols)
+    for ax in axes.flat[len(frames) :]:
+        ax.set_axis_off()
+    fig.suptitle(f"{problem.name} — {plan.pipeline}", fontsize=14, fontweight="bold")
+    _height_colorbar(fig, axes.flat[: len(frames)], norm, shrink=min(0.8, 2.0 / rows))
+    fig.legend(handles=_storyboard_legend(), loc="outside lower center", ncols=4, fontsize=9)
+    return fig
+
+
+def storyboard_layout(n_actions: int, columns: int = COLUMNS) -> tuple[int, int, int]:
+    """``(rows, cols, n_panels)`` of a storyboard: a panel per action plus "start" and "goal"."""
+    n_panels = n_actions + 2
+    cols = min(columns, n_panels)
+    return math.ceil(n_panels / cols), cols, n_panels
+
+
+def storyboard_frames(problem: Problem, plan: Plan) -> list[Frame]:
+    """Replay ``plan``: panel *i* shows the world *after* action *i*, with that action's hand."""
+    world = World.initial(problem)
+    frames = [Frame("start", world)]
+    for action in plan.actions:
+        world = world.apply(action.grounded())
+        frames.append(Frame(action_title(action), world, action))
+    last = "goal reached" if plan.status == "solved" else f"end ({plan.status})"
+    frames.append(Frame(last, world))
+    return frames
+
+
+def action_title(action: PlanAction) -> str:
+    """A panel title such as ``3: pick(b2) θ=90°`` (θ is the hand's yaw)."""
+    degrees = round(math.degrees(action.hand_pose[2]))
+    return f"{action.step}: {action.name} θ={degrees}°"
+
+
+# --- one storyboard panel ---------------------------------------------------------------------
+
+
+def _draw_frame(
+    ax: Axes, problem: Problem, frame: Frame, norm: colors.Normalize, bounds: _Bounds
+) -> None:
+    highlight = frame.action.object if frame.action else None
+    _draw_table(ax, problem)
+    _draw_goals(ax, problem, norm, linewidth=1.2)
+    _draw_objects(ax, problem, frame.world.poses, norm, fontsize=7.5, highlight=highlight)
+    if frame.action is not None:
+        _draw_hand(ax, problem, frame.action.hand_pose)
+    _set_view(ax, bounds, fontsize=7)
+    ax.set_title(frame.title, fontsize=10)
+
+
+def _label_outer(ax: Axes, index: int, n_panels: int, cols: int) -> None:
+    """Axis names on the left column and on the lowest panel of each column only."""
+    if index % cols == 0:
+        ax.set_ylabel("y [m]", fontsize=8)
+    if index + cols >= n_panels:
+        ax.set_xlabel("x [m]", fontsize=8)
+
+
+# --- scene elements ---------------------------------------------------------------------------
+
+
+def _draw_table(ax: Axes, problem: Problem) -> None:
+    ax.add_patch(_patch(problem.table.region, facecolor=TABLE_FACE, edgecolor=TABLE_EDGE, lw=1.5))
+
+
+def _draw_objects(
+    ax: Axes,
+    problem: Problem,
+    poses: dict[str, Pose],
+    norm: colors.Normalize,
+    fontsize: float,
+    highlight: str | None = None,
+) -> None:
+    """Footprints filled by height; the manipulated object gets a thick red edge."""
+    for obj in problem.objects:
+        pose = poses[obj.name]
+        hot = obj.name == highlight
+        for prim, height in obj.footprint(pose):
+            edge, lw = (HIGHLIGHT, 2.8) if hot else ("#222222", 0.8)
+            style = {"facecolor": CMAP(norm(height)), "edgecolor": edge, "lw": lw, "zorder": 3}
+            ax.add_patch(_patch(prim, **style))
+        _label(ax, pose, obj.name, fontsize, bold=hot)
+
+
+def _draw_goals(ax: Axes, problem: Problem, norm: colors.Normalize, linewidth: float = 1.8) -> None:
+    """Goal footprints as dashed outlines in the object's colour, so start and goal pair up."""
+    for goal in problem.goals:
+        for prim, height in problem.by_name[goal.object].footprint(goal.pose):
+            style = {"fill": False, "edgecolor": CMAP(norm(height)), "zorder": 2}
+            ax.add_patch(_patch(prim, lw=linewidth, linestyle=(0, (4, 2)), **style))
+
+
+def _draw_goal_arrows(ax: Axes, problem: Problem) -> None:
+    for goal in problem.goals:
+        start = problem.by_name[goal.object].start
+        arrow = patches.FancyArrowPatch(
+            start[:2],
+            goal.pose[:2],
+            arrowstyle="-|>",
+            mutation_scale=16,
+            color="#444444",
+            lw=1.4,
+            shrinkA=8,
+            shrinkB=8,
+            connectionstyle="arc3,rad=0.15",
+            zorder=4,
+        )
+        ax.add_patch(arrow)
+
+
+def _draw_robot(ax: Axes, problem: Problem) -> None:
+    """The base as a square with a heading tick: it tells which side the arm reaches from."""
+    x, y, theta = problem.robot.base
+    ax.plot(x, y, marker="s", markersize=13, color="#555555", zorder=5)
+    length = 0.05
+    ax.annotate(
+        "",
+        xy=(x + length * math.cos(theta), y + length * math.sin(theta)),
+        xytext=(x, y),
+        arrowprops={"arrowstyle": "-|>", "color": "#555555", "lw": 1.5},
+        zorder=5,
+    )
+    ax.annotate(
+        "robot",
+        (x, y),
+        xytext=(0, -14),
+        textcoords="offset points",
+        ha="center",
+        va="top",
+        fontsize=10,
+        fontweight="bold",
+        color="#333333",
+    )
+
+
+def _draw_hand(ax: Axes, problem: Problem, pose: Pose) -> None:
+    """Hand primitives at ``pose``: fingers (at the fingertips' level) solid, the palm pale."""
+    lowest = min(h.bottom for h in problem.hand.primitives)
+    for part in sorted(problem.hand.primitives, key=lambda h: -h.bottom):  # palm below fingers
+        finger = part.bottom <= lowest
+        colour = FINGER if finger else PALM
+        style = {
+            "facecolor": colors.to_rgba(colour, 0.45 if finger else 0.12),
+            "edgecolor": colour,
+            "lw": 1.4 if finger else 1.2,
+            "zorder": 6,
+        }
+        ax.add_patch(_hand_patch(part.primitive, pose, **style))
+    ax.plot(pose[0], pose[1], marker="+", color=FINGER, markersize=7, zorder=7)
+
+
+def _label(ax: Axes, pose: Pose, text: str, fontsize: float, bold: bool = False) -> None:
+    ax.text(
+        pose[0],
+        pose[1],
+        text,
+        ha="center",
+        va="center",
+        fontsize=fontsize,
+        fontweight="bold" if bold else "normal",
+        color="black",
+        path_effects=HALO,
+        zorder=8,
+    )
+
+
+# --- primitives as patches --------------------------------------------------------------------
+
+
+def _patch(prim: Primitive, **style: object) -> patches.Patch:
+    if isinstance(prim, Circle):
+        return patches.Circle((prim.cx, prim.cy), prim.r, **style)
+    x0, y0, _, _ = prim.bounds()
+    return patches.Rectangle((x0, y0), prim.w, prim.d, **style)
+
+
+def _hand_patch(prim: Primitive, pose: Pose, **style: object) -> patches.Patch:
+    """Place a hand primitive; unlike a box on the table, the hand may turn by any angle."""
+    if isinstance(prim, Circle) or quarter_turns(pose[2]) is not None:
+        return _patch(transform(prim, pose), **style)
+    return patches.Polygon(_rotated_corners(prim, pose), closed=True, **style)
+
+
+def _rotated_corners(rect: Rect, pose: Pose) -> list[tuple[float, float]]:
+    x, y, theta = pose
+    c, s = math.cos(theta), math.sin(theta)
+    local = [
+        (rect.cx + sx * rect.w / 2, rect.cy + sy * rect.d / 2)
+        for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))
+    ]
+    return [(x + c * u - s * v, y + s * u + c * v) for u, v in local]
+
+
+# --- colour, extent, legends ------------------------------------------------------------------
+
+
+def _height_norm(problem: Problem) -> colors.Normalize:
+    heights = [part.height for obj in problem.objects for part in obj.parts]
+    low, high = min(heights), max(heights)
+    if high - low < 1e-9:  # all the same height: any colour will do, keep the scale honest
+        low = 0.0
+    return colors.Normalize(low, high)
+
+
+def _height_colorbar(
+    fig: Figure, ax: Axes | Iterable[Axes], norm: colors.Normalize, shrink: float = 0.8
+) -> None:
+    """One scale for the whole figure, at most a couple of panels tall however long the plan."""
+    mappable = ScalarMappable(norm, CMAP)
+    bar = fig.colorbar(mappable, ax=ax, shrink=shrink, aspect=30 * shrink / 0.8, pad=0.02)
+    bar.set_label("object height [m]", fontsize=10)
+    bar.ax.tick_params(labelsize=8)
+
+
+def _extent(prims: Iterable[Primitive]) -> _Bounds:
+    boxes = [
+        (p.cx - p.r, p.cy - p.r, p.cx + p.r, p.cy + p.r) if isinstance(p, Circle) else p.bounds()
+        for p in prims
+    ]
+    x0s, y0s, x1s, y1s = zip(*boxes, strict=True)
+    return min(x0s), min(y0s), max(x1s), max(y1s)
+
+
+def _problem_bounds(problem: Problem) -> _Bounds:
+    x, y, _ = problem.robot.base
+    prims: list[Primitive] = [problem.table.region, Circle(x, y, 0.04)]
+    for obj in problem.objects:
+        prims += [p for p, _ in obj.footprint(obj.start)]
+    for goal in problem.goals:
+        prims += [p for p, _ in problem.by_name[goal.object].footprint(goal.pose)]
+    return _pad(_extent(prims), 0.03)
+
+
+def _storyboard_bounds(problem: Problem, frames: list[Frame]) -> _Bounds:
+    """One extent for every panel, so that panels compare at a glance.
+
+    It is where things happen (objects, goals, hands), not the whole table: objects are a few
+    centimetres on a table of tens, and a panel is small.
+    """
+    prims: list[Primitive] = []
+    for goal in problem.goals:
+        prims += [p for p, _ in problem.by_name[goal.object].footprint(goal.pose)]
+    for frame in frames:
+        for obj in problem.objects:
+            prims += [p for p, _ in obj.footprint(frame.world.poses[obj.name])]
+        if frame.action is not None:
+            prims += [
+                _hand_extent(h.primitive, frame.action.hand_pose) for h in problem.hand.primitives
+            ]
+    x0, y0, x1, y1 = _pad(_extent(prims), 0.04)
+    t0, t1, t2, t3 = _pad(problem.table.region.bounds(), 0.015)
+    return max(x0, t0), max(y0, t1), min(x1, t2), min(y1, t3)
+
+
+def _hand_extent(prim: Primitive, pose: Pose) -> Primitive:
+    if isinstance(prim, Circle) or quarter_turns(pose[2]) is not None:
+        return transform(prim, pose)
+    xs, ys = zip(*_rotated_corners(prim, pose), strict=True)
+    return Rect(
+        (min(xs) + max(xs)) / 2, (min(ys) + max(ys)) / 2, max(xs) - min(xs), max(ys) - min(ys)
+    )
+
+
+def _figsize(
+    view_in: float, bounds: _Bounds, rows: int, cols: int, margin_in: tuple[float, float]
+) -> tuple[float, float]:
+    """Size a figure so that equal-aspect views fill their cells instead of floating in them."""
+    x0, y0, x1, y1 = bounds
+    aspect = min(max((y1 - y0) / (x1 - x0), ASPECT_RANGE[0]), ASPECT_RANGE[1])
+    return cols * view_in + margin_in[0], rows * view_in * aspect + margin_in[1]
+
+
+def _pad(bounds: _Bounds, margin: float) -> _Bounds:
+    x0, y0, x1, y1 = bounds
+    return x0 - margin, y0 - margin, x1 + margin, y1 + margin
+
+
+def _set_view(ax: Axes, bounds: _Bounds, fontsize: float) -> None:
+    x0, y0, x1, y1 = bounds
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_aspect("equal")
+    ax.tick_params(labelsize=fontsize)
+    ax.grid(True, color="#dddddd", lw=0.5, zorder=0)
+    ax.set_axisbelow(True)
+
+
+def _problem_legend() -> list[object]:
+    return [
+        patches.Patch(
+            fill=False, edgecolor="#555555", linestyle=(0, (4, 2)), label="goal footprint"
+        ),
+        Line2D([], [], color="#444444", marker=">", label="start → goal"),
+        Line2D([], [], color="#555555", marker="s", linestyle="none", label="robot base"),
+    ]
+
+
+def _storyboard_legend() -> list[object]:
+    return [
+        patches.Patch(facecolor=colors.to_rgba(FINGER, 0.45), edgecolor=FINGER, label="finger"),
+        patches.Patch(facecolor=colors.to_rgba(PALM, 0.12), edgecolor=PALM, label="palm"),
+        patches.Patch(facecolor="white", edgecolor=HIGHLIGHT, lw=2.5, label="manipulated object"),
+        patches.Patch(
+            fill=False, edgecolor="#555555", linestyle=(0, (4, 2)), label="goal footprint"
+        ),
+    ]
+
+
+def _start_poses(problem: Problem) -> dict[str, Pose]:
+    return {obj.name: tuple(obj.start) for obj in problem.objects}
+
+
+def _save(fig: Figure, path: Path | str) -> None:
+    path = Path(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=DPI)
+    finally:
+        plt.close(fig)

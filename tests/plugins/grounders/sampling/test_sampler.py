@@ -1,0 +1,98 @@
+"""SMP1 and SMP2: what they sample, what they retry, and that they are reproducible."""
+
+from __future__ import annotations
+
+import math
+import time
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from tamp_grounder_sampling.sampler import SamplingGrounder, SamplingOptions
+from tamp_sim_planar.backend import PlanarBackend
+
+from tamp_core.domains import ground
+from tamp_core.grounding import GroundingStatus, World
+from tamp_core.model import Problem
+from tamp_core.rules import check_step
+from tamp_core.skeleton import Skeleton
+from tests.conftest import op_problem
+
+FAR = 1e9
+
+
+def half_blocked() -> Problem:
+    """A target whose θ=0 grasp is blocked by one tall box and whose θ=π/2 grasp is free."""
+    base = op_problem(3, 0).model_dump(mode="json")
+    base["objects"] = [
+        {
+            "name": "target",
+            "shape": {"type": "box", "size": [0.03, 0.03, 0.03]},
+            "start": [0.45, 0.0, 0.0],
+        },
+        {
+            "name": "b1",
+            "shape": {"type": "box", "size": [0.03, 0.03, 0.15]},
+            "start": [0.51, 0.0, 0.0],
+        },
+    ]
+    base["goals"] = [{"object": "target", "pose": [0.3, 0.2, 0.0]}]
+    return Problem.model_validate(base)
+
+
+def _ground(problem: Problem, mode: str, seed: int, names: list[str]):
+    task = ground(problem)
+    grounder = SamplingGrounder(problem, task, SamplingOptions(mode=mode), seed)
+    backend = PlanarBackend(problem, task, None, seed)
+    calls = []
+
+    def check(world, step):
+        calls.append(step.hand_pose[2])
+        return backend.check_step(world, step)
+
+    result = grounder.ground(Skeleton.from_actions(task, names), check, time.monotonic() + FAR)
+    return result, calls
+
+
+PICK_PLACE = ["pick(target)", "place(target)"]
+
+
+def test_smp2_retries_the_other_grasp():
+    """SMP2 always grounds the half-blocked pick; when θ=0 is drawn it tries π/2 next."""
+    for seed in range(10):
+        result, calls = _ground(half_blocked(), "smp2", seed, PICK_PLACE)
+        assert result.status == GroundingStatus.GROUNDED
+        assert result.grounding.steps[0].hand_pose[2] == math.pi / 2
+        assert calls[0] != calls[1] if calls[0] == 0.0 else True
+
+
+def test_smp1_gives_up_after_one_sample():
+    """SMP1 tries one orientation per step: drawing θ=0 fails at step 0, with a reason."""
+    outcomes = set()
+    for seed in range(20):
+        result, calls = _ground(half_blocked(), "smp1", seed, PICK_PLACE)
+        if result.status == GroundingStatus.FAILED:
+            assert result.failed_step == 0 and calls == [0.0]
+            assert "hand-clearance" in result.reason and "b1" in result.reason
+        outcomes.add(result.status)
+    assert outcomes == {GroundingStatus.FAILED, GroundingStatus.GROUNDED}
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 10_000), mode=st.sampled_from(["smp1", "smp2"]))
+def test_groundings_satisfy_every_rule_and_are_reproducible(seed, mode):
+    """A returned grounding passes every geometry rule; the same seed gives the same one."""
+    problem = op_problem(3, seed % 50)
+    names = ["pick(b1)", "place-buffer(b1)", "pick(b2)", "place-buffer(b2)", *PICK_PLACE]
+    first, _ = _ground(problem, mode, seed, names)
+    again, _ = _ground(problem, mode, seed, names)
+    assert first == again
+    if first.status != GroundingStatus.GROUNDED:
+        assert first.status == GroundingStatus.FAILED and first.failed_step is not None
+        return
+    world = World.initial(problem)
+    for step in first.grounding.steps:
+        assert not check_step(
+            problem, world.poses, step.object, step.kind, step.hand_pose, step.object_pose, 0
+        )
+        world = world.apply(step)
+    assert world.poses["target"][:2] == problem.goal_of("target")[:2]
