@@ -87,6 +87,8 @@ def cmd_generate(args: argparse.Namespace) -> int:
     from tamp_core.plugins import load_registry
 
     family = load_registry().get("family", args.family, "tamp generate", "FAMILY")()
+    if args.seed < 0:
+        raise InputError("tamp generate", "--seed", "expected a non-negative integer")
     if family.sizes is not None and args.size is not None and args.size not in family.sizes:
         raise InputError(
             "tamp generate",

@@ -32,6 +32,9 @@ class Constraint:
     action: str
     horizon: int | None = None
     """Holds in skeletons of this length only; None: in every skeleton."""
+    proof: bool = True
+    """True when it only removes skeletons that cannot be grounded, so that running out of
+    skeletons under such constraints proves the problem infeasible."""
 
     def __str__(self) -> str:
         lits = " & ".join(sorted(a if v else f"!{a}" for a, v in self.literals)) or "true"
@@ -44,7 +47,7 @@ def block_state_action(
 ) -> Constraint:
     """Forbid ``step.action`` in exactly the state it was tried in."""
     literals = frozenset((atom, atom in step.state) for atom in task.atoms)
-    return Constraint(literals, step.action.name, horizon)
+    return Constraint(literals, step.action.name, horizon, proof=False)
 
 
 class BlockPolicy(FeedbackPolicy):
@@ -52,7 +55,6 @@ class BlockPolicy(FeedbackPolicy):
     of the skeleton's horizon."""
 
     name = "block"
-    sound = False
 
     def _block(self, skeleton: Skeleton, step: int | None) -> Sequence[Constraint]:
         if step is None:
@@ -64,3 +66,55 @@ class BlockPolicy(FeedbackPolicy):
 
     def after_motion(self, skeleton: Skeleton, result: MotionResult) -> Sequence[Constraint]:
         return self._block(skeleton, result.failed_step)
+
+
+class NonePolicy(BlockPolicy):
+    """The paper's OPT: nothing is learnt from an infeasible grounding (the skeleton is only
+    rejected, and the pipeline's fallback sampler tries it); a sampling or motion failure still
+    blocks its state-action pair, as in the baseline."""
+
+    name = "none"
+
+
+FIXED_LOCATIONS = ("start", "goal")
+"""Locations whose geometry does not depend on the grounding."""
+
+
+class IisPolicy(BlockPolicy):
+    """OPT-IIS (paper Sec. V-D): an IIS becomes ``(l_k1 & l_k2 ...) -> not a_t`` at every step.
+
+    ``a_t`` is the action at the IIS's last step and ``l_k`` the location, at that step, of each
+    object the IIS involves. When the IIS lies at that one step and every location in it is a
+    fixed one (start, goal), the constraint is a proof: the action can never be grounded in any
+    state where those literals hold. Otherwise (a buffer's pose is involved) it is the paper's
+    heuristic, kept at every step as the paper does, and marked as no proof.
+    """
+
+    name = "iis"
+
+    def after_grounding(self, skeleton: Skeleton, result: GroundingResult) -> Sequence[Constraint]:
+        if not result.conflicts:
+            return super().after_grounding(skeleton, result)
+        last = max(c.step for c in result.conflicts)
+        step = skeleton.steps[last]
+        involved = {c.other for c in result.conflicts if c.other} | {
+            c.object for c in result.conflicts if c.object != step.role.object
+        }
+        literals = frozenset((_location_atom(step, k), True) for k in sorted(involved))
+        fixed_here = step.role.location in FIXED_LOCATIONS and all(
+            _location_of(step, k) in FIXED_LOCATIONS for k in involved
+        )
+        proof = fixed_here and all(c.step == last for c in result.conflicts)
+        return [Constraint(literals, step.action.name, proof=proof)]
+
+
+def _location_atom(step: SkeletonStep, obj: str) -> str:
+    for atom in step.state:
+        if atom.startswith(f"at({obj}, "):
+            return atom
+    raise ValueError(f"{obj} has no location in the state before step {step.step}")
+
+
+def _location_of(step: SkeletonStep, obj: str) -> str:
+    atom = _location_atom(step, obj)
+    return atom[len(f"at({obj}, ") : -1]

@@ -73,6 +73,7 @@ class _Run:
     def __init__(self, problem: Problem, parts: Assembly, clock: PhaseClock, deadline: float):
         self.problem, self.parts, self.clock, self.deadline = problem, parts, clock, deadline
         self.stats = Stats()
+        self.only_proofs = True  # every skeleton removed so far was proven ungroundable
 
     def timed_check(self, world: World, step: GroundedStep) -> StepFailure | None:
         with self.clock.phase("motion_planning"):
@@ -87,7 +88,9 @@ class _Run:
         self.clock.move(result.iis_s, "grounding", "iis")
         return result
 
-    def learn(self, skeleton: Skeleton, constraints) -> None:
+    def learn(self, skeleton: Skeleton, constraints, proven: bool) -> None:
+        """Feed ``constraints`` to the planner and never propose ``skeleton`` again."""
+        self.only_proofs &= proven and all(c.proof for c in constraints)
         with self.clock.phase("task_planning"):
             self.parts.task_planner.add_constraints(constraints)
             self.parts.task_planner.reject(skeleton)
@@ -142,7 +145,8 @@ def _iterate(run: _Run, say: Progress) -> Plan:
             return _finish(run, "error", f"grounder: {result.reason}")
         if result.status != GroundingStatus.GROUNDED:
             say(f"{head}: grounding {result.status}: {result.reason}")
-            run.learn(skeleton, run.parts.feedback.after_grounding(skeleton, result))
+            proven = result.status == GroundingStatus.INFEASIBLE
+            run.learn(skeleton, run.parts.feedback.after_grounding(skeleton, result), proven)
             continue
         assert result.grounding is not None
         with run.clock.phase("motion_planning"):
@@ -151,7 +155,7 @@ def _iterate(run: _Run, say: Progress) -> Plan:
             if time.monotonic() > run.deadline:
                 raise PlanningTimeout
             say(f"{head}: motion failed at step {motion.failed_step}: {motion.reason}")
-            run.learn(skeleton, run.parts.feedback.after_motion(skeleton, motion))
+            run.learn(skeleton, run.parts.feedback.after_motion(skeleton, motion), False)
             continue
         say(f"{head}: solved")
         return _finish(run, "solved", "", result.grounding, motion.trajectories)
@@ -159,10 +163,10 @@ def _iterate(run: _Run, say: Progress) -> Plan:
 
 def _no_skeleton_left(run: _Run, horizon: int) -> Plan:
     """Infeasible; a proof only if every constraint learnt on the way was one."""
-    proven = run.parts.feedback.sound or run.stats.constraints_added == 0
+    proven = run.only_proofs
     message = f"no skeleton up to horizon {horizon}"
     if not proven:
-        message += " left after blocking sampling failures, which prove nothing"
+        message += " left after pruning by failures that prove nothing (sampling, motion)"
     plan = _finish(run, "infeasible", message)
     plan.infeasibility_proven = proven
     return plan

@@ -18,7 +18,7 @@ from tamp_core.errors import InputError, from_validation_error
 from tamp_core.model import Problem
 from tamp_core.model.problem import load_yaml
 from tamp_core.plugins import Registry
-from tamp_core.roles import FeedbackPolicy, Grounder, MotionBackend, TaskPlanner
+from tamp_core.roles import FeedbackPolicy, Grounder, MotionBackend, OptionError, TaskPlanner
 
 
 class _Strict(BaseModel):
@@ -46,6 +46,9 @@ class PipelineSpec(_Strict):
 _SMT = {"name": "smt", "options": {"max_horizon": 40}}
 _PLANAR = {"name": "planar"}
 
+_OPT = {"name": "opt", "options": {}}
+_SMP1 = {"name": "sampling", "options": {"mode": "smp1"}}
+
 BUILTIN: dict[str, dict[str, Any]] = {
     "smp1": {
         "task_planner": _SMT,
@@ -59,7 +62,35 @@ BUILTIN: dict[str, dict[str, Any]] = {
         "feedback": "block",
         "motion": _PLANAR,
     },
+    "opt": {
+        "task_planner": _SMT,
+        "grounder": _OPT,
+        "fallback_grounder": _SMP1,
+        "feedback": "none",
+        "motion": _PLANAR,
+    },
+    "opt-iis": {
+        "task_planner": _SMT,
+        "grounder": _OPT,
+        "feedback": "iis",
+        "motion": _PLANAR,
+    },
 }
+for _name in list(BUILTIN):
+    BUILTIN[f"{_name}-sapien"] = {**BUILTIN[_name], "motion": {"name": "sapien-ompl"}}
+
+AUTO_OPT = "opt"
+"""A grounder name resolved per problem: ``circle-miqcp`` when any object is round, else
+``aabb-mip`` (DESIGN.md: the grounder picks the model from the problem's primitives)."""
+
+
+def resolve_grounder(name: str, problem: Problem) -> str:
+    if name != AUTO_OPT:
+        return name
+    round_ = any(not o.is_box_model for o in problem.objects)
+    return "circle-miqcp" if round_ else "aabb-mip"
+
+
 """The paper's methods with the planar backend; each ``<name>-sapien`` swaps the backend."""
 
 
@@ -97,13 +128,19 @@ def assemble(
     """Instantiate every role, checking each component's options against its schema."""
 
     def build(role: str, ref: ComponentRef, field: str):
-        cls = registry.get(role, ref.name, source, f"{field}.name")
+        name = resolve_grounder(ref.name, problem) if role == "grounder" else ref.name
+        cls = registry.get(role, name, source, f"{field}.name")
         try:
             options = cls.Options.model_validate(ref.options)
         except ValidationError as err:
             inner = from_validation_error(source, err)
             raise InputError(source, f"{field}.options.{inner.field}", inner.message) from None
-        return cls(problem, task, options, spec.seed)
+        try:
+            return cls(problem, task, options, spec.seed)
+        except OptionError as err:
+            raise InputError(source, f"{field}.options.{err.option}", str(err)) from None
+        except ValueError as err:  # a combination of options the component cannot run
+            raise InputError(source, f"{field}.options", str(err)) from None
 
     feedback_cls = registry.get("feedback", spec.feedback, source, "feedback")
     fallback = spec.fallback_grounder

@@ -14,13 +14,14 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from tamp_core.errors import InputError, from_validation_error
 from tamp_core.grounding import GroundedStep
+from tamp_core.model.problem import write_text
 
 FORMAT = "tamp-plan/1"
 Status = Literal["solved", "infeasible", "timeout", "error"]
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
 class PlanAction(_Strict):
@@ -94,7 +95,7 @@ class Plan(_Strict):
 
 
 def save_plan(plan: Plan, path: str | Path) -> None:
-    Path(path).write_text(plan.model_dump_json(indent=2) + "\n")
+    write_text(path, plan.model_dump_json(indent=2) + "\n")
 
 
 def load_plan(path: str | Path) -> Plan:

@@ -31,6 +31,14 @@ class NoOptions(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
 
+class OptionError(ValueError):
+    """Raised by a component's constructor for options it cannot run with: names the option."""
+
+    def __init__(self, option: str, message: str) -> None:
+        super().__init__(message)
+        self.option = option
+
+
 class PlanningTimeout(Exception):
     """Raised inside a role when its deadline passes; the loop reports status ``timeout``."""
 
@@ -111,9 +119,6 @@ class FeedbackPolicy(ABC):
     """Turns a failed grounding or motion into constraints for the task planner."""
 
     name: ClassVar[str]
-    sound: ClassVar[bool] = True
-    """Whether its constraints only remove skeletons that cannot be grounded (proofs), so that
-    running out of skeletons proves the problem infeasible."""
 
     def __init__(self, task: GroundedTask) -> None:
         self.task = task

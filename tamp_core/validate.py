@@ -9,8 +9,11 @@ rule, the step and the objects, so a failing plan says exactly what is wrong wit
 
 from __future__ import annotations
 
+import math
+from dataclasses import replace
+
 from tamp_core.domains import GroundedTask, ground, interpret, parse
-from tamp_core.grounding import World
+from tamp_core.grounding import GroundedStep, World
 from tamp_core.model import TOLERANCE_M, Problem
 from tamp_core.model.geometry import quarter_turns, same_footprint
 from tamp_core.plan import Plan, PlanAction
@@ -22,6 +25,10 @@ def validate(problem: Problem, plan: Plan, task: GroundedTask | None = None) -> 
     if plan.status != "solved":
         return [Violation("status", 0, (), f"the plan's status is {plan.status!r}, not 'solved'")]
     task = task or ground(problem)
+    for i, action in enumerate(plan.actions):
+        numbers = [*action.hand_pose, *action.object_pose]
+        if not all(math.isfinite(v) for v in numbers):
+            return [Violation("action", i, (action.object,), "a pose holds a non-finite number")]
     out = _symbolic(problem, plan, task)
     if out:
         return out
@@ -31,7 +38,7 @@ def validate(problem: Problem, plan: Plan, task: GroundedTask | None = None) -> 
         out += found
         if any(v.rule in _FATAL for v in found):
             return out
-        world = world.apply(action.grounded())
+        world = world.apply(_replayed(world, action))
     for goal in problem.goals:
         if not _same_place(problem, goal.object, world.poses[goal.object], goal.pose):
             out.append(
@@ -50,6 +57,18 @@ _FATAL = {"hand-orientation", "action"}
 """Violations after which the replay cannot go on meaningfully."""
 
 
+def parse_action(name: str) -> tuple[str, list[str]]:
+    """``"pick( b3 )"`` → (``"pick"``, [``"b3"``])."""
+    schema, _, rest = name.partition("(")
+    args = [a.strip() for a in rest.rstrip().removesuffix(")").split(",") if a.strip()]
+    return schema.strip(), args
+
+
+def canonical(name: str) -> str:
+    schema, args = parse_action(name)
+    return f"{schema}({', '.join(args)})"
+
+
 def _symbolic(problem: Problem, plan: Plan, task: GroundedTask) -> list[Violation]:
     """The action sequence is executable and reaches the goal (unified-planning's validator)."""
     import unified_planning.shortcuts as ups
@@ -60,28 +79,32 @@ def _symbolic(problem: Problem, plan: Plan, task: GroundedTask) -> list[Violatio
     for i, action in enumerate(plan.actions):
         if action.step != i:
             return [Violation("action", i, (), f"action {i} is numbered step {action.step}")]
-        schema, _, rest = action.name.partition("(")
-        args = [a.strip() for a in rest.rstrip(")").split(",") if a.strip()]
-        if not lifted.has_action(schema) or not all(lifted.has_object(a) for a in args):
-            return [Violation("action", i, (), f"{action.name!r} is not an action of the domain")]
+        schema, args = parse_action(action.name)
+        known = lifted.has_action(schema) and all(lifted.has_object(a) for a in args)
+        if not known or len(args) != len(lifted.action(schema).parameters):
+            return [
+                Violation(
+                    "action", i, tuple(args), f"{action.name!r} is not an action of the domain"
+                )
+            ]
         instances.append(ActionInstance(lifted.action(schema), [lifted.object(a) for a in args]))
     ups.get_environment().credits_stream = None
     with ups.PlanValidator(name="sequential_plan_validator") as validator:
         result = validator.validate(lifted, SequentialPlan(instances))
-    if result.status.name != "VALID":
-        step = _failed_index(result, instances)
-        return [
-            Violation(
-                "symbolic", step, (), f"PDDL plan invalid: {result.reason or result.status.name}"
-            )
-        ]
-    return []
+    if result.status.name == "VALID":
+        return []
+    step = _failed_index(result, instances)
+    if step < len(instances):
+        name = plan.actions[step].name
+        args = tuple(parse_action(name)[1])
+        return [Violation("symbolic", step, args, f"{name} is not applicable in the state reached")]
+    return [Violation("symbolic", step, (), "the actions do not reach the goal")]
 
 
 def _failed_index(result, instances) -> int:
     inapplicable = getattr(result, "inapplicable_action", None)
     for i, inst in enumerate(instances):
-        if inapplicable is not None and inst is inapplicable:
+        if inapplicable is not None and (inst is inapplicable or str(inst) == str(inapplicable)):
             return i
     return len(instances)
 
@@ -89,7 +112,7 @@ def _failed_index(result, instances) -> int:
 def _geometry(
     problem: Problem, task: GroundedTask, world: World, i: int, action: PlanAction
 ) -> list[Violation]:
-    role = interpret(task.action(action.name))
+    role = interpret(task.action(canonical(action.name)))
     obj = role.object
     if (action.object, action.kind, action.location) != (role.object, role.kind, role.location):
         return [
@@ -154,8 +177,20 @@ def _geometry(
                     f"{obj!r} placed at {_fmt(landed)}, not at its goal {_fmt(goal)}",
                 )
             )
-    out += check_step(problem, world.poses, obj, role.kind, hand, action.object_pose, i)
+    # the rules are checked where the object really is (a claimed pose may be off)
+    pose = current if role.kind == "grasp" else world.released_pose(obj, hand)
+    out += check_step(problem, world.poses, obj, role.kind, hand, pose, i)
     return out
+
+
+def _replayed(world: World, action: PlanAction) -> GroundedStep:
+    """The step as it physically happens: the object goes where the hand puts it."""
+    step = action.grounded()
+    if step.kind == "release":
+        step = replace(step, object_pose=world.released_pose(step.object, step.hand_pose))
+    else:
+        step = replace(step, object_pose=world.poses[step.object])
+    return step
 
 
 def _same_place(problem: Problem, obj: str, a, b) -> bool:

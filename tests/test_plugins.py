@@ -35,7 +35,7 @@ def test_autoload_can_be_disabled(monkeypatch):
 
 
 def test_unknown_component_lists_what_is_installed():
-    with pytest.raises(ComponentError, match="unknown grounder 'nope'; installed: sampling"):
+    with pytest.raises(ComponentError, match="unknown grounder 'nope'; installed: .*sampling"):
         load_registry().get("grounder", "nope")
 
 

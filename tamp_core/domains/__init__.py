@@ -123,7 +123,10 @@ def ground(problem: Problem) -> GroundedTask:
     values = grounded.initial_values
     atoms = tuple(sorted(str(f) for f in values))
     init = frozenset(str(f) for f, v in values.items() if v.bool_constant_value())
-    goal = tuple(lit for g in grounded.goals for lit in _literals(g))
+    goal = tuple(sorted(lit for g in grounded.goals for lit in _literals(g)))
+    # sorted: unified-planning's grounder may order actions by hash, and the SMT planner's
+    # search (so its plans) must not change from one process to the next
+    actions.sort(key=lambda a: a.name)
     return GroundedTask(atoms, init, goal, tuple(actions), domain_file(problem.domain), text)
 
 

@@ -38,7 +38,7 @@ PoseField = tuple[float, float, float]
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class BoxShape(_Strict):
@@ -114,6 +114,11 @@ class Object(_Strict):
     def is_box_model(self) -> bool:
         return all(isinstance(p.primitive, Rect) for p in self.parts)
 
+    @property
+    def has_box(self) -> bool:
+        """Whether any part is a box, which restricts the object to quarter turns."""
+        return any(isinstance(p.primitive, Rect) for p in self.parts)
+
     def footprint(self, pose: Pose) -> list[tuple[Primitive, float]]:
         """The object's primitives placed at ``pose``, each with its height."""
         return [(transform(p.primitive, pose), p.height) for p in self.parts]
@@ -181,7 +186,7 @@ class Goal(_Strict):
 
 class Problem(_Strict):
     format: Literal["tamp-problem/1"] = FORMAT
-    name: str
+    name: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_-]*$", description="also the PDDL problem name")
     domain: str = Field(description="name of the shipped PDDL domain, e.g. 'op'")
     family: str | None = None
     size: int | None = None
@@ -221,8 +226,12 @@ def _check_problem(p: Problem) -> None:
     for i, name in enumerate(names):
         if name in names[:i]:
             raise _FieldError(f"objects[{i}].name", f"duplicate object name {name!r}")
+    from tamp_core.domains import SHIPPED
+
+    if p.domain not in SHIPPED:
+        raise _FieldError("domain", f"unknown domain {p.domain!r}; shipped: {', '.join(SHIPPED)}")
     for i, o in enumerate(p.objects):
-        if not o.is_box_model or quarter_turns(o.start[2]) is not None:
+        if not o.has_box or quarter_turns(o.start[2]) is not None:
             continue
         raise _FieldError(f"objects[{i}].start", "a box can only be turned by multiples of pi/2")
     for i, o in enumerate(p.objects):
@@ -238,7 +247,7 @@ def _check_problem(p: Problem) -> None:
         if any(h.object == g.object for h in p.goals[:i]):
             raise _FieldError(f"goals[{i}].object", f"a second goal for {g.object!r}")
         o = p.by_name[g.object]
-        if o.is_box_model and quarter_turns(g.pose[2]) is None:
+        if o.has_box and quarter_turns(g.pose[2]) is None:
             raise _FieldError(f"goals[{i}].pose", "a box can only be turned by multiples of pi/2")
         _check_inside(p, o, g.pose, f"goals[{i}].pose")
         for j in range(i):
@@ -308,7 +317,15 @@ _Dumper.add_representer(list, _represent_list)
 
 def save_problem(problem: Problem, path: str | Path) -> None:
     text = yaml.dump(problem_to_dict(problem), Dumper=_Dumper, sort_keys=False)
-    Path(path).write_text(text)
+    write_text(path, text)
+
+
+def write_text(path: str | Path, text: str) -> None:
+    """Write a file, turning an unwritable path into a one-line :class:`InputError`."""
+    try:
+        Path(path).write_text(text)
+    except OSError as err:
+        raise InputError(str(path), "", f"cannot write: {err.strerror}") from None
 
 
 def angle_eq(a: float, b: float, period: float = 2 * math.pi, tol: float = 1e-6) -> bool:

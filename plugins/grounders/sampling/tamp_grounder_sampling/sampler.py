@@ -7,6 +7,10 @@ Dantam et al. does with its motion planner. On the first step that fails, SMP1 g
 reports the step, so the feedback policy blocks that state-action pair. SMP2 first retries the
 failed step with the other hand orientation, and gives up only if that fails too.
 
+A buffer pose is drawn uniformly on the table until one passes the check of its own release
+(``buffer_samples`` draws at most), as a placement sampler draws collision-free placements;
+what sampling cannot see is whether that pose will be in the way of a *later* step.
+
 The random stream is seeded once per solve, so a run is reproducible for a pipeline seed.
 """
 
@@ -41,7 +45,9 @@ class SamplingOptions(BaseModel):
 
     mode: Literal["smp1", "smp2"] = "smp2"
     buffer_samples: int = Field(
-        default=1, ge=1, description="buffer poses tried per placement before giving up"
+        default=50,
+        ge=1,
+        description="buffer poses drawn per placement until one passes the release check",
     )
 
 

@@ -18,15 +18,15 @@ import time
 from collections.abc import Sequence
 
 from pydantic import BaseModel, ConfigDict, Field
-from pysmt.exceptions import SolverReturnedUnknownResultError
+from pysmt.environment import Environment
+from pysmt.exceptions import NoSolverAvailableError, SolverReturnedUnknownResultError
 from pysmt.fnode import FNode
-from pysmt.shortcuts import FALSE, And, ExactlyOne, Implies, Not, Or, Solver, Symbol
 from pysmt.typing import BOOL
 
 from tamp_core.domains import GroundedTask, Literal_
 from tamp_core.feedback import Constraint
 from tamp_core.model import Problem
-from tamp_core.roles import PlanningTimeout, TaskPlanner
+from tamp_core.roles import OptionError, PlanningTimeout, TaskPlanner
 from tamp_core.skeleton import Skeleton
 
 
@@ -45,7 +45,16 @@ class SmtPlanner(TaskPlanner):
     def __init__(self, problem: Problem, task: GroundedTask, options: SmtOptions, seed: int):
         super().__init__(problem, task, options, seed)
         self.options: SmtOptions = options
-        self._solver = Solver(name=options.solver)
+        # a PySMT environment of its own: formulas (and so z3's search and the plans found)
+        # must not depend on what other planners created earlier in the same process
+        self._env = Environment()
+        self._fm = self._env.formula_manager
+        try:
+            self._solver = self._env.factory.Solver(name=options.solver)
+        except NoSolverAvailableError:
+            raise OptionError(
+                "solver", f"no PySMT solver named {options.solver!r} is installed"
+            ) from None
         self._constraints: list[Constraint] = []
         self._steps = 0  # number of encoded transitions
         self._horizon = options.min_horizon
@@ -54,14 +63,14 @@ class SmtPlanner(TaskPlanner):
 
     # ----------------------------------------------------------------- symbols
     def _atom(self, atom: str, t: int) -> FNode:
-        return Symbol(f"{atom}@{t}", BOOL)
+        return self._fm.Symbol(f"{atom}@{t}", BOOL)
 
     def _act(self, action: str, t: int) -> FNode:
-        return Symbol(f"{action}#{t}", BOOL)
+        return self._fm.Symbol(f"{action}#{t}", BOOL)
 
     def _literal(self, lit: Literal_, t: int) -> FNode:
         atom, value = lit
-        return self._atom(atom, t) if value else Not(self._atom(atom, t))
+        return self._atom(atom, t) if value else self._fm.Not(self._atom(atom, t))
 
     # ----------------------------------------------------------------- encoding
     def _assert_init(self) -> None:
@@ -72,35 +81,43 @@ class SmtPlanner(TaskPlanner):
         """The transition from state t to state t+1, with every known constraint at t."""
         acts = self.task.actions
         add = self._solver.add_assertion
-        add(ExactlyOne(self._act(a.name, t) for a in acts) if acts else FALSE())
+        add(self._fm.ExactlyOne(self._act(a.name, t) for a in acts) if acts else self._fm.FALSE())
         adders: dict[str, list[FNode]] = {atom: [] for atom in self.task.atoms}
         deleters: dict[str, list[FNode]] = {atom: [] for atom in self.task.atoms}
         for a in acts:
             var = self._act(a.name, t)
             pre = [self._literal(lit, t) for lit in a.pre]
             post = [self._literal(lit, t + 1) for lit in a.effects]
-            add(Implies(var, And(pre + post)))
+            add(self._fm.Implies(var, self._fm.And(pre + post)))
             for atom, value in a.effects:
                 (adders if value else deleters)[atom].append(var)
         for atom in self.task.atoms:
             now, nxt = self._atom(atom, t), self._atom(atom, t + 1)
-            add(Implies(And(Not(now), nxt), Or(adders[atom])))
-            add(Implies(And(now, Not(nxt)), Or(deleters[atom])))
+            add(self._fm.Implies(self._fm.And(self._fm.Not(now), nxt), self._fm.Or(adders[atom])))
+            add(self._fm.Implies(self._fm.And(now, self._fm.Not(nxt)), self._fm.Or(deleters[atom])))
         for c in self._constraints:
             if c.horizon is None:
                 add(self._constraint_at(c, t))
         self._steps = t + 1
 
     def _constraint_at(self, c: Constraint, t: int) -> FNode:
-        return Implies(
-            And([self._literal(lit, t) for lit in c.literals]), Not(self._act(c.action, t))
-        )
+        fm = self._fm
+        # sorted: the formula, and so the solver's search, must not depend on hash order
+        literals = [self._literal(lit, t) for lit in sorted(c.literals)]
+        return fm.Implies(fm.And(literals), fm.Not(self._act(c.action, t)))
 
     def _goal_at(self, h: int) -> FNode:
+        """The assumption literal for "the goal is first reached at step h".
+
+        *First*: a skeleton ends where its goal holds, so no plan is padded with actions after
+        the goal is reached (one action per step leaves no room for a no-op).
+        """
         if h not in self._goal_lits:
-            lit = Symbol(f"goal@{h}", BOOL)
+            fm = self._fm
+            lit = fm.Symbol(f"goal@{h}", BOOL)
+            reached = [fm.And([self._literal(g, t) for g in self.task.goal]) for t in range(h + 1)]
             self._solver.add_assertion(
-                Implies(lit, And([self._literal(g, h) for g in self.task.goal]))
+                fm.Implies(lit, fm.And([reached[h]] + [fm.Not(r) for r in reached[:h]]))
             )
             self._goal_lits[h] = lit
         return self._goal_lits[h]
@@ -154,9 +171,11 @@ class SmtPlanner(TaskPlanner):
                 self._encode_step(self._steps)
             guard = self._goal_at(c.horizon)
             for t in range(c.horizon):
-                self._solver.add_assertion(Implies(guard, self._constraint_at(c, t)))
+                self._solver.add_assertion(self._fm.Implies(guard, self._constraint_at(c, t)))
 
     def reject(self, skeleton: Skeleton) -> None:
         h = len(skeleton)
         chosen = [self._act(name, t) for t, name in enumerate(skeleton.names)]
-        self._solver.add_assertion(Implies(self._goal_at(h), Not(And(chosen))))
+        self._solver.add_assertion(
+            self._fm.Implies(self._goal_at(h), self._fm.Not(self._fm.And(chosen)))
+        )

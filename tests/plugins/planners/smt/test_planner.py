@@ -130,8 +130,10 @@ def test_reject_does_not_block_longer_plans_with_the_same_prefix():
     assert first.names == ("pick(target)", "place(target)")
     planner.reject(first)
     second = planner.next_skeleton(time.monotonic() + FAR)
-    # the goal holds after pick+place; one more pick of another object is a 3-step plan
-    assert len(second) == 3 and second.names[:2] == first.names
+    # a skeleton ends where the goal is first reached, so the next one is 4 steps long
+    assert len(second) == 4
+    reached = [all((a in s.state) == v for a, v in task.goal) for s in second.steps]
+    assert not any(reached)
 
 
 def test_op_makespan_is_2x_without_geometry():
@@ -164,7 +166,9 @@ def test_horizon_scoped_block_expires_at_longer_horizons():
     first = planner.next_skeleton(time.monotonic() + FAR)
     block = block_state_action(task, first.steps[0], horizon=len(first))
     planner.add_constraints([block])
-    second = planner.next_skeleton(time.monotonic() + FAR)
-    assert len(second) > len(first)
-    # at the longer horizon the blocked pair may be used again
-    assert second.names[0] == "pick(target)"
+    longer = []
+    while (sk := planner.next_skeleton(time.monotonic() + FAR)) is not None and len(sk) == 4:
+        longer.append(sk.names)
+        planner.reject(sk)
+    # at the longer horizon the blocked pair (pick(target) at the start) is used again
+    assert longer and any(names[0] == "pick(target)" for names in longer)

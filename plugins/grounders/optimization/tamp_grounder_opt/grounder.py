@@ -1,0 +1,162 @@
+"""The optimization grounders ``aabb-mip`` and ``circle-miqcp`` (paper Sec. V).
+
+Each grounds a whole skeleton at once: every hand orientation and buffer placement is a variable
+of one program, solved to proven global optimality. An infeasible program yields an IIS of
+constraint groups, reported as conflicts (step, action, object, conflicting object) for the
+feedback policy to turn into symbolic constraints. A grounding from the solver is replayed
+under the validator's rules before it is returned.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import ClassVar, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from tamp_core.domains import GroundedTask
+from tamp_core.grounding import (
+    GroundedStep,
+    Grounding,
+    GroundingResult,
+    GroundingStatus,
+    World,
+)
+from tamp_core.model import Problem
+from tamp_core.roles import Grounder, OptionError, StepCheck
+from tamp_core.rules import check_step
+from tamp_core.skeleton import Skeleton
+from tamp_grounder_opt.iis import SEARCHES, IisTimeout
+from tamp_grounder_opt.model import GroundingModel, Group, ModelBuilder, Shape
+from tamp_grounder_opt.solve import make_solver, run
+
+
+class OptOptions(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    solver: Literal["highs", "scip"] = "scip"
+    objective: Literal["squared", "l1"] = Field(
+        default="squared",
+        description="sum of squared hand moves between steps (the paper's), or their L1 length",
+    )
+    iis: Literal["quickxplain", "deletion", "none"] = "quickxplain"
+
+    @model_validator(mode="after")
+    def _linear_for_highs(self) -> OptOptions:
+        if self.solver == "highs" and self.objective == "squared":
+            raise ValueError(
+                "HiGHS cannot solve mixed-integer programs with a quadratic objective: "
+                "use objective: l1 with highs, or solver: scip"
+            )
+        return self
+
+
+class _OptimizationGrounder(Grounder):
+    Options = OptOptions
+    shape: ClassVar[Shape]
+
+    def __init__(self, problem: Problem, task: GroundedTask, options: OptOptions, seed: int):
+        super().__init__(problem, task, options, seed)
+        self.options: OptOptions = options
+        if self.shape == "circle" and options.solver == "highs":
+            raise OptionError("solver", "the circle model is a non-convex MIQCP: it needs scip")
+        self.builder = ModelBuilder(problem, self.shape, options.objective)
+
+    def ground(self, skeleton: Skeleton, check: StepCheck, deadline: float) -> GroundingResult:
+        gm = self.builder.build(skeleton)
+        if gm.constant_conflicts:
+            group = gm.constant_conflicts[0]
+            return self._infeasible([group], 0.0, f"{_describe(group)} whatever the choices")
+        try:
+            solver = make_solver(self.options.solver)
+        except ValueError as err:
+            return GroundingResult(GroundingStatus.ERROR, reason=str(err))
+        outcome = run(solver, self.options.solver, gm.model, deadline - time.monotonic())
+        if outcome.status == "infeasible":
+            return self._explain(gm, solver, deadline)
+        if outcome.status == "timeout":
+            return GroundingResult(GroundingStatus.TIMEOUT, reason=outcome.reason)
+        if outcome.status == "error":
+            return GroundingResult(GroundingStatus.ERROR, reason=outcome.reason)
+        return self._grounding(skeleton, gm, outcome.objective, outcome.status == "optimal")
+
+    def _grounding(self, skeleton, gm: GroundingModel, objective, optimal) -> GroundingResult:
+        world = World.initial(self.problem)
+        steps = []
+        for sk in skeleton.steps:
+            hand = gm.hand_pose(sk.step)
+            obj = sk.role.object
+            pose = world.poses[obj] if sk.role.kind == "grasp" else world.released_pose(obj, hand)
+            step = GroundedStep(
+                sk.step, sk.action.name, obj, sk.role.kind, sk.role.location, hand, pose
+            )
+            bad = check_step(self.problem, world.poses, obj, step.kind, hand, pose, sk.step)
+            if bad:
+                return GroundingResult(
+                    GroundingStatus.ERROR,
+                    reason=f"the solver's grounding breaks a rule (numerics?): {bad[0]}",
+                )
+            world = world.apply(step)
+            steps.append(step)
+        return GroundingResult(
+            GroundingStatus.GROUNDED,
+            Grounding(tuple(steps), objective=objective, optimal=optimal),
+        )
+
+    def _explain(self, gm: GroundingModel, solver, deadline: float) -> GroundingResult:
+        """An IIS of groups: the reason the skeleton cannot be grounded."""
+        if self.options.iis == "none":
+            return GroundingResult(GroundingStatus.INFEASIBLE, reason="proven infeasible")
+        started = time.monotonic()
+        gm.model.objective.deactivate()
+        groups = list(gm.groups)
+
+        def feasible(active) -> bool:
+            on = set(active)
+            for g, block in gm.groups.items():
+                block.activate() if g in on else block.deactivate()
+            outcome = run(solver, self.options.solver, gm.model, deadline - time.monotonic())
+            if outcome.status in ("timeout", "error"):
+                raise IisTimeout(outcome.reason)
+            return outcome.status != "infeasible"
+
+        try:
+            iis = SEARCHES[self.options.iis](groups, feasible)
+        except IisTimeout as err:
+            spent = time.monotonic() - started
+            return GroundingResult(
+                GroundingStatus.INFEASIBLE,
+                reason=f"proven infeasible; IIS search stopped: {err}",
+                iis_s=spent,
+            )
+        spent = time.monotonic() - started
+        return self._infeasible(iis, spent, "; ".join(_describe(g) for g in iis))
+
+    @staticmethod
+    def _infeasible(groups: list[Group], iis_s: float, why: str) -> GroundingResult:
+        return GroundingResult(
+            GroundingStatus.INFEASIBLE,
+            conflicts=tuple(g.conflict() for g in groups),
+            reason=f"proven infeasible: {why}",
+            iis_s=iis_s,
+        )
+
+
+def _describe(g: Group) -> str:
+    against = f" vs {g.other}" if g.other else ""
+    part = f" ({g.part})" if g.part else ""
+    return f"step {g.step} {g.action}: {g.rule}{part}{against}"
+
+
+class AabbMipGrounder(_OptimizationGrounder):
+    """Axis-aligned boxes (Eq. 2): a MIP; circles are covered by their bounding boxes."""
+
+    name = "aabb-mip"
+    shape = "aabb"
+
+
+class CircleMiqcpGrounder(_OptimizationGrounder):
+    """Circles (Eq. 3-4): a non-convex MIQCP; boxes are covered by their circumscribed circles."""
+
+    name = "circle-miqcp"
+    shape = "circle"

@@ -1,0 +1,376 @@
+"""The optimal-grounding program of the paper's Eq. 1 over one skeleton, in Pyomo.
+
+Variables: a binary hand orientation ``b[t]`` (θ = b·π/2) at every grasp and release; a
+position and an orientation parity for every buffer placement. Start and goal poses are
+constants. Every placed primitive is written as an affine function of these variables, which is
+Eq. 4 of the paper: a quarter turn swaps a box's extents and turns the primitive's offset.
+
+Constraints come in *groups*, the unit of the IIS: one group per pair of primitives that must
+not intersect at one step (1a: the manipulated object against another object; 1b: a hand
+primitive against an object that reaches above it), one per buffer placement for the table
+region, one per goal release whose orientation is forced. Persistence (1d) is by construction:
+an object keeps the same variables until it is moved again.
+
+A pair whose primitives have fixed positions depends on binaries only; it is written exactly as
+no-good cuts over the combinations that overlap, which keeps the model small. A pair with a
+buffer position becomes a big-M disjunction (AABB, Eq. 2) or a non-convex quadratic constraint
+(circles, Eq. 3).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Literal
+
+import pyomo.environ as pyo
+
+from tamp_core.grounding import Conflict
+from tamp_core.model import Problem
+from tamp_core.model.geometry import Circle, Primitive, Rect, intersects
+from tamp_core.skeleton import Skeleton
+
+MARGIN_M = 1e-5
+"""Clearance the program keeps between primitives, above the validator's 1e-6 m tolerance, so a
+solver's feasibility tolerance can never turn into a reported intersection."""
+
+Shape = Literal["aabb", "circle"]
+
+
+@dataclass(frozen=True)
+class Group:
+    """A set of constraints that the IIS keeps or drops as a whole."""
+
+    step: int
+    action: str
+    object: str
+    other: str | None
+    rule: str  # object-overlap | hand-clearance | table-region | goal
+    part: str = ""  # the hand primitive, for hand-clearance
+
+    def conflict(self) -> Conflict:
+        return Conflict(self.step, self.action, self.object, self.other, self.rule)
+
+
+Scalar = float | pyo.Var | pyo.Expression
+
+
+@dataclass
+class Position:
+    """Where an object stands from one step on: constants, or a buffer's variables."""
+
+    x: Scalar
+    y: Scalar
+    parity: int | pyo.Var  # quarter turns mod 2 of the object's orientation
+    location: str
+    fixed: bool
+
+
+@dataclass
+class Placed:
+    """A local primitive placed at ``base`` turned by ``turn`` quarter turns (0/1, or a binary)."""
+
+    base: Position
+    local: Primitive
+    turn: int | pyo.Var
+
+    def binaries(self) -> list[pyo.Var]:
+        return [] if isinstance(self.turn, int) else [self.turn]
+
+    def numeric(self, values: dict[int, int]) -> Primitive:
+        """The primitive in numbers, with the binaries set as in ``values`` (by id)."""
+        turn = self.turn if isinstance(self.turn, int) else values[id(self.turn)]
+        return _place(self.local, float(self.base.x), float(self.base.y), turn)
+
+    def centre(self) -> tuple[Scalar, Scalar]:
+        p, t = self.local, self.turn
+        return (self.base.x + (1 - t) * p.cx - t * p.cy, self.base.y + (1 - t) * p.cy + t * p.cx)
+
+    def half_extents(self) -> tuple[Scalar, Scalar]:
+        p, t = self.local, self.turn
+        assert isinstance(p, Rect)
+        return ((1 - t) * p.w / 2 + t * p.d / 2, (1 - t) * p.d / 2 + t * p.w / 2)
+
+
+def _place(local: Primitive, x: float, y: float, turn: int) -> Primitive:
+    cx = x + (1 - turn) * local.cx - turn * local.cy
+    cy = y + (1 - turn) * local.cy + turn * local.cx
+    if isinstance(local, Circle):
+        return Circle(cx, cy, local.r)
+    return Rect(cx, cy, *((local.w, local.d) if turn == 0 else (local.d, local.w)))
+
+
+def as_shape(prim: Primitive, shape: Shape) -> Primitive:
+    """A primitive in the model's shape: boxes exactly, or a conservative cover of the other."""
+    if shape == "aabb" and isinstance(prim, Circle):
+        return Rect(prim.cx, prim.cy, 2 * prim.r, 2 * prim.r)
+    if shape == "circle" and isinstance(prim, Rect):
+        return Circle(prim.cx, prim.cy, math.hypot(prim.w, prim.d) / 2)
+    return prim
+
+
+@dataclass
+class GroundingModel:
+    """The Pyomo model of one skeleton, with its groups and the variables to read back."""
+
+    model: pyo.ConcreteModel
+    groups: dict[Group, pyo.Block]
+    constant_conflicts: list[Group]
+    hand: dict[int, tuple[Scalar, Scalar, int | pyo.Var]] = field(default_factory=dict)
+    shape: Shape = "aabb"
+
+    def hand_pose(self, step: int) -> tuple[float, float, float]:
+        x, y, b = self.hand[step]
+        return (_value(x), _value(y), round(_value(b)) * math.pi / 2)
+
+
+def _value(v: Scalar | int) -> float:
+    return float(v) if isinstance(v, int | float) else float(pyo.value(v))
+
+
+class ModelBuilder:
+    """Builds :class:`GroundingModel` for a skeleton of a problem."""
+
+    def __init__(self, problem: Problem, shape: Shape, objective: str) -> None:
+        self.problem, self.shape, self.objective = problem, shape, objective
+        x0, y0, x1, y1 = problem.table.region.bounds()
+        # every centre lies within the table padded by the largest hand offset and extent, so
+        # no separating gap can be more negative than this: the tightest valid big-M
+        reach = max(_reach(hp.primitive) for hp in problem.hand.primitives)
+        reach = max([reach] + [_reach(p.primitive) for o in problem.objects for p in o.parts])
+        self.big_m = max(x1 - x0, y1 - y0) + 4 * reach + 0.01
+        self.region = problem.table.region
+
+    def build(self, skeleton: Skeleton) -> GroundingModel:
+        m = pyo.ConcreteModel()
+        m.b = pyo.Var(range(len(skeleton)), domain=pyo.Binary)
+        m.groups = pyo.Block(pyo.Any)
+        gm = GroundingModel(m, {}, [], shape=self.shape)
+        where = {o.name: self._start(o) for o in self.problem.objects}
+        held_turn: dict[str, pyo.Var] = {}
+        for sk in skeleton.steps:
+            t, obj, role = sk.step, sk.role.object, sk.role
+            b = m.b[t]
+            if role.kind == "grasp":
+                pos = where[obj]
+                gm.hand[t] = (pos.x, pos.y, b)
+                held_turn[obj] = b
+                self._hand_groups(gm, sk, where, pos, b)
+                continue
+            before = where[obj]
+            pos = self._release_position(gm, sk, before, held_turn.pop(obj), b)
+            gm.hand[t] = (pos.x, pos.y, b)
+            self._hand_groups(gm, sk, where, pos, b)
+            self._overlap_groups(gm, sk, where, pos)
+            where[obj] = pos
+        self._objective(gm, skeleton)
+        return gm
+
+    # ------------------------------------------------------------------ positions
+    def _start(self, obj) -> Position:
+        x, y, theta = obj.start
+        return Position(x, y, round(theta / (math.pi / 2)) % 2, "start", True)
+
+    def _release_position(self, gm, sk, before: Position, grasp_b, b) -> Position:
+        m, t, obj = gm.model, sk.step, sk.role.object
+        o = self.problem.by_name[obj]
+        if sk.role.location == "goal":
+            gx, gy, gtheta = self.problem.goal_of(obj)
+            parity = round(gtheta / (math.pi / 2)) % 2
+            if not _symmetric(o):
+                # rigid grasp: parity after = parity before + grasp turn + release turn (mod 2)
+                block = self._group(gm, Group(t, sk.action.name, obj, None, "goal"))
+                block.k = pyo.Var(domain=pyo.Binary)
+                block.parity = pyo.Constraint(
+                    expr=before.parity + grasp_b + b == parity + 2 * block.k
+                )
+            return Position(gx, gy, parity, "goal", True)
+        x0, y0, x1, y1 = self.region.bounds()
+        setattr(m, f"x_{t}", pyo.Var(bounds=(x0, x1)))
+        setattr(m, f"y_{t}", pyo.Var(bounds=(y0, y1)))
+        setattr(m, f"p_{t}", pyo.Var(domain=pyo.Binary))
+        setattr(m, f"k_{t}", pyo.Var(domain=pyo.Binary))
+        x, y, p, k = (getattr(m, f"{n}_{t}") for n in "xypk")
+        setattr(m, f"turn_{t}", pyo.Constraint(expr=before.parity + grasp_b + b == p + 2 * k))
+        pos = Position(x, y, p, sk.role.location, False)
+        block = self._group(gm, Group(t, sk.action.name, obj, None, "table-region"))
+        block.inside = pyo.ConstraintList()
+        for part in o.parts:
+            placed = Placed(pos, as_shape(part.primitive, self.shape), p)
+            for expr in self._inside(placed):
+                block.inside.add(expr)
+        return pos
+
+    def _inside(self, placed: Placed) -> Iterator:
+        x0, y0, x1, y1 = self.region.bounds()
+        cx, cy = placed.centre()
+        if isinstance(placed.local, Circle):
+            hx = hy = placed.local.r
+        else:
+            hx, hy = placed.half_extents()
+        yield cx - hx >= x0 + MARGIN_M
+        yield cx + hx <= x1 - MARGIN_M
+        yield cy - hy >= y0 + MARGIN_M
+        yield cy + hy <= y1 - MARGIN_M
+
+    # ------------------------------------------------------------------ groups
+    def _group(self, gm: GroundingModel, group: Group) -> pyo.Block:
+        block = gm.model.groups[len(gm.groups)]
+        gm.groups[group] = block
+        return block
+
+    def _hand_groups(self, gm, sk, where, pos: Position, b) -> None:
+        """(1b): every hand primitive against every other object reaching above it."""
+        obj = sk.role.object
+        held = self.problem.by_name[obj]
+        level = self.problem.hand.grasp_level(held)
+        hand_base = Position(pos.x, pos.y, 0, "hand", pos.fixed)
+        for hp in self.problem.hand.primitives:
+            hand = Placed(hand_base, as_shape(hp.primitive, self.shape), b)
+            for other in self.problem.objects:
+                if other.name == obj:
+                    continue
+                parts = [p for p in other.parts if p.height > level + hp.bottom + 1e-6]
+                if not parts:
+                    continue
+                group = Group(sk.step, sk.action.name, obj, other.name, "hand-clearance", hp.name)
+                there = where[other.name]
+                placed = [
+                    Placed(there, as_shape(p.primitive, self.shape), there.parity) for p in parts
+                ]
+                self._separate(gm, group, [hand], placed)
+
+    def _overlap_groups(self, gm, sk, where, pos: Position) -> None:
+        """(1a): the released object against every other object where it stands."""
+        obj = sk.role.object
+        mine = [
+            Placed(pos, as_shape(p.primitive, self.shape), pos.parity)
+            for p in self.problem.by_name[obj].parts
+        ]
+        for other in self.problem.objects:
+            if other.name == obj:
+                continue
+            there = where[other.name]
+            theirs = [
+                Placed(there, as_shape(p.primitive, self.shape), there.parity) for p in other.parts
+            ]
+            group = Group(sk.step, sk.action.name, obj, other.name, "object-overlap")
+            self._separate(gm, group, mine, theirs)
+
+    def _separate(self, gm, group: Group, a_parts: list[Placed], b_parts: list[Placed]) -> None:
+        """All of ``a_parts`` clear of all of ``b_parts``, as one group."""
+        pairs = [(a, b) for a in a_parts for b in b_parts]
+        if all(a.base.fixed and b.base.fixed for a, b in pairs):
+            self._separate_fixed(gm, group, pairs)
+            return
+        block = self._group(gm, group)
+        block.cons = pyo.ConstraintList()
+        for i, (a, b) in enumerate(pairs):
+            if self.shape == "aabb":
+                self._big_m(block, i, a, b)
+            else:
+                self._circles(block, a, b)
+
+    def _separate_fixed(self, gm, group: Group, pairs) -> None:
+        """Positions fixed: forbid exactly the binary combinations that overlap (no-good cuts)."""
+        binaries = {id(v): v for a, b in pairs for v in a.binaries() + b.binaries()}
+        keys = list(binaries)
+        cuts = []
+        for combo in itertools.product((0, 1), repeat=len(keys)):
+            values = dict(zip(keys, combo, strict=True))
+            if any(
+                intersects(a.numeric(values), b.numeric(values), tol=MARGIN_M / 2) for a, b in pairs
+            ):
+                cuts.append(values)
+        if not cuts:
+            return
+        if len(cuts) == 2 ** len(keys):  # infeasible whatever the binaries: an IIS by itself
+            gm.constant_conflicts.append(group)
+            return
+        block = self._group(gm, group)
+        block.cuts = pyo.ConstraintList()
+        for values in cuts:
+            # at least one binary differs from this overlapping combination
+            block.cuts.add(
+                sum((1 - binaries[k]) if v else binaries[k] for k, v in values.items()) >= 1
+            )
+
+    def _big_m(self, block, i: int, a: Placed, b: Placed) -> None:
+        """Eq. 2: one of four separating half-planes holds, chosen by binaries."""
+        (ax, ay), (bx, by) = a.centre(), b.centre()
+        (ahx, ahy), (bhx, bhy) = a.half_extents(), b.half_extents()
+        d = pyo.Var(range(4), domain=pyo.Binary)
+        block.add_component(f"d{i}", d)
+        m = self.big_m
+        sides = [
+            ax - ahx - (bx + bhx),
+            bx - bhx - (ax + ahx),
+            ay - ahy - (by + bhy),
+            by - bhy - (ay + ahy),
+        ]
+        for k, gap in enumerate(sides):
+            block.cons.add(gap >= MARGIN_M - m * (1 - d[k]))
+        block.cons.add(sum(d[k] for k in range(4)) >= 1)
+
+    def _circles(self, block, a: Placed, b: Placed) -> None:
+        """Eq. 3: squared centre distance at least the squared sum of radii (non-convex)."""
+        (ax, ay), (bx, by) = a.centre(), b.centre()
+        reach = a.local.r + b.local.r + MARGIN_M
+        block.cons.add((ax - bx) ** 2 + (ay - by) ** 2 >= reach**2)
+
+    # ------------------------------------------------------------------ objective
+    def _objective(self, gm: GroundingModel, skeleton: Skeleton) -> None:
+        m = gm.model
+        moves = []
+        for t in range(1, len(skeleton)):
+            (x0, y0, _), (x1, y1, _) = gm.hand[t - 1], gm.hand[t]
+            if isinstance(x0, float) and isinstance(x1, float):
+                continue
+            moves.append((x1 - x0, y1 - y0))
+        if self.objective == "squared":
+            m.objective = pyo.Objective(
+                expr=sum(dx**2 + dy**2 for dx, dy in moves) if moves else 0.0
+            )
+            return
+        m.u = pyo.Var(range(len(moves)), range(2), domain=pyo.NonNegativeReals)
+        m.l1 = pyo.ConstraintList()
+        for i, (dx, dy) in enumerate(moves):
+            for j, diff in enumerate((dx, dy)):
+                m.l1.add(m.u[i, j] >= diff)
+                m.l1.add(m.u[i, j] >= -diff)
+        m.objective = pyo.Objective(expr=sum(m.u.values()) if moves else 0.0)
+
+
+def constant_objective(gm: GroundingModel, skeleton: Skeleton, objective: str) -> float:
+    """The objective's value from the fixed parts of the path (moves between fixed poses)."""
+    total = 0.0
+    for t in range(1, len(skeleton)):
+        (x0, y0, _), (x1, y1, _) = gm.hand[t - 1], gm.hand[t]
+        if isinstance(x0, float) and isinstance(x1, float):
+            dx, dy = x1 - x0, y1 - y0
+            total += dx * dx + dy * dy if objective == "squared" else abs(dx) + abs(dy)
+    return total
+
+
+def _reach(prim: Primitive) -> float:
+    """How far a primitive extends from its frame's origin, along either axis."""
+    if isinstance(prim, Circle):
+        return max(abs(prim.cx), abs(prim.cy)) + prim.r
+    return max(abs(prim.cx), abs(prim.cy)) + max(prim.w, prim.d) / 2
+
+
+def _symmetric(obj) -> bool:
+    """A quarter turn leaves the footprint unchanged (a square box or a disc at the origin)."""
+    parts = [p.primitive for p in obj.parts]
+    return all(
+        isinstance(p, Circle)
+        and p.cx == 0
+        and p.cy == 0
+        or isinstance(p, Rect)
+        and p.w == p.d
+        and p.cx == 0
+        and p.cy == 0
+        for p in parts
+    )

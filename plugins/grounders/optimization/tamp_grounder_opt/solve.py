@@ -1,0 +1,74 @@
+"""Solving a grounding model with HiGHS or SCIP, and reading back the proven status.
+
+A grounding is called optimal only when the solver says it converged with a gap of zero; a
+time limit, a solver that is missing, or a solver that cannot handle the model are outcomes
+with a reason, never an exception and never a grounding presented as optimal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import pyomo.environ as pyo  # noqa: F401 - must precede the solver factory (else it returns None)
+from pyomo.contrib.solver.common.factory import SolverFactory
+from pyomo.contrib.solver.common.results import SolutionStatus, TerminationCondition
+
+SOLVERS = {"highs": "highs", "scip": "scip_persistent"}
+
+Status = Literal["optimal", "feasible", "infeasible", "timeout", "error"]
+
+
+@dataclass(frozen=True)
+class Outcome:
+    status: Status
+    objective: float | None = None
+    bound: float | None = None
+    reason: str = ""
+
+
+def make_solver(name: str):
+    """A persistent solver interface, or ValueError saying why there is none."""
+    factory_name = SOLVERS[name]
+    solver = SolverFactory(factory_name)
+    if solver is None or not solver.available():
+        raise ValueError(f"solver {name!r} is not available (pip install highspy / pyscipopt)")
+    return solver
+
+
+def _options(name: str) -> dict:
+    if name == "scip":
+        # SCIP's default feasibility tolerance applies to squared distances; see STACK.md
+        return {"numerics/feastol": 1e-9, "limits/gap": 0.0}
+    return {"mip_rel_gap": 0.0}
+
+
+def run(solver, name: str, model, time_limit: float) -> Outcome:
+    """Solve ``model`` within ``time_limit`` seconds; load the solution when there is one."""
+    if time_limit <= 0:
+        return Outcome("timeout", reason="no time left")
+    try:
+        res = solver.solve(
+            model,
+            time_limit=time_limit,
+            load_solutions=False,
+            raise_exception_on_nonoptimal_result=False,
+            solver_options=_options(name),
+        )
+    except Exception as err:  # noqa: BLE001 - e.g. HiGHS refusing a MIQP: a reported outcome
+        return Outcome("error", reason=f"{name}: {type(err).__name__}: {err}")
+    tc = res.termination_condition
+    if tc in (TerminationCondition.provenInfeasible, TerminationCondition.infeasibleOrUnbounded):
+        return Outcome("infeasible")
+    has_solution = res.solution_status in (SolutionStatus.optimal, SolutionStatus.feasible)
+    if has_solution:
+        res.solution_loader.load_vars()
+    if tc == TerminationCondition.convergenceCriteriaSatisfied and has_solution:
+        inc, bound = res.incumbent_objective, res.objective_bound
+        proven = inc is None or bound is None or abs(inc - bound) <= 1e-9 * max(1.0, abs(inc))
+        return Outcome("optimal" if proven else "feasible", inc, bound)
+    if tc in (TerminationCondition.maxTimeLimit, TerminationCondition.iterationLimit):
+        if has_solution:
+            return Outcome("feasible", res.incumbent_objective, res.objective_bound, "time limit")
+        return Outcome("timeout", reason="time limit reached inside the solver")
+    return Outcome("error", reason=f"{name}: termination {tc.name}")
