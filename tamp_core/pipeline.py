@@ -80,18 +80,22 @@ for _name in list(BUILTIN):
     BUILTIN[f"{_name}-sapien"] = {**BUILTIN[_name], "motion": {"name": "sapien-ompl"}}
 
 AUTO_OPT = "opt"
-"""A grounder name resolved per problem: ``circle-miqcp`` when any object is round, else
-``aabb-mip`` (DESIGN.md: the grounder picks the model from the problem's primitives)."""
+"""A grounder name resolved per problem (DESIGN.md: the grounder picks the model from the
+problem's primitives): ``circle-miqcp`` on SCIP when any object is round, else ``aabb-mip`` on
+HiGHS with the L1 objective, the fastest exact combination for boxes (HiGHS cannot solve the
+squared objective with binaries). Options given to ``opt`` override these."""
+
+AUTO_MODELS = {
+    "aabb-mip": {"solver": "highs", "objective": "l1"},
+    "circle-miqcp": {"solver": "scip", "objective": "squared", "lazy": True},
+}
 
 
-def resolve_grounder(name: str, problem: Problem) -> str:
-    if name != AUTO_OPT:
-        return name
-    round_ = any(not o.is_box_model for o in problem.objects)
-    return "circle-miqcp" if round_ else "aabb-mip"
-
-
-"""The paper's methods with the planar backend; each ``<name>-sapien`` swaps the backend."""
+def resolve_grounder(ref: ComponentRef, problem: Problem) -> ComponentRef:
+    if ref.name != AUTO_OPT:
+        return ref
+    name = "circle-miqcp" if any(not o.is_box_model for o in problem.objects) else "aabb-mip"
+    return ComponentRef(name=name, options={**AUTO_MODELS[name], **ref.options})
 
 
 def load_pipeline(name_or_file: str) -> tuple[PipelineSpec, str]:
@@ -128,8 +132,8 @@ def assemble(
     """Instantiate every role, checking each component's options against its schema."""
 
     def build(role: str, ref: ComponentRef, field: str):
-        name = resolve_grounder(ref.name, problem) if role == "grounder" else ref.name
-        cls = registry.get(role, name, source, f"{field}.name")
+        ref = resolve_grounder(ref, problem) if role == "grounder" else ref
+        cls = registry.get(role, ref.name, source, f"{field}.name")
         try:
             options = cls.Options.model_validate(ref.options)
         except ValidationError as err:

@@ -27,8 +27,8 @@ from tamp_core.roles import Grounder, OptionError, StepCheck
 from tamp_core.rules import check_step
 from tamp_core.skeleton import Skeleton
 from tamp_grounder_opt.iis import SEARCHES, IisTimeout
-from tamp_grounder_opt.model import GroundingModel, Group, ModelBuilder, Shape
-from tamp_grounder_opt.solve import make_solver, run
+from tamp_grounder_opt.model import GroundingModel, Group, ModelBuilder, Shape, path_cost
+from tamp_grounder_opt.solve import Outcome, make_solver, run
 
 
 class OptOptions(BaseModel):
@@ -40,6 +40,11 @@ class OptOptions(BaseModel):
         description="sum of squared hand moves between steps (the paper's), or their L1 length",
     )
     iis: Literal["quickxplain", "deletion", "none"] = "quickxplain"
+    lazy: bool = Field(
+        default=False,
+        description="add pairwise groups over buffer positions only when a solution violates "
+        "them (exact; much faster on long skeletons)",
+    )
 
     @model_validator(mode="after")
     def _linear_for_highs(self) -> OptOptions:
@@ -71,7 +76,7 @@ class _OptimizationGrounder(Grounder):
             solver = make_solver(self.options.solver)
         except ValueError as err:
             return GroundingResult(GroundingStatus.ERROR, reason=str(err))
-        outcome = run(solver, self.options.solver, gm.model, deadline - time.monotonic())
+        outcome = self._solve_lazily(gm, solver, deadline)
         if outcome.status == "infeasible":
             return self._explain(gm, solver, deadline)
         if outcome.status == "timeout":
@@ -79,6 +84,28 @@ class _OptimizationGrounder(Grounder):
         if outcome.status == "error":
             return GroundingResult(GroundingStatus.ERROR, reason=outcome.reason)
         return self._grounding(skeleton, gm, outcome.objective, outcome.status == "optimal")
+
+    def _solve_lazily(self, gm: GroundingModel, solver, deadline: float) -> Outcome:
+        """Solve with the pairwise groups over buffer positions off, switching on those the
+        solution violates, until it violates none.
+
+        Exact: the model solved is a relaxation of the full one, so its optimum, once feasible
+        for every group, is the full model's optimum; and if a relaxation is infeasible, so is
+        the full model. Most pairs never bind (the table is large), so the models solved stay
+        small: this is what makes grounding a long skeleton fast.
+        """
+        if self.options.lazy:
+            for group in gm.lazy:
+                gm.groups[group].deactivate()
+        while True:
+            outcome = run(solver, self.options.solver, gm.model, deadline - time.monotonic())
+            if outcome.status not in ("optimal", "feasible"):
+                return outcome
+            violated = gm.violated()
+            if not violated:
+                return outcome
+            for group in violated:
+                gm.groups[group].activate()
 
     def _grounding(self, skeleton, gm: GroundingModel, objective, optimal) -> GroundingResult:
         world = World.initial(self.problem)
@@ -98,9 +125,11 @@ class _OptimizationGrounder(Grounder):
                 )
             world = world.apply(step)
             steps.append(step)
+        # the reported objective is the whole path's, the constant moves included
+        cost = path_cost([s.hand_pose for s in steps], self.options.objective)
         return GroundingResult(
             GroundingStatus.GROUNDED,
-            Grounding(tuple(steps), objective=objective, optimal=optimal),
+            Grounding(tuple(steps), objective=round(cost, 9), optimal=optimal),
         )
 
     def _explain(self, gm: GroundingModel, solver, deadline: float) -> GroundingResult:
@@ -109,7 +138,7 @@ class _OptimizationGrounder(Grounder):
             return GroundingResult(GroundingStatus.INFEASIBLE, reason="proven infeasible")
         started = time.monotonic()
         gm.model.objective.deactivate()
-        groups = list(gm.groups)
+        groups = [g for g, block in gm.groups.items() if block.active]  # those proven infeasible
 
         def feasible(active) -> bool:
             on = set(active)

@@ -84,9 +84,32 @@ class Placed:
         turn = self.turn if isinstance(self.turn, int) else values[id(self.turn)]
         return _place(self.local, float(self.base.x), float(self.base.y), turn)
 
+    def current(self) -> Primitive:
+        """The primitive at the values the variables hold now (after a solve)."""
+        turn = self.turn if isinstance(self.turn, int) else round(pyo.value(self.turn))
+        return _place(self.local, _value(self.base.x), _value(self.base.y), turn)
+
     def centre(self) -> tuple[Scalar, Scalar]:
         p, t = self.local, self.turn
         return (self.base.x + (1 - t) * p.cx - t * p.cy, self.base.y + (1 - t) * p.cy + t * p.cx)
+
+    def centre_range(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """Interval bounds of the centre over every value the variables may take."""
+        p = self.local
+        turns = (0, 1) if not isinstance(self.turn, int) else (self.turn,)
+        ox = [(1 - t) * p.cx - t * p.cy for t in turns]
+        oy = [(1 - t) * p.cy + t * p.cx for t in turns]
+        (xl, xh), (yl, yh) = _range(self.base.x), _range(self.base.y)
+        return (xl + min(ox), xh + max(ox)), (yl + min(oy), yh + max(oy))
+
+    def half_range(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        p = self.local
+        assert isinstance(p, Rect)
+        if isinstance(self.turn, int):
+            hx, hy = (p.w / 2, p.d / 2) if self.turn == 0 else (p.d / 2, p.w / 2)
+            return (hx, hx), (hy, hy)
+        lo, hi = min(p.w, p.d) / 2, max(p.w, p.d) / 2
+        return (lo, hi), (lo, hi)
 
     def half_extents(self) -> tuple[Scalar, Scalar]:
         p, t = self.local, self.turn
@@ -120,10 +143,30 @@ class GroundingModel:
     constant_conflicts: list[Group]
     hand: dict[int, tuple[Scalar, Scalar, int | pyo.Var]] = field(default_factory=dict)
     shape: Shape = "aabb"
+    lazy: dict[Group, list[tuple[Placed, Placed]]] = field(default_factory=dict)
+    """Groups over variable positions, with their primitive pairs: they can start inactive and
+    be switched on when a solution violates them (see :meth:`violated`)."""
+
+    def violated(self) -> list[Group]:
+        """Inactive lazy groups that the current solution violates (or comes within half the
+        margin of), by direct geometry on the solution's values."""
+        out = []
+        for group, pairs in self.lazy.items():
+            if self.groups[group].active:
+                continue
+            if any(intersects(a.current(), b.current(), tol=-MARGIN_M / 2) for a, b in pairs):
+                out.append(group)
+        return out
 
     def hand_pose(self, step: int) -> tuple[float, float, float]:
         x, y, b = self.hand[step]
         return (_value(x), _value(y), round(_value(b)) * math.pi / 2)
+
+
+def _range(v: Scalar) -> tuple[float, float]:
+    if isinstance(v, int | float):
+        return float(v), float(v)
+    return float(v.lb), float(v.ub)
 
 
 def _value(v: Scalar | int) -> float:
@@ -135,12 +178,6 @@ class ModelBuilder:
 
     def __init__(self, problem: Problem, shape: Shape, objective: str) -> None:
         self.problem, self.shape, self.objective = problem, shape, objective
-        x0, y0, x1, y1 = problem.table.region.bounds()
-        # every centre lies within the table padded by the largest hand offset and extent, so
-        # no separating gap can be more negative than this: the tightest valid big-M
-        reach = max(_reach(hp.primitive) for hp in problem.hand.primitives)
-        reach = max([reach] + [_reach(p.primitive) for o in problem.objects for p in o.parts])
-        self.big_m = max(x1 - x0, y1 - y0) + 4 * reach + 0.01
         self.region = problem.table.region
 
     def build(self, skeleton: Skeleton) -> GroundingModel:
@@ -232,7 +269,11 @@ class ModelBuilder:
             for other in self.problem.objects:
                 if other.name == obj:
                     continue
-                parts = [p for p in other.parts if p.height > level + hp.bottom + 1e-6]
+                parts = [
+                    p
+                    for p in other.parts
+                    if p.height > level + hp.bottom + 1e-6 and not self._covered(hp, level, p)
+                ]
                 if not parts:
                     continue
                 group = Group(sk.step, sk.action.name, obj, other.name, "hand-clearance", hp.name)
@@ -241,6 +282,17 @@ class ModelBuilder:
                     Placed(there, as_shape(p.primitive, self.shape), there.parity) for p in parts
                 ]
                 self._separate(gm, group, [hand], placed)
+
+    def _covered(self, hp, level: float, part) -> bool:
+        """Another hand primitive that contains ``hp`` (in the hand frame, so at any turn) is
+        also blocked by ``part``: its constraint implies this one, which is left out."""
+        mine = as_shape(hp.primitive, self.shape)
+        for other in self.problem.hand.primitives:
+            if other is hp or part.height <= level + other.bottom + 1e-6:
+                continue
+            if _contains(as_shape(other.primitive, self.shape), mine):
+                return True
+        return False
 
     def _overlap_groups(self, gm, sk, where, pos: Position) -> None:
         """(1a): the released object against every other object where it stands."""
@@ -266,6 +318,7 @@ class ModelBuilder:
             self._separate_fixed(gm, group, pairs)
             return
         block = self._group(gm, group)
+        gm.lazy[group] = pairs
         block.cons = pyo.ConstraintList()
         for i, (a, b) in enumerate(pairs):
             if self.shape == "aabb":
@@ -298,21 +351,30 @@ class ModelBuilder:
             )
 
     def _big_m(self, block, i: int, a: Placed, b: Placed) -> None:
-        """Eq. 2: one of four separating half-planes holds, chosen by binaries."""
+        """Eq. 2: one of four separating half-planes holds, chosen by binaries.
+
+        Each half-plane gets the smallest big-M its variables' bounds allow (interval
+        arithmetic), and a half-plane that no values can satisfy is left out: both keep the
+        relaxation tight, which is most of what makes the MIP fast.
+        """
         (ax, ay), (bx, by) = a.centre(), b.centre()
         (ahx, ahy), (bhx, bhy) = a.half_extents(), b.half_extents()
-        d = pyo.Var(range(4), domain=pyo.Binary)
-        block.add_component(f"d{i}", d)
-        m = self.big_m
+        (axr, ayr), (bxr, byr) = a.centre_range(), b.centre_range()
+        (ahxr, ahyr), (bhxr, bhyr) = a.half_range(), b.half_range()
         sides = [
-            ax - ahx - (bx + bhx),
-            bx - bhx - (ax + ahx),
-            ay - ahy - (by + bhy),
-            by - bhy - (ay + ahy),
+            (ax - ahx - (bx + bhx), _gap_range(axr, ahxr, bxr, bhxr)),
+            (bx - bhx - (ax + ahx), _gap_range(bxr, bhxr, axr, ahxr)),
+            (ay - ahy - (by + bhy), _gap_range(ayr, ahyr, byr, bhyr)),
+            (by - bhy - (ay + ahy), _gap_range(byr, bhyr, ayr, ahyr)),
         ]
-        for k, gap in enumerate(sides):
-            block.cons.add(gap >= MARGIN_M - m * (1 - d[k]))
-        block.cons.add(sum(d[k] for k in range(4)) >= 1)
+        possible = [(gap, lo) for gap, (lo, hi) in sides if hi >= MARGIN_M]
+        if any(lo >= MARGIN_M for _, lo in possible):
+            return  # some half-plane holds whatever the values: always separated
+        d = pyo.Var(range(len(possible)), domain=pyo.Binary)
+        block.add_component(f"d{i}", d)
+        for k, (gap, lo) in enumerate(possible):
+            block.cons.add(gap >= MARGIN_M - (MARGIN_M - lo) * (1 - d[k]))
+        block.cons.add(sum(d[k] for k in range(len(possible))) >= 1)
 
     def _circles(self, block, a: Placed, b: Placed) -> None:
         """Eq. 3: squared centre distance at least the squared sum of radii (non-convex)."""
@@ -343,22 +405,29 @@ class ModelBuilder:
         m.objective = pyo.Objective(expr=sum(m.u.values()) if moves else 0.0)
 
 
-def constant_objective(gm: GroundingModel, skeleton: Skeleton, objective: str) -> float:
-    """The objective's value from the fixed parts of the path (moves between fixed poses)."""
+def path_cost(hand_poses: list[tuple[float, float, float]], objective: str) -> float:
+    """The objective over a whole hand path, the moves between fixed poses included (the
+    model leaves those out: they are constants)."""
     total = 0.0
-    for t in range(1, len(skeleton)):
-        (x0, y0, _), (x1, y1, _) = gm.hand[t - 1], gm.hand[t]
-        if isinstance(x0, float) and isinstance(x1, float):
-            dx, dy = x1 - x0, y1 - y0
-            total += dx * dx + dy * dy if objective == "squared" else abs(dx) + abs(dy)
+    for (x0, y0, _), (x1, y1, _) in zip(hand_poses, hand_poses[1:], strict=False):
+        dx, dy = x1 - x0, y1 - y0
+        total += dx * dx + dy * dy if objective == "squared" else abs(dx) + abs(dy)
     return total
 
 
-def _reach(prim: Primitive) -> float:
-    """How far a primitive extends from its frame's origin, along either axis."""
-    if isinstance(prim, Circle):
-        return max(abs(prim.cx), abs(prim.cy)) + prim.r
-    return max(abs(prim.cx), abs(prim.cy)) + max(prim.w, prim.d) / 2
+def _gap_range(a_c, a_h, b_c, b_h) -> tuple[float, float]:
+    """Bounds of ``(a_centre - a_half) - (b_centre + b_half)`` from the parts' intervals."""
+    return (a_c[0] - a_h[1] - b_c[1] - b_h[1], a_c[1] - a_h[0] - b_c[0] - b_h[0])
+
+
+def _contains(outer: Primitive, inner: Primitive) -> bool:
+    if isinstance(outer, Rect) and isinstance(inner, Rect):
+        ox0, oy0, ox1, oy1 = outer.bounds()
+        ix0, iy0, ix1, iy1 = inner.bounds()
+        return ox0 <= ix0 and oy0 <= iy0 and ix1 <= ox1 and iy1 <= oy1
+    if isinstance(outer, Circle) and isinstance(inner, Circle):
+        return math.hypot(outer.cx - inner.cx, outer.cy - inner.cy) + inner.r <= outer.r
+    return False
 
 
 def _symmetric(obj) -> bool:

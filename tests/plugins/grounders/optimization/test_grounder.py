@@ -1,0 +1,233 @@
+"""The optimization grounders: valid, optimal, and honest about infeasibility."""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from tamp_grounder_opt.grounder import AabbMipGrounder, OptOptions
+from tamp_grounder_opt.model import path_cost
+from tamp_grounder_opt.solve import make_solver, run
+from tamp_grounder_sampling.sampler import SamplingGrounder, SamplingOptions
+from tamp_sim_planar.backend import PlanarBackend
+
+from tamp_core.domains import ground
+from tamp_core.grounding import GroundedStep, GroundingStatus, World
+from tamp_core.loop import solve
+from tamp_core.model import Problem
+from tamp_core.pipeline import load_pipeline
+from tamp_core.rules import check_step, hand_clearance
+from tamp_core.skeleton import Skeleton
+from tamp_core.validate import validate
+from tests.conftest import op_problem
+
+FAR = 1e9
+QUARTERS = (0.0, math.pi / 2)
+
+
+def toy() -> Problem:
+    """A target hemmed in by one tall box on its diagonal, which blocks both of its grasps."""
+    base = op_problem(3, 0).model_dump(mode="json")
+    base["objects"] = [
+        {
+            "name": "target",
+            "shape": {"type": "box", "size": [0.03, 0.03, 0.03]},
+            "start": [0.45, 0.0, 0.0],
+        },
+        {
+            "name": "b1",
+            "shape": {"type": "box", "size": [0.04, 0.04, 0.15]},
+            "start": [0.487, 0.037, 0.0],
+        },
+    ]
+    base["goals"] = [{"object": "target", "pose": [0.3, 0.2, 0.0]}]
+    return Problem.model_validate(base)
+
+
+TOY_PLAN = ["pick(b1)", "place-buffer(b1)", "pick(target)", "place(target)"]
+
+
+def _grounder(problem, solver="highs", objective="l1", **kw):
+    return AabbMipGrounder(
+        problem, ground(problem), OptOptions(solver=solver, objective=objective, **kw), 0
+    )
+
+
+def _ground(problem, names, **kw):
+    g = _grounder(problem, **kw)
+    return g.ground(Skeleton.from_actions(g.task, names), None, time.monotonic() + FAR)
+
+
+def test_toy_is_what_it_claims():
+    p = toy()
+    poses = {o.name: o.start for o in p.objects}
+    for th in QUARTERS:
+        assert hand_clearance(p, poses, "target", (0.45, 0.0, th), 0)
+
+
+def test_toy_optimum_matches_brute_force():
+    """The MIP's optimum equals the best of a fine grid of buffer poses and orientations."""
+    p = toy()
+    result = _ground(p, TOY_PLAN)
+    assert result.status == GroundingStatus.GROUNDED and result.grounding.optimal
+    best = math.inf
+    h = 0.004
+    x0, y0, x1, y1 = p.table.region.bounds()
+    b1, target, goal = p.by_name["b1"].start, p.by_name["target"].start, p.goal_of("target")
+    for bx, by in itertools.product(np.arange(x0, x1, h), np.arange(y0, y1, h)):
+        # L1 path: b1's start -> buffer -> target -> goal (orientations change no position)
+        cost = abs(bx - b1[0]) + abs(by - b1[1]) + abs(target[0] - bx) + abs(target[1] - by)
+        if cost >= best:
+            continue
+        if _toy_feasible(p, (float(bx), float(by))):
+            best = cost
+    best += abs(goal[0] - target[0]) + abs(goal[1] - target[1])
+    assert result.grounding.objective <= best + 1e-6
+    assert result.grounding.objective >= best - 4 * h  # the grid's resolution
+
+
+def _toy_feasible(p: Problem, buffer) -> bool:
+    world = World.initial(p)
+    for g_b1, r_b1, g_t, r_t in itertools.product(QUARTERS, repeat=4):
+        steps = [
+            ("pick(b1)", "b1", "grasp", "start", (*p.by_name["b1"].start[:2], g_b1)),
+            ("place-buffer(b1)", "b1", "release", "buffer", (*buffer, r_b1)),
+            ("pick(target)", "target", "grasp", "start", (0.45, 0.0, g_t)),
+            ("place(target)", "target", "release", "goal", (0.3, 0.2, r_t)),
+        ]
+        w, ok = world, True
+        for i, (name, obj, kind, loc, hand) in enumerate(steps):
+            pose = w.poses[obj] if kind == "grasp" else w.released_pose(obj, hand)
+            if kind == "release" and loc == "goal" and abs(pose[2] % math.pi) > 1e-9:
+                ok = False  # the target's goal orientation is 0 (mod pi, it is square... any)
+            if check_step(p, w.poses, obj, kind, hand, pose, i):
+                ok = False
+                break
+            w = w.apply(GroundedStep(i, name, obj, kind, loc, hand, pose))
+        if ok:
+            return True
+    return False
+
+
+@settings(max_examples=6, deadline=None)
+@given(size=st.integers(3, 4), seed=st.integers(0, 300))
+def test_opt_iis_plans_validate_with_the_optimal_makespan(registry, size, seed):
+    problem = op_problem(size, seed)
+    spec, label = load_pipeline("opt-iis")
+    plan = solve(problem, spec, registry, label, timeout_s=120)
+    assert plan.status == "solved", plan.message
+    assert validate(problem, plan) == []
+    assert plan.stats.makespan == 2 * size
+    assert plan.stats.objective is not None
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_optimum_is_no_worse_than_sampled_groundings(seed):
+    """On the optimal skeleton, no SMP2 grounding (over many seeds) beats the MIP's optimum."""
+    problem = op_problem(3, seed)
+    spec, label = load_pipeline("opt-iis")
+    from tamp_core.plugins import load_registry
+
+    plan = solve(problem, spec, load_registry(), label, timeout_s=120)
+    names = [a.name for a in plan.actions]
+    task = ground(problem)
+    skeleton = Skeleton.from_actions(task, names)
+    backend = PlanarBackend(problem, task, None, 0)
+    found = 0
+    for s in range(200):
+        sampler = SamplingGrounder(problem, task, SamplingOptions(mode="smp2"), s)
+        r = sampler.ground(skeleton, backend.check_step, time.monotonic() + FAR)
+        if r.status == GroundingStatus.GROUNDED:
+            found += 1
+            cost = path_cost([st.hand_pose for st in r.grounding.steps], "l1")
+            assert plan.stats.objective <= cost + 1e-6
+    assert found > 0
+
+
+def test_highs_and_scip_agree_on_the_linear_optimum():
+    p = toy()
+    a = _ground(p, TOY_PLAN, solver="highs", objective="l1")
+    b = _ground(p, TOY_PLAN, solver="scip", objective="l1")
+    assert a.grounding.optimal and b.grounding.optimal
+    assert a.grounding.objective == pytest.approx(b.grounding.objective, abs=1e-6)
+
+
+def test_lazy_and_full_models_agree():
+    problem = op_problem(4, 1)
+    spec, label = load_pipeline("opt-iis")
+    from tamp_core.plugins import load_registry
+
+    plan = solve(problem, spec, load_registry(), label, timeout_s=120)
+    names = [a.name for a in plan.actions]
+    full = _ground(problem, names)
+    lazy = _ground(problem, names, lazy=True)
+    assert full.grounding.objective == pytest.approx(lazy.grounding.objective, abs=1e-6)
+
+
+def cramped() -> Problem:
+    """The toy on a table so small that b1 has nowhere to go: every buffer is infeasible."""
+    data = toy().model_dump(mode="json")
+    data["table"] = {"center": [0.44, 0.02], "size": [0.15, 0.10]}
+    data["goals"] = [{"object": "target", "pose": [0.40, 0.04, 0.0]}]
+    return Problem.model_validate(data)
+
+
+def test_iis_is_infeasible_and_irreducible():
+    """Every group of the IIS is needed: with all of them the model is infeasible, and
+    without any one of them it becomes feasible."""
+    p = cramped()
+    g = _grounder(p)
+    skeleton = Skeleton.from_actions(g.task, TOY_PLAN)
+    result = g.ground(skeleton, None, time.monotonic() + FAR)
+    assert result.status == GroundingStatus.INFEASIBLE
+    # b1 fits on the table only where it blocks the target's pick or its place
+    assert {(c.step, c.rule) for c in result.conflicts} == {
+        (1, "table-region"),
+        (2, "hand-clearance"),
+        (3, "hand-clearance"),
+    }
+    gm = g.builder.build(skeleton)
+    iis = [grp for grp in gm.groups if grp.conflict() in result.conflicts]
+    assert len(iis) == len(result.conflicts)
+    solver = make_solver("highs")
+    gm.model.objective.deactivate()
+
+    def feasible(active) -> bool:
+        for grp, block in gm.groups.items():
+            block.activate() if grp in active else block.deactivate()
+        return run(solver, "highs", gm.model, 60).status != "infeasible"
+
+    assert not feasible(set(iis))
+    for grp in iis:
+        assert feasible(set(iis) - {grp}), grp
+
+
+def test_deletion_filter_and_quickxplain_find_an_iis_of_the_same_size():
+    a = _ground(cramped(), TOY_PLAN, iis="deletion")
+    b = _ground(cramped(), TOY_PLAN, iis="quickxplain")
+    assert a.status == b.status == GroundingStatus.INFEASIBLE
+    assert len(a.conflicts) == len(b.conflicts) >= 2
+
+
+def test_time_limit_is_a_status_not_a_grounding():
+    g = _grounder(op_problem(5, 0))
+    names = ["pick(b1)", "place-buffer(b1)", "pick(target)", "place(target)"]
+    result = g.ground(Skeleton.from_actions(g.task, names), None, time.monotonic() - 1)
+    assert result.status in (GroundingStatus.TIMEOUT, GroundingStatus.INFEASIBLE)
+    assert result.grounding is None
+
+
+def test_highs_with_a_quadratic_objective_is_a_configuration_error():
+    with pytest.raises(ValueError, match="HiGHS cannot solve"):
+        OptOptions(solver="highs", objective="squared")
+
+
+def test_scip_squared_objective_is_optimal_and_valid():
+    p = toy()
+    r = _ground(p, TOY_PLAN, solver="scip", objective="squared")
+    assert r.status == GroundingStatus.GROUNDED and r.grounding.optimal
