@@ -18,7 +18,7 @@ $(STAMP): $(PYPROJECTS)
 
 demo: $(STAMP)
 	$(BIN)/tamp generate op --size 3 --seed 0 -o demo/problem.yaml
-	$(BIN)/tamp solve demo/problem.yaml --pipeline smp2 --out demo --render
+	$(BIN)/tamp solve demo/problem.yaml --pipeline opt-iis --out demo --render
 	$(BIN)/tamp validate demo/problem.yaml demo/plan.json
 
 test: $(STAMP)

@@ -40,6 +40,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("family")
     s.add_argument("--size", type=int)
     s.add_argument("--seed", type=int, required=True)
+    s.add_argument("--shape", help="primitive model, e.g. box or circle (default: the family's)")
     s.add_argument("-o", "--output", required=True, type=Path)
     s.set_defaults(run=cmd_generate)
 
@@ -97,7 +98,14 @@ def cmd_generate(args: argparse.Namespace) -> int:
         )
     if family.sizes is None and args.size is not None:
         raise InputError("tamp generate", "--size", f"family {args.family!r} has no size")
-    problem = family.generate(args.size, args.seed)
+    shape = args.shape or family.shapes[0]
+    if shape not in family.shapes:
+        raise InputError(
+            "tamp generate",
+            "--shape",
+            f"family {args.family!r} has shapes {', '.join(family.shapes)}",
+        )
+    problem = family.generate(args.size, args.seed, shape)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     save_problem(problem, args.output)
     print(f"wrote {args.output} ({problem.name}: {len(problem.objects)} objects)")

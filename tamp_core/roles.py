@@ -139,10 +139,12 @@ class Family(ABC):
     sizes: ClassVar[range | None] = None
     """The sizes it accepts, or None when it has no size parameter."""
     default_size: ClassVar[int | None] = None
+    shapes: ClassVar[tuple[str, ...]] = ("box",)
+    """Primitive models it can generate (``tamp generate --shape``); the first is the default."""
 
     @abstractmethod
-    def generate(self, size: int | None, seed: int) -> Problem:
-        """A well-formed problem for ``size`` and ``seed``, the same on every call."""
+    def generate(self, size: int | None, seed: int, shape: str = "box") -> Problem:
+        """A well-formed problem for ``size``, ``seed`` and ``shape``, the same on every call."""
 
 
 ROLES: dict[str, type] = {

@@ -23,7 +23,7 @@ import numpy as np
 
 from tamp_core.model import Problem
 from tamp_core.model.geometry import intersects, outside_by
-from tamp_core.model.problem import BoxShape, Hand, Object, Table, problem_from_dict
+from tamp_core.model.problem import BoxShape, CylinderShape, Hand, Object, Table, problem_from_dict
 from tamp_core.roles import Family
 from tamp_core.rules import blocking_primitive
 
@@ -43,6 +43,31 @@ HAND = {
         },
     ],
 }
+HAND_CIRCLES = {
+    "grasp_depth": 0.02,
+    "primitives": [
+        {"name": "finger-left", "type": "circle", "center": [-0.0485, 0.0], "radius": 0.0125},
+        {"name": "finger-right", "type": "circle", "center": [0.0485, 0.0], "radius": 0.0125},
+        # three discs covering the 140 x 65 mm palm (corners included)
+        {
+            "name": "palm-left",
+            "type": "circle",
+            "center": [-0.045, 0.0],
+            "radius": 0.042,
+            "bottom": 0.055,
+        },
+        {"name": "palm", "type": "circle", "center": [0.0, 0.0], "radius": 0.042, "bottom": 0.055},
+        {
+            "name": "palm-right",
+            "type": "circle",
+            "center": [0.045, 0.0],
+            "radius": 0.042,
+            "bottom": 0.055,
+        },
+    ],
+}
+"""The same hand for the circle model (``--shape circle``): discs that cover each box."""
+SHAPES = ("box", "circle")
 TARGET_WIDTH = (0.03, 0.04)
 TARGET_HEIGHT = (0.03, 0.04)
 BLOCKER_WIDTH = (0.03, 0.06)
@@ -57,48 +82,63 @@ class OpFamily(Family):
     sizes = range(3, 13)
     default_size = 3
 
-    def generate(self, size: int | None, seed: int) -> Problem:
+    shapes = SHAPES
+
+    def generate(self, size: int | None, seed: int, shape: str = "box") -> Problem:
         x = self.default_size if size is None else size
         if x not in self.sizes:
             raise ValueError(f"OP-X needs X in {self.sizes.start}..{self.sizes.stop - 1}, got {x}")
-        rng = np.random.default_rng([seed, x])
+        if shape not in SHAPES:
+            raise ValueError(f"OP-X shapes are {', '.join(SHAPES)}, got {shape!r}")
+        rng = np.random.default_rng([seed, x] if shape == "box" else [seed, x, 1])
         for _attempt in range(1000):
-            problem = _attempt_instance(x, seed, rng)
+            problem = _attempt_instance(x, seed, rng, shape)
             if problem is not None:
                 return problem
         raise RuntimeError(f"could not generate OP-{x} for seed {seed}")
 
 
-def _box(rng: np.random.Generator, name: str, width, height, pose) -> Object:
+def _sample(rng: np.random.Generator, name: str, width, height, pose, shape: str) -> Object:
+    """A box of sampled width, depth and height, or a cylinder of sampled diameter."""
     w, d = (round(float(rng.uniform(*width)), 4) for _ in range(2))
     h = round(float(rng.uniform(*height)), 4)
-    return _object(name, (w, d, h), pose)
+    dims = (w, d, h) if shape == "box" else (round(w / 2, 4), h)
+    return _object(name, dims, pose)
 
 
-def _object(name: str, size: tuple[float, float, float], pose) -> Object:
+def _object(name: str, dims: tuple[float, ...], pose) -> Object:
     """An object built without re-validation: the generator's candidates are many and the
-    finished problem is validated as a whole."""
-    shape = BoxShape.model_construct(type="box", size=size)
+    finished problem is validated as a whole. ``dims``: (w, d, h) for a box, (r, h) else."""
+    if len(dims) == 3:
+        shape = BoxShape.model_construct(type="box", size=dims)
+    else:
+        shape = CylinderShape.model_construct(type="cylinder", radius=dims[0], height=dims[1])
     return Object.model_construct(name=name, shape=shape, start=tuple(pose))
 
 
-def _document(x: int, seed: int, objects: list[Object], goal) -> dict:
+def _dims(o: Object) -> tuple[float, ...]:
+    s = o.shape
+    return s.size if isinstance(s, BoxShape) else (s.radius, s.height)
+
+
+def _document(x: int, seed: int, objects: list[Object], goal, shape: str) -> dict:
     return {
-        "name": f"op-{x}-seed{seed}",
+        "name": f"op-{x}-seed{seed}" + ("" if shape == "box" else f"-{shape}"),
         "domain": "op",
         "family": "op",
         "size": x,
         "seed": seed,
         "table": TABLE,
         "robot": ROBOT,
-        "hand": HAND,
+        "hand": HAND if shape == "box" else HAND_CIRCLES,
         "objects": [o.model_dump(mode="json") for o in objects],
         "goals": [{"object": "target", "pose": goal}],
     }
 
 
-def _attempt_instance(x: int, seed: int, rng: np.random.Generator) -> Problem | None:
-    region, hand = Table.model_validate(TABLE).region, Hand.model_validate(HAND)
+def _attempt_instance(x: int, seed: int, rng: np.random.Generator, shape: str) -> Problem | None:
+    region = Table.model_validate(TABLE).region
+    hand = Hand.model_validate(HAND if shape == "box" else HAND_CIRCLES)
     margin = 0.12
     cx, cy = TABLE["center"]
     half = TABLE["size"][0] / 2 - margin
@@ -107,9 +147,9 @@ def _attempt_instance(x: int, seed: int, rng: np.random.Generator) -> Problem | 
         round(float(cy + rng.uniform(-half, half)), 4),
         float(ORIENTATIONS[rng.integers(2)]),
     ]
-    objects = [_box(rng, "target", TARGET_WIDTH, TARGET_HEIGHT, target_pose)]
+    objects = [_sample(rng, "target", TARGET_WIDTH, TARGET_HEIGHT, target_pose, shape)]
     for i in range(1, x):
-        placed = _place_blocker(rng, f"b{i}", objects, hand, region)
+        placed = _place_blocker(rng, f"b{i}", objects, hand, region, shape)
         if placed is None:
             return None
         objects.append(placed)
@@ -118,7 +158,7 @@ def _attempt_instance(x: int, seed: int, rng: np.random.Generator) -> Problem | 
     goal = _free_goal(rng, objects, hand, region)
     if goal is None:
         return None
-    return problem_from_dict(_document(x, seed, objects, goal), f"op-{x} generator")
+    return problem_from_dict(_document(x, seed, objects, goal, shape), f"op-{x} generator")
 
 
 def _obstructs(hand, anchor: Object, other: Object) -> bool:
@@ -139,14 +179,16 @@ def _fits(obj: Object, objects: list[Object], region) -> bool:
     )
 
 
-def _place_blocker(rng, name: str, objects: list[Object], hand, region) -> Object | None:
+def _place_blocker(
+    rng, name: str, objects: list[Object], hand, region, shape: str
+) -> Object | None:
     """A blocker that obstructs the target (preferred) or an earlier blocker."""
     for _ in range(400):
         anchor = objects[0] if rng.random() < 0.5 else objects[rng.integers(len(objects))]
-        blocker = _box(rng, name, BLOCKER_WIDTH, BLOCKER_HEIGHT, [0.0, 0.0, 0.0])
+        blocker = _sample(rng, name, BLOCKER_WIDTH, BLOCKER_HEIGHT, [0.0, 0.0, 0.0], shape)
         ax, ay, _ = anchor.start
         aw, ad = _extent(anchor)
-        bw, bd = blocker.shape.size[0], blocker.shape.size[1]
+        bw, bd = _extent(blocker)
         theta = float(ORIENTATIONS[rng.integers(2)])
         if theta:
             bw, bd = bd, bw
@@ -163,13 +205,16 @@ def _place_blocker(rng, name: str, objects: list[Object], hand, region) -> Objec
             round(ay + reach * math.sin(angle), 4),
             theta,
         ]
-        blocker = _object(name, blocker.shape.size, pose)
+        blocker = _object(name, _dims(blocker), pose)
         if _fits(blocker, objects, region) and _obstructs(hand, anchor, blocker):
             return blocker
     return None
 
 
 def _extent(o: Object) -> tuple[float, float]:
+    """Width and depth of the object's footprint where it stands."""
+    if isinstance(o.shape, CylinderShape):
+        return (2 * o.shape.radius, 2 * o.shape.radius)
     w, d = o.shape.size[0], o.shape.size[1]
     return (d, w) if abs(o.start[2]) > 1e-9 else (w, d)
 
@@ -205,7 +250,7 @@ def _free_goal(rng, objects: list[Object], hand, region) -> list[float] | None:
             round(float(cy + rng.uniform(-half_d, half_d)), 4),
             target.start[2],
         ]
-        moved = _object(target.name, target.shape.size, pose)
+        moved = _object(target.name, _dims(target), pose)
         if not _fits(moved, objects, region):
             continue
         if math.dist(pose[:2], target.start[:2]) < 0.15:

@@ -31,23 +31,24 @@ def _blockers_of(problem: Problem, name: str, poses) -> set[str]:
 
 
 @settings(max_examples=30, deadline=None)
-@given(size=sizes, seed=seeds)
-def test_generation_is_deterministic_per_seed(size, seed):
-    a, b = OpFamily().generate(size, seed), OpFamily().generate(size, seed)
+@given(size=sizes, seed=seeds, shape=st.sampled_from(["box", "circle"]))
+def test_generation_is_deterministic_per_seed(size, seed, shape):
+    a, b = OpFamily().generate(size, seed, shape), OpFamily().generate(size, seed, shape)
     assert a == b
-    assert a.name == f"op-{size}-seed{seed}" and len(a.objects) == size
+    assert a.name.startswith(f"op-{size}-seed{seed}") and len(a.objects) == size
+    assert all(o.is_box_model == (shape == "box") for o in a.objects)
 
 
 @settings(max_examples=30, deadline=None)
-@given(size=sizes, seed=seeds)
-def test_every_blocker_must_move(size, seed):
+@given(size=sizes, seed=seeds, shape=st.sampled_from(["box", "circle"]))
+def test_every_blocker_must_move(size, seed, shape):
     """Each blocker obstructs both grasps of the target or of a blocker that must move.
 
     Alone, each blocker stops some object that has to be picked from its start: the target
     (it has a goal) or, transitively, a blocker. So every blocker needs a pick and a buffer
     placement: at least 2(X-1) + 2 = 2X actions.
     """
-    problem = OpFamily().generate(size, seed)
+    problem = OpFamily().generate(size, seed, shape)
     start = {o.name: o.start for o in problem.objects}
     must_move = {"target"}
     frontier = ["target"]
@@ -138,11 +139,12 @@ def explicit_plan(problem: Problem) -> Plan:
     return Plan(problem=problem.name, pipeline="explicit", status="solved", actions=actions)
 
 
+@pytest.mark.parametrize("shape", ["box", "circle"])
 @pytest.mark.parametrize("size", [3, 5, 7, 9, 12])
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_a_2x_plan_exists_and_validates(size, seed):
+def test_a_2x_plan_exists_and_validates(size, seed, shape):
     """The upper bound: an explicit 2X plan, checked by the independent validator."""
-    problem = OpFamily().generate(size, seed)
+    problem = OpFamily().generate(size, seed, shape)
     plan = explicit_plan(problem)
     assert len(plan.actions) == 2 * size
     assert validate(problem, plan) == []

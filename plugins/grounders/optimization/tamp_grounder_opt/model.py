@@ -182,7 +182,9 @@ class ModelBuilder:
 
     def build(self, skeleton: Skeleton) -> GroundingModel:
         m = pyo.ConcreteModel()
-        m.b = pyo.Var(range(len(skeleton)), domain=pyo.Binary)
+        # initialised: an orientation no active group mentions keeps 0, and a solver leaves
+        # a variable it never saw without a value
+        m.b = pyo.Var(range(len(skeleton)), domain=pyo.Binary, initialize=0)
         m.groups = pyo.Block(pyo.Any)
         gm = GroundingModel(m, {}, [], shape=self.shape)
         where = {o.name: self._start(o) for o in self.problem.objects}

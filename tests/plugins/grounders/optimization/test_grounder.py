@@ -231,3 +231,15 @@ def test_scip_squared_objective_is_optimal_and_valid():
     p = toy()
     r = _ground(p, TOY_PLAN, solver="scip", objective="squared")
     assert r.status == GroundingStatus.GROUNDED and r.grounding.optimal
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_circle_variant_is_solved_by_the_miqcp(registry, seed):
+    """``opt`` picks the circle MIQCP for round objects; its plan validates at makespan 2X."""
+    from tamp_core.families.op import OpFamily
+
+    problem = OpFamily().generate(3, seed, "circle")
+    spec, label = load_pipeline("opt-iis")
+    plan = solve(problem, spec, registry, label, timeout_s=120)
+    assert plan.status == "solved", plan.message
+    assert validate(problem, plan) == [] and plan.stats.makespan == 6
