@@ -24,3 +24,16 @@ def with_goals(problem: Problem, names: list[str]) -> Problem:
     data = problem.model_dump(mode="json")
     data["goals"] = goals
     return Problem.model_validate(data)
+
+
+def target_and_blocker(blocker_size: list[float], blocker_xy: list[float]) -> Problem:
+    """The OP hand and table with a 30 mm target at (0.45, 0), one box beside it, and the
+    target's goal at (0.3, 0.2): the smallest scene in which a grasp can be obstructed."""
+    data = op_problem(3, 0).model_dump(mode="json")
+    box = {"type": "box"}
+    data["objects"] = [
+        {"name": "target", "shape": {**box, "size": [0.03, 0.03, 0.03]}, "start": [0.45, 0.0, 0.0]},
+        {"name": "b1", "shape": {**box, "size": blocker_size}, "start": [*blocker_xy, 0.0]},
+    ]
+    data["goals"] = [{"object": "target", "pose": [0.3, 0.2, 0.0]}]
+    return Problem.model_validate(data)

@@ -24,7 +24,7 @@ from tamp_core.pipeline import load_pipeline
 from tamp_core.rules import check_step, hand_clearance
 from tamp_core.skeleton import Skeleton
 from tamp_core.validate import validate
-from tests.conftest import op_problem
+from tests.conftest import op_problem, target_and_blocker
 
 FAR = 1e9
 QUARTERS = (0.0, math.pi / 2)
@@ -32,21 +32,7 @@ QUARTERS = (0.0, math.pi / 2)
 
 def toy() -> Problem:
     """A target hemmed in by one tall box on its diagonal, which blocks both of its grasps."""
-    base = op_problem(3, 0).model_dump(mode="json")
-    base["objects"] = [
-        {
-            "name": "target",
-            "shape": {"type": "box", "size": [0.03, 0.03, 0.03]},
-            "start": [0.45, 0.0, 0.0],
-        },
-        {
-            "name": "b1",
-            "shape": {"type": "box", "size": [0.04, 0.04, 0.15]},
-            "start": [0.487, 0.037, 0.0],
-        },
-    ]
-    base["goals"] = [{"object": "target", "pose": [0.3, 0.2, 0.0]}]
-    return Problem.model_validate(base)
+    return target_and_blocker([0.04, 0.04, 0.15], [0.487, 0.037])
 
 
 TOY_PLAN = ["pick(b1)", "place-buffer(b1)", "pick(target)", "place(target)"]

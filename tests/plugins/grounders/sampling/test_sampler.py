@@ -15,28 +15,14 @@ from tamp_core.grounding import GroundingStatus, World
 from tamp_core.model import Problem
 from tamp_core.rules import check_step
 from tamp_core.skeleton import Skeleton
-from tests.conftest import op_problem
+from tests.conftest import op_problem, target_and_blocker
 
 FAR = 1e9
 
 
 def half_blocked() -> Problem:
     """A target whose θ=0 grasp is blocked by one tall box and whose θ=π/2 grasp is free."""
-    base = op_problem(3, 0).model_dump(mode="json")
-    base["objects"] = [
-        {
-            "name": "target",
-            "shape": {"type": "box", "size": [0.03, 0.03, 0.03]},
-            "start": [0.45, 0.0, 0.0],
-        },
-        {
-            "name": "b1",
-            "shape": {"type": "box", "size": [0.03, 0.03, 0.15]},
-            "start": [0.51, 0.0, 0.0],
-        },
-    ]
-    base["goals"] = [{"object": "target", "pose": [0.3, 0.2, 0.0]}]
-    return Problem.model_validate(base)
+    return target_and_blocker([0.03, 0.03, 0.15], [0.51, 0.0])
 
 
 def _ground(problem: Problem, mode: str, seed: int, names: list[str]):
