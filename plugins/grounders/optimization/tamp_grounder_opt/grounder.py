@@ -26,7 +26,7 @@ from tamp_core.model import Problem
 from tamp_core.roles import Grounder, OptionError, StepCheck
 from tamp_core.rules import check_step
 from tamp_core.skeleton import Skeleton
-from tamp_grounder_opt.iis import SEARCHES, IisTimeout
+from tamp_grounder_opt.iis import SEARCHES, IisTimeout, deletion_filter
 from tamp_grounder_opt.model import GroundingModel, Group, ModelBuilder, Shape, path_cost
 from tamp_grounder_opt.solve import Outcome, make_solver, run
 
@@ -39,7 +39,11 @@ class OptOptions(BaseModel):
         default="squared",
         description="sum of squared hand moves between steps (the paper's), or their L1 length",
     )
-    iis: Literal["quickxplain", "deletion", "none"] = "quickxplain"
+    iis: Literal["quickxplain", "deletion", "scip", "none"] = Field(
+        default="quickxplain",
+        description="how an IIS of groups is found: QuickXplain or a deletion filter on the "
+        "persistent model, SCIP's own generateIIS (then made irreducible over groups), or not",
+    )
     lazy: bool = Field(
         default=False,
         description="add pairwise groups over buffer positions only when a solution violates "
@@ -63,6 +67,8 @@ class _OptimizationGrounder(Grounder):
     def __init__(self, problem: Problem, task: GroundedTask, options: OptOptions, seed: int):
         super().__init__(problem, task, options, seed)
         self.options: OptOptions = options
+        if options.iis == "scip" and options.solver != "scip":
+            raise OptionError("iis", "iis: scip needs solver: scip")
         if self.shape == "circle" and options.solver == "highs":
             raise OptionError("solver", "the circle model is a non-convex MIQCP: it needs scip")
         self.builder = ModelBuilder(problem, self.shape, options.objective)
@@ -150,7 +156,13 @@ class _OptimizationGrounder(Grounder):
             return outcome.status != "infeasible"
 
         try:
-            iis = SEARCHES[self.options.iis](groups, feasible)
+            if self.options.iis == "scip":
+                # SCIP finds an irreducible set of rows; the groups owning them are infeasible
+                # together, and a deletion filter over those few makes them irreducible
+                groups = scip_iis_groups(gm, solver)
+                iis = deletion_filter(groups, feasible)
+            else:
+                iis = SEARCHES[self.options.iis](groups, feasible)
         except IisTimeout as err:
             spent = time.monotonic() - started
             return GroundingResult(
@@ -169,6 +181,20 @@ class _OptimizationGrounder(Grounder):
             reason=f"proven infeasible: {why}",
             iis_s=iis_s,
         )
+
+
+def scip_iis_groups(gm: GroundingModel, solver) -> list[Group]:
+    """The groups whose constraints SCIP's ``generateIIS`` puts in its IIS."""
+    owner = {id(block): group for group, block in gm.groups.items()}
+    by_name = {scip.name: con for con, scip in solver._pyomo_con_to_solver_con_map.items()}
+    subscip = solver._solver_model.generateIIS().getSubscip()
+    found = []
+    for cons in subscip.getConss():
+        con = by_name.get(cons.name)
+        group = owner.get(id(con.parent_block())) if con is not None else None
+        if group is not None and group not in found:
+            found.append(group)
+    return found
 
 
 def _describe(g: Group) -> str:

@@ -193,11 +193,14 @@ def test_iis_is_infeasible_and_irreducible():
         assert feasible(set(iis) - {grp}), grp
 
 
-def test_deletion_filter_and_quickxplain_find_an_iis_of_the_same_size():
+def test_the_three_iis_searches_agree():
+    """Deletion filter, QuickXplain and SCIP's generateIIS find the same conflicts here."""
     a = _ground(cramped(), TOY_PLAN, iis="deletion")
     b = _ground(cramped(), TOY_PLAN, iis="quickxplain")
-    assert a.status == b.status == GroundingStatus.INFEASIBLE
-    assert len(a.conflicts) == len(b.conflicts) >= 2
+    c = _ground(cramped(), TOY_PLAN, solver="scip", iis="scip")
+    assert a.status == b.status == c.status == GroundingStatus.INFEASIBLE
+    assert set(a.conflicts) == set(b.conflicts) == set(c.conflicts)
+    assert len(a.conflicts) == 3
 
 
 def test_time_limit_is_a_status_not_a_grounding():
@@ -229,3 +232,17 @@ def test_circle_variant_is_solved_by_the_miqcp(registry, seed):
     plan = solve(problem, spec, registry, label, timeout_s=120)
     assert plan.status == "solved", plan.message
     assert validate(problem, plan) == [] and plan.stats.makespan == 6
+
+
+def test_scip_iis_needs_scip(registry, tmp_path):
+    """Asking HiGHS for SCIP's IIS is bad input naming the option, exit code 2."""
+    from tamp_core.cli import main
+
+    pipeline = tmp_path / "p.yaml"
+    pipeline.write_text(
+        "task_planner: {name: smt}\ngrounder: {name: aabb-mip, options: {solver: highs, "
+        "objective: l1, iis: scip}}\nfeedback: iis\nmotion: {name: planar}\n"
+    )
+    problem = tmp_path / "op.yaml"
+    assert main(["generate", "op", "--seed", "0", "-o", str(problem)]) == 0
+    assert main(["solve", str(problem), "--pipeline", str(pipeline), "--out", str(tmp_path)]) == 2
