@@ -246,3 +246,42 @@ def test_scip_iis_needs_scip(registry, tmp_path):
     problem = tmp_path / "op.yaml"
     assert main(["generate", "op", "--seed", "0", "-o", str(problem)]) == 0
     assert main(["solve", str(problem), "--pipeline", str(pipeline), "--out", str(tmp_path)]) == 2
+
+
+def test_gurobi_cross_check():
+    """Where gurobipy is installed (its size-limited licence: a test oracle only, never a
+    dependency), Gurobi finds the same optimum and judges our IIS infeasible and irreducible."""
+    pytest.importorskip("gurobipy")
+    from pyomo.contrib.solver.common.factory import SolverFactory
+    from pyomo.contrib.solver.common.results import TerminationCondition
+
+    gurobi = SolverFactory("gurobi_persistent")
+
+    def solve_with_gurobi(model):
+        return gurobi.solve(model, load_solutions=False, raise_exception_on_nonoptimal_result=False)
+
+    g = _grounder(toy())
+    gm = g.builder.build(Skeleton.from_actions(g.task, TOY_PLAN))
+    res = solve_with_gurobi(gm.model)
+    assert res.termination_condition == TerminationCondition.convergenceCriteriaSatisfied
+    res.solution_loader.load_vars()
+    cost = path_cost([gm.hand_pose(t) for t in range(len(TOY_PLAN))], "l1")
+    ours = _ground(toy(), TOY_PLAN)
+    assert cost == pytest.approx(ours.grounding.objective, abs=1e-6)
+
+    result = _ground(cramped(), TOY_PLAN)
+    g = _grounder(cramped())
+    gm = g.builder.build(Skeleton.from_actions(g.task, TOY_PLAN))
+    gm.model.objective.deactivate()
+    iis = {grp for grp in gm.groups if grp.conflict() in result.conflicts}
+
+    def infeasible(active) -> bool:
+        for grp, block in gm.groups.items():
+            block.activate() if grp in active else block.deactivate()
+        return solve_with_gurobi(gm.model).termination_condition in (
+            TerminationCondition.provenInfeasible,
+            TerminationCondition.infeasibleOrUnbounded,
+        )
+
+    assert infeasible(iis)
+    assert not any(infeasible(iis - {grp}) for grp in iis)
