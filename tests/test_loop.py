@@ -73,3 +73,39 @@ def test_op5_solved_by_smp2_or_reported(registry, seed):
     assert plan.status in ("solved", "timeout")
     if plan.status == "solved":
         assert validate(problem, plan) == []
+
+
+_SOLVE_IN_ORDER = """
+import json, sys
+from tamp_core.families.op import OpFamily
+from tamp_core.loop import solve
+from tamp_core.pipeline import load_pipeline
+from tamp_core.plugins import load_registry
+registry = load_registry()
+for size, seed in json.loads(sys.argv[1]):
+    spec, label = load_pipeline("smp2")
+    plan = solve(OpFamily().generate(size, seed), spec, registry, label, timeout_s=120)
+print(json.dumps([a.model_dump() for a in plan.actions]))
+"""
+
+
+def _plan_after(order: list[tuple[int, int]]) -> list:
+    import json
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        [sys.executable, "-c", _SOLVE_IN_ORDER, json.dumps(order)],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    return json.loads(out.stdout)
+
+
+def test_a_plan_does_not_depend_on_earlier_solves_in_the_process():
+    """Solving another problem first changes nothing (each planner has its own z3 context):
+    the last plan of each fresh process is the same."""
+    alone = _plan_after([(4, 123)])
+    after_other = _plan_after([(5, 321), (4, 123)])
+    assert alone == after_other

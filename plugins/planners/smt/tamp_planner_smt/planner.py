@@ -30,6 +30,21 @@ from tamp_core.roles import OptionError, PlanningTimeout, TaskPlanner
 from tamp_core.skeleton import Skeleton
 
 
+def _private_z3_context(solver, env: Environment) -> None:
+    """Give a PySMT z3 solver a z3 context of its own.
+
+    z3 orders its search by term identity, and terms of the global context are numbered in the
+    order any code in the process created them: without this, a plan would depend on what was
+    solved before it in the same process.
+    """
+    import z3
+    from pysmt.solvers.z3 import Z3Converter
+
+    ctx = z3.Context()
+    solver.z3 = z3.Solver(ctx=ctx)
+    solver.converter = Z3Converter(env, z3_ctx=ctx)
+
+
 class SmtOptions(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
@@ -51,6 +66,8 @@ class SmtPlanner(TaskPlanner):
         self._fm = self._env.formula_manager
         try:
             self._solver = self._env.factory.Solver(name=options.solver)
+            if options.solver == "z3":
+                _private_z3_context(self._solver, self._env)
         except NoSolverAvailableError:
             raise OptionError(
                 "solver", f"no PySMT solver named {options.solver!r} is installed"
