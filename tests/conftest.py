@@ -37,3 +37,21 @@ def target_and_blocker(blocker_size: list[float], blocker_xy: list[float]) -> Pr
     ]
     data["goals"] = [{"object": "target", "pose": [0.3, 0.2, 0.0]}]
     return Problem.model_validate(data)
+
+
+@pytest.fixture(scope="session")
+def op4_seed7() -> Problem:
+    """The issue's acceptance instance: ``tamp generate op --size 4 --seed 7``."""
+    return op_problem(4, 7)
+
+
+@pytest.fixture(scope="session")
+def op4_seed7_plan(op4_seed7: Problem, registry: Registry):
+    """Its SMP2 plan, solved once per test session (read-only: copy before perturbing)."""
+    from tamp_core.loop import solve
+    from tamp_core.pipeline import load_pipeline
+
+    spec, label = load_pipeline("smp2")
+    plan = solve(op4_seed7, spec, registry, label, timeout_s=120)
+    assert plan.status == "solved", plan.message
+    return plan

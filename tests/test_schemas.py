@@ -16,12 +16,8 @@ from typing import Any
 
 import pytest
 
-from tamp_core.families.op import OpFamily
-from tamp_core.loop import solve
 from tamp_core.model import Problem
-from tamp_core.pipeline import load_pipeline
 from tamp_core.plan import Plan
-from tamp_core.plugins import load_registry
 from tamp_core.schemas import DIALECT, schema_texts, write_schemas
 
 NAMES = ("problem.schema.json", "plan.schema.json")
@@ -63,16 +59,13 @@ def jsonschema() -> ModuleType:
 
 
 @pytest.fixture(scope="module")
-def problem() -> Problem:
-    return OpFamily().generate(4, 7)
+def problem(op4_seed7: Problem) -> Problem:
+    return op4_seed7
 
 
 @pytest.fixture(scope="module")
-def plan(problem: Problem) -> Plan:
-    spec, label = load_pipeline("smp2")
-    solved = solve(problem, spec, load_registry(), label, timeout_s=120)
-    assert solved.status == "solved", solved.message
-    return solved
+def plan(op4_seed7_plan: Plan) -> Plan:
+    return op4_seed7_plan
 
 
 def _errors(jsonschema: ModuleType, name: str, document: Any) -> list[str]:

@@ -21,13 +21,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tamp_core.domains import GroundedTask, ground
-from tamp_core.families.op import OpFamily
 from tamp_core.grounding import World
-from tamp_core.loop import solve
 from tamp_core.model import Pose, Problem, Rect
-from tamp_core.pipeline import load_pipeline
 from tamp_core.plan import Plan
-from tamp_core.plugins import load_registry
 from tamp_core.rules import Violation
 from tamp_core.validate import validate
 
@@ -53,8 +49,8 @@ class Steps:
 
 
 @pytest.fixture(scope="module")
-def problem() -> Problem:
-    return OpFamily().generate(4, 7)
+def problem(op4_seed7: Problem) -> Problem:
+    return op4_seed7
 
 
 @pytest.fixture(scope="module")
@@ -63,12 +59,9 @@ def task(problem: Problem) -> GroundedTask:
 
 
 @pytest.fixture(scope="module")
-def solved(problem: Problem) -> Plan:
+def solved(op4_seed7_plan: Plan) -> Plan:
     """The real plan, as the solver returned it."""
-    spec, label = load_pipeline("smp2")
-    plan = solve(problem, spec, load_registry(), label, timeout_s=120)
-    assert plan.status == "solved", plan.message
-    return plan
+    return op4_seed7_plan
 
 
 @pytest.fixture(scope="module")
