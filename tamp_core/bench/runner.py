@@ -86,8 +86,17 @@ def read_records(path: Path) -> list[dict]:
 
 
 def append_record(path: Path, record: dict) -> None:
+    """Append one record as a line, flushed and synced to disk.
+
+    A writer killed mid-line leaves a truncated last line; the record then starts on a new
+    line, so the truncated one stays the only record lost."""
+    lead = ""
+    if path.exists() and path.stat().st_size:
+        with path.open("rb") as f:
+            f.seek(-1, 2)
+            lead = "" if f.read(1) == b"\n" else "\n"
     with path.open("a") as f:
-        f.write(json.dumps(record) + "\n")
+        f.write(lead + json.dumps(record) + "\n")
         f.flush()
         os.fsync(f.fileno())
 

@@ -1,0 +1,31 @@
+"""``tamp bench``: one record per run, tables from the records, resume without duplicates."""
+
+from __future__ import annotations
+
+import json
+
+from tamp_core.bench.runner import read_records
+from tamp_core.cli import main
+
+
+def test_bench_records_tabulates_and_resumes(tmp_path, capsys):
+    out = tmp_path / "bench"
+    args = ["bench", "--suite", "op-3", "--methods", "smp2", "--trials", "2", "--out", str(out)]
+    assert main([*args, "--timeout", "60"]) == 0
+    records = read_records(out / "runs.jsonl")
+    assert sorted(r["trial"] for r in records) == [0, 1]
+    assert all(r["status"] == "solved" and r["makespan"] >= 6 for r in records)
+    table = (out / "table.md").read_text()
+    assert "| op-3 | smp2 | ours |" in table and "| op-3 | smp2 | paper |" in table
+    assert "100% (2/2)" in table
+
+    # a rerun without --resume refuses to mix benchmarks
+    assert main([*args, "--timeout", "60"]) == 2
+    # a killed writer leaves a truncated line: it is ignored, and resume adds only what is missing
+    with (out / "runs.jsonl").open("a") as f:
+        f.write('{"suite": "op-3", "method": "smp2", "tri')
+    assert main([*args, "--trials", "3", "--timeout", "60", "--resume"]) == 0
+    trials = [r["trial"] for r in read_records(out / "runs.jsonl")]
+    assert sorted(trials) == [0, 1, 2]
+    assert json.loads((out / "runs.jsonl").read_text().splitlines()[0])["suite"] == "op-3"
+    capsys.readouterr()
