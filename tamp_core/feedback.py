@@ -18,7 +18,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from tamp_core.domains import GroundedTask, Literal_
+from tamp_core.domains import GroundedTask, Literal_, location_in
 from tamp_core.grounding import GroundingResult
 from tamp_core.roles import FeedbackPolicy, MotionResult
 from tamp_core.skeleton import Skeleton, SkeletonStep
@@ -100,21 +100,19 @@ class IisPolicy(BlockPolicy):
         involved = {c.other for c in result.conflicts if c.other} | {
             c.object for c in result.conflicts if c.object != step.role.object
         }
-        literals = frozenset((_location_atom(step, k), True) for k in sorted(involved))
+        where = {k: _location(step, k) for k in sorted(involved)}
+        literals = frozenset((f"at({k}, {loc})", True) for k, loc in where.items())
         fixed_here = step.role.location in FIXED_LOCATIONS and all(
-            _location_of(step, k) in FIXED_LOCATIONS for k in involved
+            loc in FIXED_LOCATIONS for loc in where.values()
         )
         proof = fixed_here and all(c.step == last for c in result.conflicts)
         return [Constraint(literals, step.action.name, proof=proof)]
 
 
-def _location_atom(step: SkeletonStep, obj: str) -> str:
+def _location(step: SkeletonStep, obj: str) -> str:
+    """Where ``obj`` is in the state before ``step``."""
     for atom in step.state:
-        if atom.startswith(f"at({obj}, "):
-            return atom
+        location = location_in(atom, obj)
+        if location is not None:
+            return location
     raise ValueError(f"{obj} has no location in the state before step {step.step}")
-
-
-def _location_of(step: SkeletonStep, obj: str) -> str:
-    atom = _location_atom(step, obj)
-    return atom[len(f"at({obj}, ") : -1]

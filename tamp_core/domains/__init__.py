@@ -153,6 +153,13 @@ def interpret(action: GroundAction) -> ActionRole:
         raise ValueError(f"{action.name} neither grasps nor releases {obj}")
     literals = action.pre if kind == "grasp" else action.effects
     for atom, value in literals:
-        if value and atom.startswith(f"at({obj}, "):
-            return ActionRole(obj, kind, atom[len(f"at({obj}, ") : -1])
+        location = location_in(atom, obj)
+        if value and location is not None:
+            return ActionRole(obj, kind, location)
     raise ValueError(f"{action.name} names no location of {obj}")
+
+
+def location_in(atom: str, obj: str) -> str | None:
+    """The location ``L`` if ``atom`` is ``at(obj, L)``, else None."""
+    head = f"at({obj}, "
+    return atom[len(head) : -1] if atom.startswith(head) else None

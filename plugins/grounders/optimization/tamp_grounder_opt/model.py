@@ -29,7 +29,7 @@ import pyomo.environ as pyo
 
 from tamp_core.grounding import Conflict
 from tamp_core.model import Problem
-from tamp_core.model.geometry import Circle, Primitive, Rect, intersects
+from tamp_core.model.geometry import Circle, Primitive, Rect, intersects, quarter_turns
 from tamp_core.skeleton import Skeleton
 
 MARGIN_M = 1e-5
@@ -142,7 +142,6 @@ class GroundingModel:
     groups: dict[Group, pyo.Block]
     constant_conflicts: list[Group]
     hand: dict[int, tuple[Scalar, Scalar, int | pyo.Var]] = field(default_factory=dict)
-    shape: Shape = "aabb"
     lazy: dict[Group, list[tuple[Placed, Placed]]] = field(default_factory=dict)
     """Groups over variable positions, with their primitive pairs: they can start inactive and
     be switched on when a solution violates them (see :meth:`violated`)."""
@@ -186,7 +185,7 @@ class ModelBuilder:
         # a variable it never saw without a value
         m.b = pyo.Var(range(len(skeleton)), domain=pyo.Binary, initialize=0)
         m.groups = pyo.Block(pyo.Any)
-        gm = GroundingModel(m, {}, [], shape=self.shape)
+        gm = GroundingModel(m, {}, [])
         where = {o.name: self._start(o) for o in self.problem.objects}
         held_turn: dict[str, pyo.Var] = {}
         for sk in skeleton.steps:
@@ -210,14 +209,14 @@ class ModelBuilder:
     # ------------------------------------------------------------------ positions
     def _start(self, obj) -> Position:
         x, y, theta = obj.start
-        return Position(x, y, round(theta / (math.pi / 2)) % 2, "start", True)
+        return Position(x, y, _parity(theta), "start", True)
 
     def _release_position(self, gm, sk, before: Position, grasp_b, b) -> Position:
         m, t, obj = gm.model, sk.step, sk.role.object
         o = self.problem.by_name[obj]
         if sk.role.location == "goal":
             gx, gy, gtheta = self.problem.goal_of(obj)
-            parity = round(gtheta / (math.pi / 2)) % 2
+            parity = _parity(gtheta)
             if not _symmetric(o):
                 # rigid grasp: parity after = parity before + grasp turn + release turn (mod 2)
                 block = self._group(gm, Group(t, sk.action.name, obj, None, "goal"))
@@ -415,6 +414,13 @@ def path_cost(hand_poses: list[tuple[float, float, float]], objective: str) -> f
         dx, dy = x1 - x0, y1 - y0
         total += dx * dx + dy * dy if objective == "squared" else abs(dx) + abs(dy)
     return total
+
+
+def _parity(theta: float) -> int:
+    """Quarter turns mod 2: what decides a box's footprint (problems only hold quarter turns)."""
+    turns = quarter_turns(theta)
+    assert turns is not None, f"not a quarter turn: {theta}"
+    return turns % 2
 
 
 def _gap_range(a_c, a_h, b_c, b_h) -> tuple[float, float]:
