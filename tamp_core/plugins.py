@@ -121,7 +121,12 @@ def load_registry() -> Registry:
         if impl is None:
             continue
         dist, version = origin.get(name, ("?", "?"))
-        for cls in impl():
+        try:
+            components = impl()
+        except Exception as err:  # noqa: BLE001 - a plugin importing lazily fails here
+            registry.broken.append(BrokenPlugin(name, dist, f"{type(err).__name__}: {err}"))
+            continue
+        for cls in components:
             registry.add(cls, dist, version)
     return registry
 

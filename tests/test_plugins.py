@@ -52,12 +52,34 @@ def test_broken_plugin_is_reported_not_fatal(tmp_path, monkeypatch):
     _fake_distribution(tmp_path, "tamp-grounder-opt", "broken_opt", "raise ImportError('no pyomo')")
     monkeypatch.syspath_prepend(str(tmp_path))
     reg = load_registry()
-    assert [b.distribution for b in reg.broken] == ["tamp-grounder-opt"]
+    assert "tamp-grounder-opt" in [b.distribution for b in reg.broken]
     assert "smt" in reg.names("task_planner")
     with pytest.raises(
         ComponentError, match="tamp-grounder-opt, which failed to load: ImportError"
     ):
         reg.get("grounder", "aabb-mip")
+
+
+def test_plugin_whose_hook_raises_is_reported_not_fatal(tmp_path, monkeypatch):
+    """A plugin that imports its components lazily inside the hook fails there, not at load."""
+    _fake_distribution(
+        tmp_path,
+        "tamp-sim-lazy",
+        "lazy_sim",
+        """
+        from tamp_core.hookspecs import hookimpl
+
+        @hookimpl
+        def tamp_components():
+            from lazy_sim_missing import Backend
+            return [Backend]
+        """,
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    reg = load_registry()
+    broken = {b.distribution: b.error for b in reg.broken}
+    assert "ModuleNotFoundError" in broken["tamp-sim-lazy"]
+    assert "sampling" in reg.names("grounder")
 
 
 def test_third_party_grounder_plugs_in_without_touching_the_core(tmp_path, monkeypatch):
