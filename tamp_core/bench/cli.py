@@ -1,80 +1,130 @@
-"""``tamp bench``: the benchmark's command line."""
+"""``tamp bench``: the benchmark's command line (documented in ``docs/benchmark.md``)."""
 
 from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 from tamp_core.errors import InputError
 
 
 def add_bench_parser(sub) -> None:
+    """Register ``tamp bench``; protocol flags default to ``None`` so that a profile fills in
+    exactly the ones not given."""
     s = sub.add_parser("bench", help="run methods over suites; write runs.jsonl and table.md")
-    s.add_argument("--suite", default="op-3,op-4,op-5", help="comma list: op-3..op-12")
-    s.add_argument("--methods", default="smp1,smp2", help="comma list of pipeline names or files")
-    s.add_argument("--trials", type=int, default=10)
-    s.add_argument("--timeout", type=float, default=300.0)
-    s.add_argument("--jobs", type=int, default=1)
-    s.add_argument("--executor", choices=["local"], default="local")
+    s.add_argument(
+        "--profile",
+        help="paper (default: the contract's 50 trials, 1000 s) or quick: suites, methods, trials, timeout",
+    )
+    s.add_argument("--suite", help="comma list: op-3..op-12, chess, tower (any family)")
+    s.add_argument("--methods", help="comma list of pipeline names or files")
+    s.add_argument("--trials", type=int, help="trials per suite and method (seeds 0..N-1)")
+    s.add_argument("--timeout", type=float, help="timeout of one run in seconds")
+    s.add_argument("--jobs", type=int, help="runs at once: local processes, or Ray's local CPUs")
+    s.add_argument("--executor", choices=["local", "ray"], default="local")
+    s.add_argument("--address", help="Ray cluster to join (with --executor ray), e.g. host:6379")
     s.add_argument("--resume", action="store_true", help="skip runs already in runs.jsonl")
     s.add_argument("--out", type=Path, required=True)
     s.set_defaults(run=cmd_bench)
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from tamp_core.bench.runner import RunSpec, parse_suite, read_records, run_local
-    from tamp_core.bench.table import summary_csv, table_markdown
-    from tamp_core.pipeline import load_pipeline
+    """Resolve and check everything, run what is missing, then tabulate and plot all records."""
+    from tamp_core.bench.progress import BenchProgress
+    from tamp_core.bench.runner import read_records
+    from tamp_core.bench.suites import resolve, validate
     from tamp_core.plugins import load_registry
 
-    if args.trials < 1 or args.jobs < 1 or args.timeout <= 0:
-        raise InputError("tamp bench", "--trials/--jobs/--timeout", "expected positive numbers")
-    suites = [s.strip() for s in args.suite.split(",") if s.strip()]
-    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
-    registry = load_registry()
-    for suite in suites:
-        family, size = parse_suite(suite)
-        fam = registry.get("family", family, "tamp bench", "--suite")
-        if fam.sizes is not None and size not in fam.sizes:
-            raise InputError(
-                "tamp bench",
-                "--suite",
-                f"{suite!r}: {family} takes sizes {fam.sizes.start}..{fam.sizes.stop - 1}",
-            )
-    for method in methods:
-        load_pipeline(method)
-    args.out.mkdir(parents=True, exist_ok=True)
-    runs = args.out / "runs.jsonl"
-    if runs.exists() and not args.resume:
+    config = resolve(args)
+    _check_execution(args)
+    validate(config, load_registry())
+    runs = _prepare_out(args.out, args.resume)
+    recorded = read_records(runs)
+    _check_same_timeout(runs, recorded, config.timeout_s)
+    specs = _missing_specs(config, recorded)
+    worst_h = len(specs) * (config.timeout_s + 30) / max(1, config.jobs) / 3600
+    print(
+        f"{len(specs)} runs to do ({config.profile} profile, {config.trials} trials, "
+        f"{config.timeout_s:g} s timeout, {config.jobs} at once): at most {worst_h:.1f} h",
+        file=sys.stderr,
+    )
+    with BenchProgress(len(specs)) as progress:
+        _execute(args, config.jobs, specs, progress.advance)
+    _write_outputs(args.out, read_records(runs), config.timeout_s)
+    return 0
+
+
+def _write_outputs(out: Path, records: list[dict], timeout_s: float) -> None:
+    """``table.md`` (with the plots embedded), ``summary.csv`` and the plots, from all records."""
+    from tamp_core.bench.plots import plots_markdown, write_plots
+    from tamp_core.bench.table import summary_csv, table_markdown
+
+    table = table_markdown(records)
+    plots = write_plots(records, out, timeout_s)
+    (out / "table.md").write_text(table + plots_markdown(plots))
+    (out / "summary.csv").write_text(summary_csv(records))
+    print(table, end="")
+    for p in plots:
+        print(f"wrote {p}")
+
+
+def _check_execution(args: argparse.Namespace) -> None:
+    if args.address and args.executor != "ray":
+        raise InputError("tamp bench", "--address", "only with --executor ray")
+    if args.executor == "ray":
+        from tamp_core.bench.ray_executor import import_ray
+
+        import_ray()  # fail now, not after the checks, when the extra is missing
+
+
+def _prepare_out(out: Path, resume: bool) -> Path:
+    """``out/runs.jsonl``; refuse to mix a new benchmark into an old one without ``--resume``."""
+    out.mkdir(parents=True, exist_ok=True)
+    runs = out / "runs.jsonl"
+    if runs.exists() and not resume:
         raise InputError(
             str(runs), "", "exists: pass --resume to add to it, or choose another --out"
         )
-    done = {(r["suite"], r["method"], r["trial"]) for r in read_records(runs)}
-    specs = [
-        RunSpec(suite, method, trial, args.timeout)
-        for suite in suites
-        for method in methods
-        for trial in range(args.trials)
-        if (suite, method, trial) not in done
-    ]
-    started, count = time.monotonic(), [0]
+    return runs
 
-    def report(record: dict) -> None:
-        count[0] += 1
-        elapsed = time.monotonic() - started
-        eta = elapsed / count[0] * (len(specs) - count[0])
-        print(
-            f"[{count[0]}/{len(specs)} eta {eta:5.0f}s] {record['suite']} {record['method']} "
-            f"trial {record['trial']}: {record['status']} {record.get('total_s', 0):.2f}s",
-            file=sys.stderr,
-            flush=True,
+
+def _check_same_timeout(runs: Path, records: list[dict], timeout_s: float) -> None:
+    """Refuse to resume with another timeout: one table would mix two protocols (records from
+    before ``timeout_s`` was recorded are not checked)."""
+    before = sorted({r["timeout_s"] for r in records if "timeout_s" in r} - {timeout_s})
+    if before:
+        shown = ", ".join(f"{t:g}" for t in before)
+        raise InputError(
+            "tamp bench",
+            "--timeout",
+            f"{runs} holds runs with timeout {shown} s, not {timeout_s:g} s: "
+            "resume with the same --timeout (or --profile), or choose another --out",
         )
 
-    run_local(specs, args.out, args.jobs, report)
-    records = read_records(runs)
-    (args.out / "table.md").write_text(table_markdown(records))
-    (args.out / "summary.csv").write_text(summary_csv(records))
-    print(table_markdown(records))
-    return 0
+
+def _missing_specs(config, records: list[dict]) -> list:
+    """Every (suite, method, trial) of the config that has no record yet, in table order."""
+    from tamp_core.bench.runner import RunSpec, record_key
+
+    done = {record_key(r) for r in records}
+    return [
+        RunSpec(suite, method, trial, config.timeout_s)
+        for suite in config.suites
+        for method in config.methods
+        for trial in range(config.trials)
+        if (suite, method, trial) not in done
+    ]
+
+
+def _execute(args: argparse.Namespace, jobs: int, specs: list, on_done) -> None:
+    if not specs:
+        return
+    if args.executor == "ray":
+        from tamp_core.bench.ray_executor import run_ray
+
+        run_ray(specs, args.out, jobs, args.address, on_done)
+    else:
+        from tamp_core.bench.runner import run_local
+
+        run_local(specs, args.out, jobs, on_done)

@@ -1,8 +1,10 @@
 """Run (suite, method, trial) triples in worker processes and record one JSON line per run.
 
-Each run is its own process, so a run that overstays its timeout can be killed without taking
-the benchmark down, and memory does not creep across runs. Records are appended to
-``runs.jsonl`` and flushed to disk as they finish; ``resume`` skips what is recorded already.
+Each run is its own process (:func:`run_isolated`), so a run that overstays its timeout can be
+killed without taking the benchmark down, and memory does not creep across runs. Both executors
+(local threads here, Ray tasks in :mod:`tamp_core.bench.ray_executor`) call that same function,
+so a record means the same whatever ran it. Only the driver writes ``runs.jsonl``: records are
+appended and fsynced as they arrive, and ``--resume`` skips what is recorded already.
 """
 
 from __future__ import annotations
@@ -10,31 +12,52 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import os
+import socket
+import threading
 import time
 from collections.abc import Callable, Iterable
+from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
+
+from tamp_core.bench.suites import parse_suite
 
 GRACE_S = 30.0
 """How long past its timeout a run may take before its process is killed."""
 
+EXIT_WAIT_S = 10.0
+"""How long a run that has sent its record may take to exit before it is killed."""
+
+ORPHAN_CHECK_S = 1.0
+"""How often a run's process checks that the benchmark that started it is still alive."""
+
+OnDone = Callable[[dict], None]
+
+_LIVE: set = set()
+"""Run processes of this benchmark, so that an interrupt can end them at once."""
+_LIVE_LOCK = threading.Lock()
+_STOPPING = threading.Event()
+"""Set on an interrupt: no new run process may start."""
+
 
 @dataclass(frozen=True)
 class RunSpec:
+    """One run: the trial is the problem's seed; past ``timeout_s + grace_s`` it is killed."""
+
     suite: str
     method: str
     trial: int
     timeout_s: float
+    grace_s: float = GRACE_S
 
     @property
     def key(self) -> tuple[str, str, int]:
         return (self.suite, self.method, self.trial)
 
 
-def parse_suite(suite: str) -> tuple[str, int | None]:
-    """``op-5`` → (``op``, 5); ``chess`` → (``chess``, None)."""
-    family, _, size = suite.partition("-")
-    return family, int(size) if size.isdigit() else None
+def record_key(record: dict) -> tuple[str, str, int]:
+    """The (suite, method, trial) a record is about: what ``--resume`` matches on."""
+    return (record["suite"], record["method"], record["trial"])
 
 
 def run_one(spec: RunSpec) -> dict:
@@ -45,15 +68,12 @@ def run_one(spec: RunSpec) -> dict:
 
     family_name, size = parse_suite(spec.suite)
     registry = load_registry()
-    problem = registry.get("family", family_name, "tamp bench", "--suite")().generate(
-        size, spec.trial
-    )
+    family = registry.get("family", family_name, "tamp bench", "--suite")()
+    problem = family.generate(size, spec.trial, family.shapes[0])
     pipeline, label = load_pipeline(spec.method)
     plan = solve(problem, pipeline, registry, label, timeout_s=spec.timeout_s)
     return {
-        "suite": spec.suite,
-        "method": spec.method,
-        "trial": spec.trial,
+        **base_record(spec),
         "problem": problem.name,
         "status": plan.status,
         "message": plan.message,
@@ -61,15 +81,85 @@ def run_one(spec: RunSpec) -> dict:
     }
 
 
-def _worker(spec: RunSpec, queue) -> None:
-    try:
-        queue.put(run_one(spec))
-    except Exception as err:  # noqa: BLE001 - a crashed run is a record, not a crashed benchmark
-        queue.put({**_base(spec), "status": "error", "message": f"{type(err).__name__}: {err}"})
-
-
-def _base(spec: RunSpec) -> dict:
+def base_record(spec: RunSpec) -> dict:
+    """The fields every record has, whatever became of the run."""
     return {"suite": spec.suite, "method": spec.method, "trial": spec.trial}
+
+
+def _exit_with_parent(parent: int) -> None:
+    """End this process once its parent is gone: a killed benchmark leaves no runs behind."""
+    while os.getppid() == parent:
+        time.sleep(ORPHAN_CHECK_S)
+    os._exit(1)
+
+
+def _worker(spec: RunSpec, conn, parent: int) -> None:
+    threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True).start()
+    try:
+        record = run_one(spec)
+    except Exception as err:  # noqa: BLE001 - a crashed run is a record, not a crashed benchmark
+        record = {**base_record(spec), "status": "error", "message": f"{type(err).__name__}: {err}"}
+    conn.send(record)
+    conn.close()
+
+
+def run_isolated(spec: RunSpec) -> dict:
+    """Run one spec in a fresh process; kill it ``grace_s`` past its timeout.
+
+    The record always comes back: a killed run is a ``timeout`` record and a crashed process an
+    ``error`` record, so every spec yields exactly one line. ``host`` tells, on a cluster,
+    which machine's timings these are; ``wall_s`` (process start to record, setup included) is
+    what the run cost the benchmark, for budgeting."""
+    started = time.monotonic()
+    ctx = mp.get_context("spawn")
+    receiver, sender = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_worker, args=(spec, sender, os.getpid()), daemon=True)
+    with _LIVE_LOCK:
+        if _STOPPING.is_set():
+            receiver.close()
+            sender.close()
+            return {**base_record(spec), "status": "error", "message": "benchmark interrupted"}
+        proc.start()
+        _LIVE.add(proc)
+    sender.close()
+    try:
+        record = _receive(receiver, spec.timeout_s + spec.grace_s)
+        if record is not None:
+            proc.join(EXIT_WAIT_S)  # a run that has reported may finish exiting (finalizers)
+    finally:
+        if proc.is_alive():
+            proc.kill()
+        proc.join()
+        receiver.close()
+        with _LIVE_LOCK:
+            _LIVE.discard(proc)
+    if record is None:
+        record = {**base_record(spec), "status": "timeout", "message": "killed past its timeout"}
+        record["total_s"] = spec.timeout_s
+    elif "status" not in record:
+        record = {**base_record(spec), "status": "error", "message": f"exit code {proc.exitcode}"}
+    wall_s = round(time.monotonic() - started, 3)
+    return {**record, "timeout_s": spec.timeout_s, "wall_s": wall_s, "host": socket.gethostname()}
+
+
+def _receive(receiver, wait_s: float) -> dict | None:
+    """The run's record; ``{}`` when its process died without one; None when it overstayed."""
+    if not receiver.poll(wait_s):
+        return None
+    try:
+        return receiver.recv()
+    except EOFError:
+        return {}
+
+
+def kill_running() -> None:
+    """Kill every run process of this benchmark (on an interrupt: their records are lost)."""
+    with _LIVE_LOCK:
+        _STOPPING.set()
+        procs = list(_LIVE)
+    for proc in procs:
+        if proc.is_alive():
+            proc.kill()
 
 
 def read_records(path: Path) -> list[dict]:
@@ -102,45 +192,26 @@ def append_record(path: Path, record: dict) -> None:
 
 
 def run_local(
-    specs: Iterable[RunSpec],
-    out: Path,
-    jobs: int,
-    on_done: Callable[[dict], None] = lambda _r: None,
+    specs: Iterable[RunSpec], out: Path, jobs: int, on_done: OnDone = lambda _r: None
 ) -> None:
-    """Run specs ``jobs`` at a time, one process each, appending records as they finish."""
-    ctx = mp.get_context("spawn")
-    queue = ctx.Queue()
-    pending = list(specs)
-    running: dict[int, tuple[RunSpec, object, float]] = {}
+    """Run specs ``jobs`` at a time (a thread per slot, a process per run), appending records.
+
+    Records are written by this thread only, in the order runs finish. On an interrupt the
+    queued runs are dropped and the running ones killed: their records are not written, so
+    ``--resume`` runs them again."""
     runs = out / "runs.jsonl"
-    while pending or running:
-        while pending and len(running) < jobs:
-            spec = pending.pop(0)
-            proc = ctx.Process(target=_worker, args=(spec, queue), daemon=True)
-            proc.start()
-            running[proc.pid] = (spec, proc, time.monotonic())
-        try:
-            record = queue.get(timeout=0.5)
-        except Exception:  # noqa: BLE001 - queue.Empty: nobody finished in this slice
-            record = None
-        if record is not None:
-            append_record(runs, record)
-            on_done(record)
-            for pid, (spec, proc, _) in list(running.items()):
-                if spec.key == (record["suite"], record["method"], record["trial"]):
-                    proc.join()
-                    del running[pid]
-        for pid, (spec, proc, started) in list(running.items()):
-            if time.monotonic() - started > spec.timeout_s + GRACE_S:
-                proc.kill()
-                proc.join()
-                del running[pid]
-                record = {**_base(spec), "status": "timeout", "message": "killed past its timeout"}
-                record["total_s"] = spec.timeout_s
+    _STOPPING.clear()
+    pool = ThreadPoolExecutor(max_workers=jobs, thread_name_prefix="tamp-bench")
+    futures: set[Future] = {pool.submit(run_isolated, spec) for spec in specs}
+    try:
+        while futures:
+            done, futures = wait(futures, timeout=0.5, return_when=FIRST_COMPLETED)
+            for future in done:
+                record = future.result()
                 append_record(runs, record)
                 on_done(record)
-            elif not proc.is_alive() and proc.exitcode not in (0, None) and queue.empty():
-                del running[pid]
-                record = {**_base(spec), "status": "error", "message": f"exit code {proc.exitcode}"}
-                append_record(runs, record)
-                on_done(record)
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        kill_running()
+        raise
+    pool.shutdown()

@@ -6,6 +6,7 @@ import statistics
 from collections import defaultdict
 
 from tamp_core.bench.paper import TABLE_I, PaperRow
+from tamp_core.bench.suites import PAPER_METHODS, parse_suite
 
 HEADER = (
     "| Problem | Method | Source | Total (s) mean ± std | median | TP | GD | IIS | MP "
@@ -21,12 +22,29 @@ def _mean_std(values: list[float]) -> str:
     return f"{statistics.fmean(values):.2f} ± {std:.2f}"
 
 
-def _pct(part: list[float], total: list[float]) -> str:
-    if not total or sum(total) == 0:
-        return "-"
-    return (
-        f"{100 * statistics.fmean(p / t for p, t in zip(part, total, strict=True) if t > 0):.0f}%"
-    )
+PHASES = {
+    "tp": "task_planning_s",
+    "gd": "grounding_s",
+    "iis": "iis_s",
+    "mp": "motion_planning_s",
+}
+"""Table I's phase columns and the record fields they come from."""
+
+
+def phase_shares(solved: list[dict]) -> dict[str, float]:
+    """Mean percentage of each run's total time per phase (Table I's % columns); empty when no
+    solved run took measurable time. A mean of ratios, so one slow run does not own the row."""
+    timed = [r for r in solved if r.get("total_s", 0) > 0]
+    if not timed:
+        return {}
+    return {
+        col: 100 * statistics.fmean(r[field] / r["total_s"] for r in timed)
+        for col, field in PHASES.items()
+    }
+
+
+def _pct(shares: dict[str, float], col: str) -> str:
+    return f"{shares[col]:.0f}%" if col in shares else "-"
 
 
 def summarize(records: list[dict]) -> dict[tuple[str, str], dict]:
@@ -38,6 +56,7 @@ def summarize(records: list[dict]) -> dict[tuple[str, str], dict]:
     for key, runs in groups.items():
         ok = [r for r in runs if r["status"] == "solved"]
         totals = [r["total_s"] for r in ok]
+        shares = phase_shares(ok)
         out[key] = {
             "runs": len(runs),
             "solved": len(ok),
@@ -45,10 +64,10 @@ def summarize(records: list[dict]) -> dict[tuple[str, str], dict]:
             "total": _mean_std(totals),
             "median": f"{statistics.median(totals):.2f}" if totals else "-",
             "median_s": statistics.median(totals) if totals else None,
-            "tp": _pct([r["task_planning_s"] for r in ok], totals),
-            "gd": _pct([r["grounding_s"] for r in ok], totals),
-            "iis": _pct([r["iis_s"] for r in ok], totals),
-            "mp": _pct([r["motion_planning_s"] for r in ok], totals),
+            "tp": _pct(shares, "tp"),
+            "gd": _pct(shares, "gd"),
+            "iis": _pct(shares, "iis"),
+            "mp": _pct(shares, "mp"),
             "makespan": _mean_std([r["makespan"] for r in ok]),
             "ee": _mean_std([r["ee_displacement_m"] for r in ok]),
         }
@@ -75,17 +94,19 @@ def _paper_cells(row: PaperRow) -> list[str]:
     ]
 
 
+def suite_order(suite: str) -> tuple:
+    """OP-X first by X, then the other families by name (Table I's row order)."""
+    family, size = parse_suite(suite)
+    return (family != "op", family, size or 0)
+
+
+def method_order(method: str) -> tuple:
+    """The paper's four methods in its order, then any other pipeline by name."""
+    return (PAPER_METHODS.index(method) if method in PAPER_METHODS else 99, method)
+
+
 def _order(key: tuple[str, str]) -> tuple:
-    suite, method = key
-    family, _, size = suite.partition("-")
-    methods = ["smp1", "smp2", "opt", "opt-iis"]
-    return (
-        family != "op",
-        int(size) if size.isdigit() else 0,
-        family,
-        methods.index(method) if method in methods else 99,
-        method,
-    )
+    return (*suite_order(key[0]), *method_order(key[1]))
 
 
 def table_markdown(records: list[dict]) -> str:

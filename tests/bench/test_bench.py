@@ -18,6 +18,9 @@ def test_bench_records_tabulates_and_resumes(tmp_path, capsys):
     table = (out / "table.md").read_text()
     assert "| op-3 | smp2 | ours |" in table and "| op-3 | smp2 | paper |" in table
     assert "100% (2/2)" in table
+    for png in ("success.png", "median_time.png", "phases.png"):
+        assert f"]({png})" in table and (out / png).read_bytes()[:4] == b"\x89PNG"
+    assert all(r["timeout_s"] == 60 and r["host"] and r["wall_s"] > 0 for r in records)
 
     # a rerun without --resume refuses to mix benchmarks
     assert main([*args, "--timeout", "60"]) == 2
