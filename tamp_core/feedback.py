@@ -18,8 +18,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from tamp_core.domains import GroundedTask, Literal_, location_in
-from tamp_core.grounding import GroundingResult
+from tamp_core.domains import GroundedTask, Literal_, location_atom, location_in
+from tamp_core.grounding import GroundingResult, support_in
 from tamp_core.roles import FeedbackPolicy, MotionResult
 from tamp_core.skeleton import Skeleton, SkeletonStep
 
@@ -101,12 +101,16 @@ class IisPolicy(BlockPolicy):
             c.object for c in result.conflicts if c.object != step.role.object
         }
         where = {k: _location(step, k) for k in sorted(involved)}
-        literals = frozenset((f"at({k}, {loc})", True) for k, loc in where.items())
-        fixed_here = step.role.location in FIXED_LOCATIONS and all(
-            loc in FIXED_LOCATIONS for loc in where.values()
-        )
+        literals = frozenset((location_atom(k, loc), True) for k, loc in where.items())
+        fixed_here = _fixed(step.role.location) and all(_fixed(loc) for loc in where.values())
         proof = fixed_here and all(c.step == last for c in result.conflicts)
         return [Constraint(literals, step.action.name, proof=proof)]
+
+
+def _fixed(location: str) -> bool:
+    """Start, goal, and ``on U``: stacks are only built at the goal and only taken apart where
+    they stood, so an object on another is at a fixed place (and height) too."""
+    return location in FIXED_LOCATIONS or support_in(location) is not None
 
 
 def _location(step: SkeletonStep, obj: str) -> str:

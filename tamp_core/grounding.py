@@ -12,6 +12,7 @@ from enum import StrEnum
 from typing import Literal
 
 from tamp_core.model import Pose, Problem
+from tamp_core.model.problem import stack_bases
 
 
 @dataclass(frozen=True)
@@ -63,17 +64,37 @@ class GroundingResult:
     """Of the grounding time, how much went into computing an IIS (reported as its own phase)."""
 
 
+ON_PREFIX = "on "
+"""An abstract location ``"on U"``: standing on object ``U`` (stacking domains)."""
+
+
+def on_location(support: str) -> str:
+    return f"{ON_PREFIX}{support}"
+
+
+def support_in(location: str) -> str | None:
+    """``U`` for the location ``"on U"``; None for a location on the table."""
+    return location[len(ON_PREFIX) :] if location.startswith(ON_PREFIX) else None
+
+
 @dataclass
 class World:
-    """Object poses and what the hand holds, between two steps of a grounding."""
+    """Object poses, what stands on what, and what the hand holds, between two steps."""
 
     poses: dict[str, Pose]
     held: tuple[str, float] | None = None  # object, hand theta at its grasp
     history: list[GroundedStep] = field(default_factory=list)
+    support: dict[str, str] = field(default_factory=dict)
+    """Object -> the object it stands on; an object absent here stands on the table (or is
+    held). Heights follow from it: see :meth:`bases`."""
 
     @classmethod
     def initial(cls, problem: Problem) -> World:
-        return cls({o.name: tuple(o.start) for o in problem.objects})
+        return cls(dict(problem.start_poses), support=dict(problem.start_supports))
+
+    def bases(self, problem: Problem) -> dict[str, float]:
+        """Every object's base height above the table in this world."""
+        return stack_bases(problem, self.support)
 
     def released_pose(self, obj: str, hand_pose: Pose) -> Pose:
         """Where ``obj`` lands when the hand, holding it, releases at ``hand_pose``."""
@@ -86,4 +107,8 @@ class World:
         poses = dict(self.poses)
         poses[step.object] = step.object_pose
         held = (step.object, step.hand_pose[2]) if step.kind == "grasp" else None
-        return replace(self, poses=poses, held=held, history=[*self.history, step])
+        support = {k: v for k, v in self.support.items() if k != step.object}
+        below = support_in(step.location)
+        if step.kind == "release" and below is not None:
+            support[step.object] = below
+        return replace(self, poses=poses, held=held, history=[*self.history, step], support=support)

@@ -13,7 +13,7 @@ import math
 from dataclasses import replace
 
 from tamp_core.domains import GroundedTask, ground, interpret, parse
-from tamp_core.grounding import GroundedStep, World
+from tamp_core.grounding import GroundedStep, World, support_in
 from tamp_core.model import TOLERANCE_M, Problem
 from tamp_core.model.geometry import quarter_turns, same_footprint
 from tamp_core.plan import Plan, PlanAction
@@ -39,15 +39,31 @@ def validate(problem: Problem, plan: Plan, task: GroundedTask | None = None) -> 
         if any(v.rule in _FATAL for v in found):
             return out
         world = world.apply(_replayed(world, action))
+    return out + _final(problem, world, len(plan.actions))
+
+
+def _final(problem: Problem, world: World, step: int) -> list[Violation]:
+    """Every goal in the replayed final world: bottoms at their poses, stacks in order."""
+    out = []
     for goal in problem.goals:
-        if not _same_place(problem, goal.object, world.poses[goal.object], goal.pose):
+        name = goal.bottom
+        if not _same_place(problem, name, world.poses[name], goal.pose):
             out.append(
                 Violation(
                     "goal",
-                    len(plan.actions),
-                    (goal.object,),
-                    f"{goal.object!r} ends at {_fmt(world.poses[goal.object])}, "
-                    f"not at its goal {_fmt(goal.pose)}",
+                    step,
+                    (name,),
+                    f"{name!r} ends at {_fmt(world.poses[name])}, not at its goal {_fmt(goal.pose)}",
+                )
+            )
+    for upper, lower in problem.goal_supports.items():
+        if world.support.get(upper) != lower:
+            out.append(
+                Violation(
+                    "goal",
+                    step,
+                    (upper, lower),
+                    f"{upper!r} ends on {world.support.get(upper, 'the table')!r}, not on {lower!r}",
                 )
             )
     return out
@@ -179,7 +195,8 @@ def _geometry(
             )
     # the rules are checked where the object really is (a claimed pose may be off)
     pose = current if role.kind == "grasp" else world.released_pose(obj, hand)
-    out += check_step(problem, world.poses, obj, role.kind, hand, pose, i)
+    on = support_in(role.location) if role.kind == "release" else None
+    out += check_step(problem, world.poses, obj, role.kind, hand, pose, i, world.support, on)
     return out
 
 

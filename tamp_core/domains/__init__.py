@@ -16,12 +16,16 @@ from pathlib import Path
 from typing import Literal
 
 from tamp_core.errors import InputError
+from tamp_core.grounding import on_location, support_in
 from tamp_core.model import Problem
 
 Literal_ = tuple[str, bool]
 """A ground atom such as ``"at(a, start)"`` and the truth value asked of it."""
 
-SHIPPED = ("op",)
+SHIPPED = ("op", "tower")
+
+STACKING = ("tower",)
+"""Domains with STACK and UNSTACK: only their problems may have ``on:`` starts and stack goals."""
 
 
 @dataclass(frozen=True)
@@ -73,12 +77,27 @@ def domain_file(name: str, source: str = "<problem>") -> Path:
 
 
 def problem_pddl(problem: Problem) -> str:
-    """The PDDL problem for the op domain: every object at its start, goals at `goal`."""
+    """The PDDL problem: every object at its start (or on its support), goals at `goal`.
+
+    A stacking domain also gets ``clear``, the initial stacks (``init-on``, static) and the
+    goal's stacking order (``goal-on``, static, and ``on`` atoms in the goal).
+    """
     items = " ".join(o.name for o in problem.objects)
+    below = problem.start_supports
     init = ["(handempty)"]
-    init += [f"(at {o.name} start)" for o in problem.objects]
-    init += [f"(has-goal {g.object})" for g in problem.goals]
-    goal = " ".join(f"(at {g.object} goal)" for g in problem.goals)
+    init += [
+        f"(at {o.name} start)" if o.name not in below else f"(on {o.name} {below[o.name]})"
+        for o in problem.objects
+    ]
+    init += [f"(has-goal {g.bottom})" for g in problem.goals]
+    goals = [f"(at {g.bottom} goal)" for g in problem.goals]
+    if problem.domain in STACKING:
+        carried = set(below.values())
+        init += [f"(clear {o.name})" for o in problem.objects if o.name not in carried]
+        init += [f"(init-on {a} {b})" for a, b in below.items()]
+        init += [f"(goal-on {a} {b})" for a, b in problem.goal_supports.items()]
+        goals += [f"(on {a} {b})" for a, b in problem.goal_supports.items()]
+    goal = " ".join(goals)
     return (
         f"(define (problem {problem.name})\n  (:domain {problem.domain})\n"
         f"  (:objects {items} - item)\n  (:init {' '.join(init)})\n"
@@ -160,6 +179,16 @@ def interpret(action: GroundAction) -> ActionRole:
 
 
 def location_in(atom: str, obj: str) -> str | None:
-    """The location ``L`` if ``atom`` is ``at(obj, L)``, else None."""
-    head = f"at({obj}, "
-    return atom[len(head) : -1] if atom.startswith(head) else None
+    """The location ``L`` if ``atom`` is ``at(obj, L)``, ``"on U"`` if it is ``on(obj, U)``,
+    else None."""
+    for head in (f"at({obj}, ", f"on({obj}, "):
+        if atom.startswith(head):
+            name = atom[len(head) : -1]
+            return name if head[0] == "a" else on_location(name)
+    return None
+
+
+def location_atom(obj: str, location: str) -> str:
+    """The atom that says ``obj`` is at ``location``: the inverse of :func:`location_in`."""
+    support = support_in(location)
+    return f"at({obj}, {location})" if support is None else f"on({obj}, {support})"

@@ -9,6 +9,8 @@ Units are metres and radians.
 from __future__ import annotations
 
 import math
+import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -91,10 +93,20 @@ def _part_primitive(part: BoxPart | CirclePart) -> Primitive:
     return Circle(part.center[0], part.center[1], part.radius)
 
 
+Name = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_-]*$")]
+
+
 class Object(_Strict):
-    name: str = Field(pattern=r"^[a-z][a-z0-9_-]*$")
+    name: Name
     shape: Shape
-    start: PoseField
+    start: PoseField | None = Field(
+        default=None, description="the pose it stands at initially, on the table"
+    )
+    on: Name | None = Field(
+        default=None,
+        description="instead of start: the object it stands on initially, centred on it with "
+        "theta 0 (domains that stack only)",
+    )
 
     @cached_property
     def parts(self) -> tuple[Footprint, ...]:
@@ -180,8 +192,29 @@ class Robot(_Strict):
 
 
 class Goal(_Strict):
-    object: str
+    """Where some objects must end: one ``object`` at ``pose``, or a ``stack`` at ``pose``.
+
+    A stack lists its objects bottom first: the first stands at ``pose``, each next one on the
+    one before, centred on it and turned by any quarter turn (only the bottom's footprint is
+    prescribed; the others follow from it).
+    """
+
+    object: str | None = None
+    stack: list[str] | None = Field(
+        default=None, min_length=2, description="objects bottom first, stacked at pose"
+    )
     pose: PoseField
+
+    @property
+    def bottom(self) -> str:
+        """The object that stands at ``pose`` (the goal's object, or the stack's first)."""
+        name = self.object if self.stack is None else self.stack[0]
+        assert name is not None
+        return name
+
+    @property
+    def members(self) -> list[str]:
+        return [self.bottom] if self.stack is None else list(self.stack)
 
 
 class Problem(_Strict):
@@ -202,10 +235,49 @@ class Problem(_Strict):
         return {o.name: o for o in self.objects}
 
     def goal_of(self, name: str) -> Pose | None:
+        """The pose ``name`` must end at: its goal's, or its stack goal's when it is the
+        bottom; None for the upper objects of a stack goal (they end on another object)."""
         for g in self.goals:
-            if g.object == name:
+            if g.bottom == name:
                 return g.pose
         return None
+
+    @cached_property
+    def goal_supports(self) -> dict[str, str]:
+        """For each upper object of a stack goal, the object it must end on."""
+        return {
+            upper: lower
+            for g in self.goals
+            if g.stack is not None
+            for lower, upper in zip(g.stack, g.stack[1:], strict=False)
+        }
+
+    @cached_property
+    def start_supports(self) -> dict[str, str]:
+        """For each object that starts ``on`` another, that other object."""
+        return {o.name: o.on for o in self.objects if o.on is not None}
+
+    @cached_property
+    def start_poses(self) -> dict[str, Pose]:
+        """Every object's initial pose; an object ``on`` another is centred on it, theta 0."""
+        poses: dict[str, Pose] = {}
+
+        def resolve(o: Object) -> Pose:
+            if o.name not in poses:
+                if o.on is None:
+                    assert o.start is not None
+                    poses[o.name] = tuple(o.start)
+                else:
+                    x, y, _ = resolve(self.by_name[o.on])
+                    poses[o.name] = (x, y, 0.0)
+            return poses[o.name]
+
+        for o in self.objects:
+            resolve(o)
+        return poses
+
+    def start_pose(self, name: str) -> Pose:
+        return self.start_poses[name]
 
     @model_validator(mode="after")
     def _check(self) -> Problem:
@@ -226,34 +298,105 @@ def _check_problem(p: Problem) -> None:
     for i, name in enumerate(names):
         if name in names[:i]:
             raise _FieldError(f"objects[{i}].name", f"duplicate object name {name!r}")
-    from tamp_core.domains import SHIPPED
+    from tamp_core.domains import SHIPPED, STACKING
 
     if p.domain not in SHIPPED:
         raise _FieldError("domain", f"unknown domain {p.domain!r}; shipped: {', '.join(SHIPPED)}")
+    _check_supports(p, p.domain in STACKING)
     for i, o in enumerate(p.objects):
-        if not o.has_box or quarter_turns(o.start[2]) is not None:
+        if o.start is None or not o.has_box or quarter_turns(o.start[2]) is not None:
             continue
         raise _FieldError(f"objects[{i}].start", "a box can only be turned by multiples of pi/2")
+    poses, bases = p.start_poses, stack_bases(p, p.start_supports)
     for i, o in enumerate(p.objects):
-        _check_inside(p, o, o.start, f"objects[{i}].start")
+        field = f"objects[{i}].{'start' if o.on is None else 'on'}"
+        _check_inside(p, o, poses[o.name], field)
         for j in range(i):
-            if _overlap(o, o.start, p.objects[j], p.objects[j].start):
-                raise _FieldError(
-                    f"objects[{i}].start", f"{o.name!r} overlaps {p.objects[j].name!r} at start"
-                )
+            other = p.objects[j]
+            apart = not _levels_meet(p, (o.name, bases[o.name]), (other.name, bases[other.name]))
+            if not apart and _overlap(o, poses[o.name], other, poses[other.name]):
+                raise _FieldError(field, f"{o.name!r} overlaps {other.name!r} at start")
+    _check_goals(p, p.domain in STACKING)
+
+
+def _check_supports(p: Problem, stacking: bool) -> None:
+    """Each object has a start pose or stands ``on`` a known object; no cycle, one per support."""
+    carried: dict[str, str] = {}
+    for i, o in enumerate(p.objects):
+        if (o.start is None) == (o.on is None):
+            raise _FieldError(
+                f"objects[{i}].start", "give either a start pose [x, y, theta] or on: OTHER"
+            )
+        if o.on is None:
+            continue
+        field = f"objects[{i}].on"
+        if not stacking:
+            raise _FieldError(field, f"domain {p.domain!r} cannot stack: use a start pose")
+        if o.on not in p.by_name:
+            raise _FieldError(field, f"no object named {o.on!r}")
+        if o.on in carried:
+            raise _FieldError(field, f"{o.on!r} already carries {carried[o.on]!r}")
+        carried[o.on] = o.name
+    for i, o in enumerate(p.objects):
+        chain, below = [o.name], o.on
+        while below is not None:
+            seen = below in chain
+            chain.append(below)
+            if seen:
+                raise _FieldError(f"objects[{i}].on", f"stacking cycle {' -> '.join(chain)}")
+            below = p.by_name[below].on
+
+
+def _check_goals(p: Problem, stacking: bool) -> None:
+    taken: set[str] = set()
     for i, g in enumerate(p.goals):
-        if g.object not in p.by_name:
-            raise _FieldError(f"goals[{i}].object", f"no object named {g.object!r}")
-        if any(h.object == g.object for h in p.goals[:i]):
-            raise _FieldError(f"goals[{i}].object", f"a second goal for {g.object!r}")
-        o = p.by_name[g.object]
+        if (g.object is None) == (g.stack is None):
+            raise _FieldError(f"goals[{i}]", "give either object or stack")
+        field = f"goals[{i}].object" if g.stack is None else f"goals[{i}].stack"
+        if g.stack is not None and not stacking:
+            raise _FieldError(field, f"domain {p.domain!r} cannot stack")
+        for k, name in enumerate(g.members):
+            where = field if g.stack is None else f"{field}[{k}]"
+            if name not in p.by_name:
+                raise _FieldError(where, f"no object named {name!r}")
+            if name in taken:
+                raise _FieldError(where, f"a second goal for {name!r}")
+            taken.add(name)
+        o = p.by_name[g.bottom]
         if o.has_box and quarter_turns(g.pose[2]) is None:
             raise _FieldError(f"goals[{i}].pose", "a box can only be turned by multiples of pi/2")
-        _check_inside(p, o, g.pose, f"goals[{i}].pose")
+        for name in g.members:  # the upper objects stand centred at the pose too
+            _check_inside(p, p.by_name[name], g.pose, f"goals[{i}].pose")
         for j in range(i):
-            other = p.by_name[p.goals[j].object]
+            other = p.by_name[p.goals[j].bottom]
             if _overlap(o, g.pose, other, p.goals[j].pose):
                 raise _FieldError(f"goals[{i}].pose", f"overlaps the goal of {other.name!r}")
+
+
+def stack_bases(problem: Problem, support: Mapping[str, str]) -> dict[str, float]:
+    """Every object's base height: 0 on the table, else the top of what it stands on.
+
+    ``support`` maps an object to the one it stands on (absent: the table); this is where
+    heights become 3D: a stacked object's top is its support's top plus its own height.
+    """
+    bases: dict[str, float] = {}
+
+    def base(name: str) -> float:
+        if name not in bases:
+            below = support.get(name)
+            bases[name] = 0.0 if below is None else base(below) + problem.by_name[below].height
+        return bases[name]
+
+    for o in problem.objects:
+        base(o.name)
+    return bases
+
+
+def _levels_meet(p: Problem, a: tuple[str, float], b: tuple[str, float]) -> bool:
+    """Whether two objects' vertical extents ``[base, base + height]`` overlap (touching, as a
+    block on its support does, is not overlapping)."""
+    (na, za), (nb, zb) = a, b
+    return za < zb + p.by_name[nb].height - 1e-6 and zb < za + p.by_name[na].height - 1e-6
 
 
 def _check_inside(p: Problem, o: Object, pose: Pose, field: str) -> None:
@@ -279,6 +422,23 @@ def problem_from_dict(data: object, source: str = "<problem>") -> Problem:
         raise from_validation_error(source, err) from None
 
 
+class _Loader(yaml.SafeLoader):
+    """YAML 1.2 booleans: only ``true`` and ``false``.
+
+    PyYAML follows YAML 1.1, where ``on``, ``off``, ``yes`` and ``no`` are booleans too, so
+    the key of ``on: b2`` (an object standing on ``b2``) would load as ``True``.
+    """
+
+
+_Loader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag != "tag:yaml.org,2002:bool"]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF")
+)
+
+
 def load_yaml(path: str | Path) -> object:
     """Read a YAML file, turning a syntax error into a one-line :class:`InputError`."""
     path = Path(path)
@@ -287,7 +447,7 @@ def load_yaml(path: str | Path) -> object:
     except OSError as err:
         raise InputError(str(path), "", f"cannot read: {err.strerror}") from None
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else ""

@@ -86,7 +86,9 @@ def problem_figure(problem: Problem) -> Figure:
     fig, ax = plt.subplots(figsize=size, layout="constrained")
     _draw_table(ax, problem)
     _draw_goals(ax, problem, norm)
-    _draw_objects(ax, problem, _start_poses(problem), norm, fontsize=10)
+    _draw_objects(
+        ax, problem, _start_poses(problem), norm, fontsize=10, support=problem.start_supports
+    )
     _draw_goal_arrows(ax, problem)
     _draw_robot(ax, problem)
     _set_view(ax, bounds, fontsize=9)
@@ -150,7 +152,15 @@ def _draw_frame(
     highlight = frame.action.object if frame.action else None
     _draw_table(ax, problem)
     _draw_goals(ax, problem, norm, linewidth=1.2)
-    _draw_objects(ax, problem, frame.world.poses, norm, fontsize=7.5, highlight=highlight)
+    _draw_objects(
+        ax,
+        problem,
+        frame.world.poses,
+        norm,
+        fontsize=7.5,
+        highlight=highlight,
+        support=frame.world.support,
+    )
     if frame.action is not None:
         _draw_hand(ax, problem, frame.action.hand_pose)
     _set_view(ax, bounds, fontsize=7)
@@ -179,32 +189,77 @@ def _draw_objects(
     norm: colors.Normalize,
     fontsize: float,
     highlight: str | None = None,
+    support: dict[str, str] | None = None,
 ) -> None:
-    """Footprints filled by height; the manipulated object gets a thick red edge."""
-    for obj in problem.objects:
+    """Footprints filled by height; the manipulated object gets a thick red edge.
+
+    A stack is drawn bottom up, the upper objects with a dashed edge, and labelled once with
+    its names top first (``t3/t2``): seen from above, only the top of a stack shows.
+    """
+    support = support or {}
+    carried = set(support.values())
+    for obj in sorted(problem.objects, key=lambda o: _depth(o.name, support)):
         pose = poses[obj.name]
         hot = obj.name == highlight
+        stacked = obj.name in support
         for prim, height in obj.footprint(pose):
             edge, lw = (HIGHLIGHT, 2.8) if hot else ("#222222", 0.8)
-            style = {"facecolor": CMAP(norm(height)), "edgecolor": edge, "lw": lw, "zorder": 3}
+            style = {
+                "facecolor": CMAP(norm(height)),
+                "edgecolor": edge,
+                "lw": lw,
+                "zorder": 3 + 0.1 * _depth(obj.name, support),
+                "linestyle": "--" if stacked else "-",
+            }
             ax.add_patch(_patch(prim, **style))
-        _label(ax, pose, obj.name, fontsize, bold=hot)
+        if obj.name not in carried:  # the top of its stack (or standing alone)
+            text = "/".join(_column(obj.name, support))
+            bold = hot or highlight in _column(obj.name, support)
+            _label(ax, pose, text, fontsize, bold=bold)
+
+
+def _column(top: str, support: dict[str, str]) -> list[str]:
+    """``top`` and what it stands on, down to the table."""
+    names = [top]
+    while names[-1] in support:
+        names.append(support[names[-1]])
+    return names
+
+
+def _depth(name: str, support: dict[str, str]) -> int:
+    """How many objects ``name`` stands on (0 on the table)."""
+    return len(_column(name, support)) - 1
 
 
 def _draw_goals(ax: Axes, problem: Problem, norm: colors.Normalize, linewidth: float = 1.8) -> None:
-    """Goal footprints as dashed outlines in the object's colour, so start and goal pair up."""
+    """Goal footprints as dashed outlines in the object's colour, so start and goal pair up;
+    a stack goal is its bottom's footprint, captioned with the order, bottom first."""
     for goal in problem.goals:
-        for prim, height in problem.by_name[goal.object].footprint(goal.pose):
+        for prim, height in problem.by_name[goal.bottom].footprint(goal.pose):
             style = {"fill": False, "edgecolor": CMAP(norm(height)), "zorder": 2}
             ax.add_patch(_patch(prim, lw=linewidth, linestyle=(0, (4, 2)), **style))
+        if goal.stack is not None:
+            ax.annotate(
+                "tower: " + " < ".join(goal.stack),
+                goal.pose[:2],
+                xytext=(0, -18),
+                textcoords="offset points",
+                ha="center",
+                va="top",
+                fontsize=8,
+                color="#333333",
+                path_effects=HALO,
+                zorder=8,
+            )
 
 
 def _draw_goal_arrows(ax: Axes, problem: Problem) -> None:
-    for goal in problem.goals:
-        start = problem.by_name[goal.object].start
+    starts = problem.start_poses
+    for name, goal_pose in ((n, g.pose) for g in problem.goals for n in g.members):
+        start = starts[name]
         arrow = patches.FancyArrowPatch(
             start[:2],
-            goal.pose[:2],
+            goal_pose[:2],
             arrowstyle="-|>",
             mutation_scale=16,
             color="#444444",
@@ -334,9 +389,9 @@ def _problem_bounds(problem: Problem) -> _Bounds:
     x, y, _ = problem.robot.base
     prims: list[Primitive] = [problem.table.region, Circle(x, y, 0.04)]
     for obj in problem.objects:
-        prims += [p for p, _ in obj.footprint(obj.start)]
+        prims += [p for p, _ in obj.footprint(problem.start_pose(obj.name))]
     for goal in problem.goals:
-        prims += [p for p, _ in problem.by_name[goal.object].footprint(goal.pose)]
+        prims += [p for p, _ in problem.by_name[goal.bottom].footprint(goal.pose)]
     return _pad(_extent(prims), 0.03)
 
 
@@ -348,7 +403,7 @@ def _storyboard_bounds(problem: Problem, frames: list[Frame]) -> _Bounds:
     """
     prims: list[Primitive] = []
     for goal in problem.goals:
-        prims += [p for p, _ in problem.by_name[goal.object].footprint(goal.pose)]
+        prims += [p for p, _ in problem.by_name[goal.bottom].footprint(goal.pose)]
     for frame in frames:
         for obj in problem.objects:
             prims += [p for p, _ in obj.footprint(frame.world.poses[obj.name])]
@@ -416,7 +471,7 @@ def _storyboard_legend() -> list[object]:
 
 
 def _start_poses(problem: Problem) -> dict[str, Pose]:
-    return {obj.name: tuple(obj.start) for obj in problem.objects}
+    return dict(problem.start_poses)
 
 
 def _save(fig: Figure, path: Path | str) -> None:

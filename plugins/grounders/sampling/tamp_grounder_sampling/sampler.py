@@ -9,7 +9,10 @@ failed step with the other hand orientation, and gives up only if that fails too
 
 A buffer pose is drawn uniformly on the table until one passes the check of its own release
 (``buffer_samples`` draws at most), as a placement sampler draws collision-free placements;
-what sampling cannot see is whether that pose will be in the way of a *later* step.
+what sampling cannot see is whether that pose will be in the way of a *later* step, such as
+a tower still to be built (``keep_off_towers`` skips draws in a tower goal's region, as the
+optimization grounders exclude it; off by default, as in the paper's baselines). A stacking
+release has its pose fixed, centred on the support, so only its turn is sampled.
 
 The random stream is seeded once per solve, so a run is reproducible for a pipeline seed.
 """
@@ -31,10 +34,12 @@ from tamp_core.grounding import (
     GroundingResult,
     GroundingStatus,
     World,
+    support_in,
 )
 from tamp_core.model import Pose, Problem
 from tamp_core.model.geometry import same_footprint
 from tamp_core.roles import Grounder, StepCheck
+from tamp_core.rules import in_tower_region
 from tamp_core.skeleton import Skeleton, SkeletonStep
 
 ORIENTATIONS = (0.0, math.pi / 2)
@@ -48,6 +53,12 @@ class SamplingOptions(BaseModel):
         default=50,
         ge=1,
         description="buffer poses drawn per placement until one passes the release check",
+    )
+    keep_off_towers: bool = Field(
+        default=False,
+        description="skip buffer draws in a tower goal's region, as the optimization "
+        "grounders do; off for the paper's baselines, which cannot see that a buffer will "
+        "be in the way of a later step",
     )
 
 
@@ -109,12 +120,24 @@ class SamplingGrounder(Grounder):
             for theta in self._orientations(fitting):
                 hand = (goal[0], goal[1], theta)
                 yield make(hand, world.released_pose(obj, hand))
+        elif support_in(role.location) is not None:
+            # stacking: the pose is fixed, centred on the support; only the turn is a choice
+            x, y, _ = world.poses[support_in(role.location)]
+            for theta in self._orientations():
+                hand = (x, y, theta)
+                yield make(hand, world.released_pose(obj, hand))
         else:
             for _ in range(self.options.buffer_samples):
                 x, y = self._table_point(obj)
                 for theta in self._orientations():
                     hand = (x, y, theta)
-                    yield make(hand, world.released_pose(obj, hand))
+                    pose = world.released_pose(obj, hand)
+                    if not self._in_the_way(obj, pose):
+                        yield make(hand, pose)
+
+    def _in_the_way(self, obj: str, pose: Pose) -> bool:
+        """A buffer draw in a tower's goal region, when told to keep off towers."""
+        return self.options.keep_off_towers and in_tower_region(self.problem, obj, pose) is not None
 
     def _matches(self, obj: str, pose: Pose, goal: Pose) -> bool:
         o = self.problem.by_name[obj]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from tamp_core.grounding import GroundedStep, Grounding, World
 from tamp_core.roles import MotionBackend, MotionResult, StepFailure
-from tamp_core.rules import check_step
+from tamp_core.rules import check_world_step
 from tamp_core.skeleton import Skeleton
 
 
@@ -18,15 +18,7 @@ class PlanarBackend(MotionBackend):
     name = "planar"
 
     def check_step(self, world: World, step: GroundedStep) -> StepFailure | None:
-        violations = check_step(
-            self.problem,
-            world.poses,
-            step.object,
-            step.kind,
-            step.hand_pose,
-            step.object_pose,
-            step.step,
-        )
+        violations = check_world_step(self.problem, world, step)
         if not violations:
             return None
         first = violations[0]

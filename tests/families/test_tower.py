@@ -1,0 +1,118 @@
+"""Tower instances: deterministic, well formed, and needing exactly the 14 actions they claim."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tamp_core.cli import main
+from tamp_core.families.tower import SKELETON, TOWER, TowerFamily, certificate
+from tamp_core.model import Problem
+from tamp_core.model.geometry import intersects
+from tamp_core.model.problem import load_problem, stack_bases
+from tamp_core.plan import Plan, PlanAction, load_plan
+from tamp_core.rules import hand_clearance, in_tower_region
+from tamp_core.validate import validate
+
+seeds = st.integers(0, 10_000)
+QUARTERS = (0.0, math.pi / 2)
+
+
+def _both_grasps_blocked_by(problem: Problem, name: str) -> set[str]:
+    """Objects that, alone beside ``name`` at the start, block both of its top-down grasps."""
+    poses = problem.start_poses
+    x, y, _ = poses[name]
+    found = []
+    for th in QUARTERS:
+        hits = hand_clearance(problem, poses, name, (x, y, th), 0, stack_bases(problem, {}))
+        found.append({v.objects[1] for v in hits})
+    return found[0] & found[1]
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=seeds)
+def test_generation_is_deterministic_per_seed(seed):
+    a, b = TowerFamily().generate(None, seed), TowerFamily().generate(None, seed)
+    assert a == b
+    assert a.name == f"tower-seed{seed}" and a.domain == "tower" and a.size is None
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=seeds)
+def test_instances_are_well_formed(seed):
+    """Distinct heights, two initial stacks of two, one three-block stack goal; and the facts
+    the 14-action lower bound rests on."""
+    p = TowerFamily().generate(None, seed)
+    heights = sorted(o.height for o in p.objects)
+    assert all(b - a >= 0.002 - 1e-9 for a, b in zip(heights, heights[1:], strict=False))
+    assert p.start_supports == {"t3": "t2", "o5": "o4"}
+    (goal,) = p.goals
+    assert goal.stack == list(TOWER)
+    assert p.goal_supports == {"t2": "t1", "t3": "t2"}
+    # o1 stands on the tower's goal; o2 and o3 each block both grasps of t1 and t2
+    bottom = p.by_name["t1"].footprint(goal.pose)
+    assert any(
+        intersects(a, b)
+        for a, _ in bottom
+        for b, _ in p.by_name["o1"].footprint(p.start_pose("o1"))
+    )
+    assert "o2" in _both_grasps_blocked_by(p, "t1")
+    assert "o3" in _both_grasps_blocked_by(p, "t2")
+    # nothing else stands on the goal footprint at the start
+    for o in p.objects:
+        if o.name not in ("o1", "t1"):
+            assert not any(
+                intersects(a, b) for a, _ in bottom for b, _ in o.footprint(p.start_pose(o.name))
+            ), o.name
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=seeds)
+def test_the_certificate_passes_every_rule(seed):
+    """The generator's 14-action plan, buffers out of the tower's region."""
+    p = TowerFamily().generate(None, seed)
+    steps = certificate(p, seed)
+    assert steps is not None and len(steps) == 14
+    for s in steps:
+        if s.kind == "release" and s.location == "buffer":
+            assert in_tower_region(p, s.object, s.object_pose) is None
+
+
+@pytest.mark.parametrize("seed", [0, 3, 11])
+def test_the_certificate_is_a_valid_plan(seed):
+    """The independent validator (symbolic replay included) accepts the 14-action plan."""
+    p = TowerFamily().generate(None, seed)
+    steps = certificate(p, seed)
+    plan = Plan(
+        problem=p.name,
+        pipeline="certificate",
+        status="solved",
+        actions=[PlanAction.of(s) for s in steps],
+    )
+    assert [str(v) for v in validate(p, plan)] == []
+    assert [a.name for a in plan.actions] == [name for name, *_ in SKELETON]
+
+
+def test_no_size_and_box_only():
+    with pytest.raises(ValueError, match="no size"):
+        TowerFamily().generate(3, 0)
+    with pytest.raises(ValueError, match="shapes box"):
+        TowerFamily().generate(None, 0, "circle")
+
+
+@pytest.mark.parametrize("pipeline", ["opt-iis"])
+def test_generate_solve_validate(tmp_path: Path, pipeline: str, capsys) -> None:
+    """The issue's acceptance run: seed 3 solved by OPT-IIS in 14 actions and validated."""
+    problem, out = tmp_path / "tower3.yaml", tmp_path / "out"
+    assert main(["generate", "tower", "--seed", "3", "-o", str(problem)]) == 0
+    assert load_problem(problem) == TowerFamily().generate(None, 3)
+    assert main(["solve", str(problem), "--pipeline", pipeline, "--out", str(out)]) == 0
+    plan = load_plan(out / "plan.json")
+    assert plan.stats.makespan == 14
+    assert main(["validate", str(problem), str(out / "plan.json")]) == 0
+    assert main(["show", str(problem), str(out / "plan.json"), "-o", str(tmp_path / "s.png")]) == 0
+    capsys.readouterr()
