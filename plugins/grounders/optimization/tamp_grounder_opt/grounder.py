@@ -24,11 +24,22 @@ from tamp_core.grounding import (
 )
 from tamp_core.model import Problem
 from tamp_core.roles import Grounder, OptionError, StepCheck
-from tamp_core.rules import check_step
+from tamp_core.rules import check_world_step
 from tamp_core.skeleton import Skeleton
+from tamp_grounder_opt.bounds import implied_boxes, least_total
+from tamp_grounder_opt.freespace import free_space
 from tamp_grounder_opt.iis import SEARCHES, IisTimeout, deletion_filter
 from tamp_grounder_opt.model import GroundingModel, Group, ModelBuilder, Shape, path_cost
 from tamp_grounder_opt.solve import Outcome, make_solver, run
+
+GUESS_SLACK = 0.04
+"""The first guessed cost: this fraction above the least cost, plus ``GUESS_MIN``."""
+GUESS_MIN = {"l1": 1e-3, "squared": 1e-5}
+GUESS_GROWTH = 1.4
+"""Each guess this many times as far above the least cost as the one before: small steps,
+since a guess far above the optimum gives wide bounds, and an infeasible guess is cheap."""
+GUESSES = 10
+"""How many guesses before the whole table (the last is about 0.8 above the least cost)."""
 
 
 class OptOptions(BaseModel):
@@ -48,6 +59,13 @@ class OptOptions(BaseModel):
         default=False,
         description="add pairwise groups over buffer positions only when a solution violates "
         "them (exact; much faster on long skeletons)",
+    )
+
+    confine: bool = Field(
+        default=True,
+        description="solve with each buffer bounded near the hand's path by a guessed cost, "
+        "then prove the optimum for the whole table (exact, and much smaller programs); "
+        "false solves over the whole table at once",
     )
 
     @model_validator(mode="after")
@@ -74,15 +92,14 @@ class _OptimizationGrounder(Grounder):
         self.builder = ModelBuilder(problem, self.shape, options.objective)
 
     def ground(self, skeleton: Skeleton, check: StepCheck, deadline: float) -> GroundingResult:
-        gm = self.builder.build(skeleton)
-        if gm.constant_conflicts:
-            group = gm.constant_conflicts[0]
-            return self._infeasible([group], 0.0, f"{_describe(group)} whatever the choices")
         try:
             solver = make_solver(self.options.solver)
         except ValueError as err:
             return GroundingResult(GroundingStatus.ERROR, reason=str(err))
-        outcome = self._solve_lazily(gm, solver, deadline)
+        gm, outcome = self._solve_confined(skeleton, solver, deadline)
+        if gm.constant_conflicts:
+            group = gm.constant_conflicts[0]
+            return self._infeasible([group], 0.0, f"{_describe(group)} whatever the choices")
         if outcome.status == "infeasible":
             return self._explain(gm, solver, deadline)
         if outcome.status == "timeout":
@@ -90,6 +107,49 @@ class _OptimizationGrounder(Grounder):
         if outcome.status == "error":
             return GroundingResult(GroundingStatus.ERROR, reason=outcome.reason)
         return self._grounding(skeleton, gm, outcome.objective, outcome.status == "optimal")
+
+    def _solve_confined(self, skeleton: Skeleton, solver, deadline: float):
+        """Solve within the bounds a guessed cost implies, so the program stays small, and
+        prove the result optimal for the whole table (see :mod:`bounds`).
+
+        Returns the last model and its outcome. An infeasible outcome (or constant conflicts)
+        comes only from the model over the whole table, so its IIS is one of the real program.
+        """
+        if not self.options.confine:
+            return self._solve_within(skeleton, {}, solver, deadline)
+        path, table = self.builder.hand_path(skeleton), self.builder.table_box()
+        free, objective = self._free_space(skeleton), self.options.objective
+        least = least_total(path, table, objective, free)
+        slack = GUESS_SLACK * least + GUESS_MIN[objective]
+        for _ in range(GUESSES):
+            guess = least + slack
+            slack *= GUESS_GROWTH
+            boxes = implied_boxes(path, table, guess, objective, free)
+            if boxes is None:
+                continue  # nothing costs that little
+            gm, outcome = self._solve_within(skeleton, boxes, solver, deadline)
+            if gm.constant_conflicts:
+                return gm, outcome  # they involve fixed poses only: no bounds change them
+            if outcome.status == "infeasible":
+                continue  # no grounding costs at most the guess
+            if outcome.status != "optimal" or outcome.objective <= guess:
+                return gm, outcome  # anything cheaper would lie within the bounds
+            boxes = implied_boxes(path, table, outcome.objective, objective, free)
+            if boxes is not None:
+                gm, outcome = self._solve_within(skeleton, boxes, solver, deadline)
+                if outcome.status != "infeasible":  # it holds the solution found: numerics
+                    return gm, outcome
+            break
+        return self._solve_within(skeleton, {}, solver, deadline)
+
+    def _free_space(self, skeleton: Skeleton):
+        return free_space(self.problem, skeleton) if self.shape == "aabb" else {}
+
+    def _solve_within(self, skeleton: Skeleton, boxes, solver, deadline: float):
+        gm = self.builder.build(skeleton, boxes)
+        if gm.constant_conflicts or gm.empty:
+            return gm, Outcome("infeasible")
+        return gm, self._solve_lazily(gm, solver, deadline)
 
     def _solve_lazily(self, gm: GroundingModel, solver, deadline: float) -> Outcome:
         """Solve with the pairwise groups over buffer positions off, switching on those the
@@ -123,7 +183,7 @@ class _OptimizationGrounder(Grounder):
             step = GroundedStep(
                 sk.step, sk.action.name, obj, sk.role.kind, sk.role.location, hand, pose
             )
-            bad = check_step(self.problem, world.poses, obj, step.kind, hand, pose, sk.step)
+            bad = check_world_step(self.problem, world, step)
             if bad:
                 return GroundingResult(
                     GroundingStatus.ERROR,

@@ -21,16 +21,19 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Literal
 
 import pyomo.environ as pyo
 
-from tamp_core.grounding import Conflict
+from tamp_core.grounding import Conflict, support_in
 from tamp_core.model import Problem
 from tamp_core.model.geometry import Circle, Primitive, Rect, intersects, quarter_turns
+from tamp_core.model.problem import stack_bases
+from tamp_core.rules import reaches_above, tower_regions
 from tamp_core.skeleton import Skeleton
+from tamp_grounder_opt.bounds import Anchor, Box
 
 MARGIN_M = 1e-5
 """Clearance the program keeps between primitives, above the validator's 1e-6 m tolerance, so a
@@ -79,14 +82,10 @@ class Placed:
     def binaries(self) -> list[pyo.Var]:
         return [] if isinstance(self.turn, int) else [self.turn]
 
-    def numeric(self, values: dict[int, int]) -> Primitive:
-        """The primitive in numbers, with the binaries set as in ``values`` (by id)."""
-        turn = self.turn if isinstance(self.turn, int) else values[id(self.turn)]
-        return _place(self.local, float(self.base.x), float(self.base.y), turn)
-
-    def current(self) -> Primitive:
-        """The primitive at the values the variables hold now (after a solve)."""
-        turn = self.turn if isinstance(self.turn, int) else round(pyo.value(self.turn))
+    def numeric(self, turn_of: Callable[[pyo.Var], int]) -> Primitive:
+        """The primitive in numbers, its binary turn (if any) valued by ``turn_of``: a
+        combination being enumerated, or the solution the solver left."""
+        turn = self.turn if isinstance(self.turn, int) else turn_of(self.turn)
         return _place(self.local, _value(self.base.x), _value(self.base.y), turn)
 
     def centre(self) -> tuple[Scalar, Scalar]:
@@ -142,6 +141,9 @@ class GroundingModel:
     groups: dict[Group, pyo.Block]
     constant_conflicts: list[Group]
     hand: dict[int, tuple[Scalar, Scalar, int | pyo.Var]] = field(default_factory=dict)
+    empty: list[Group] = field(default_factory=list)
+    """Groups that no values within the buffers' bounds satisfy (bounds tighter than the
+    table's only: over the whole table they are constant conflicts)."""
     lazy: dict[Group, list[tuple[Placed, Placed]]] = field(default_factory=dict)
     """Groups over variable positions, with their primitive pairs: they can start inactive and
     be switched on when a solution violates them (see :meth:`violated`)."""
@@ -153,13 +155,21 @@ class GroundingModel:
         for group, pairs in self.lazy.items():
             if self.groups[group].active:
                 continue
-            if any(intersects(a.current(), b.current(), tol=-MARGIN_M / 2) for a, b in pairs):
+            if any(
+                intersects(a.numeric(_solved), b.numeric(_solved), tol=-MARGIN_M / 2)
+                for a, b in pairs
+            ):
                 out.append(group)
         return out
 
     def hand_pose(self, step: int) -> tuple[float, float, float]:
         x, y, b = self.hand[step]
         return (_value(x), _value(y), round(_value(b)) * math.pi / 2)
+
+
+def _solved(v: pyo.Var) -> int:
+    """A binary's value in the solution the solver left."""
+    return round(pyo.value(v))
 
 
 def _range(v: Scalar) -> tuple[float, float]:
@@ -179,7 +189,33 @@ class ModelBuilder:
         self.problem, self.shape, self.objective = problem, shape, objective
         self.region = problem.table.region
 
-    def build(self, skeleton: Skeleton) -> GroundingModel:
+    def hand_path(self, skeleton: Skeleton) -> list[Anchor]:
+        """Where the hand is at each step, before any model exists: a fixed point, or the
+        buffer placed at step ``k`` (the same positions :meth:`build` makes variables of)."""
+        starts = self.problem.start_poses
+        where: dict[str, Anchor] = {n: (p[0], p[1]) for n, p in starts.items()}
+        path: list[Anchor] = []
+        for sk in skeleton.steps:
+            obj = sk.role.object
+            if sk.role.kind == "release":
+                if sk.role.location == "goal":
+                    gx, gy, _ = self.problem.goal_of(obj)
+                    where[obj] = (gx, gy)
+                elif support_in(sk.role.location) is not None:  # centred on its support
+                    where[obj] = where[support_in(sk.role.location)]
+                else:
+                    where[obj] = sk.step
+            path.append(where[obj])
+        return path
+
+    def table_box(self) -> Box:
+        x0, y0, x1, y1 = self.region.bounds()
+        return Box((x0, x1), (y0, y1))
+
+    def build(self, skeleton: Skeleton, boxes: dict[int, Box] | None = None) -> GroundingModel:
+        """The program of ``skeleton``; ``boxes`` bound the buffer placed at each step (the
+        table's bounds when absent): tighter boxes give fewer pairs and smaller big-Ms."""
+        self.boxes = boxes or {}
         m = pyo.ConcreteModel()
         # initialised: an orientation no active group mentions keeps 0, and a solver leaves
         # a variable it never saw without a value
@@ -187,6 +223,8 @@ class ModelBuilder:
         m.groups = pyo.Block(pyo.Any)
         gm = GroundingModel(m, {}, [])
         where = {o.name: self._start(o) for o in self.problem.objects}
+        # what stands on what at each step (the skeleton's symbolic state): heights follow
+        support = dict(self.problem.start_supports)
         held_turn: dict[str, pyo.Var] = {}
         for sk in skeleton.steps:
             t, obj, role = sk.step, sk.role.object, sk.role
@@ -195,20 +233,28 @@ class ModelBuilder:
                 pos = where[obj]
                 gm.hand[t] = (pos.x, pos.y, b)
                 held_turn[obj] = b
-                self._hand_groups(gm, sk, where, pos, b)
+                self._hand_groups(gm, sk, where, pos, b, stack_bases(self.problem, support))
+                support.pop(obj, None)
                 continue
-            before = where[obj]
-            pos = self._release_position(gm, sk, before, held_turn.pop(obj), b)
+            before, below = where[obj], support_in(role.location)
+            if below is None:
+                pos = self._release_position(gm, sk, before, held_turn.pop(obj), b)
+            else:
+                support[obj] = below
+                pos = self._stack_position(gm, sk, before, held_turn.pop(obj), b, where[below])
+            bases = stack_bases(self.problem, support)
             gm.hand[t] = (pos.x, pos.y, b)
-            self._hand_groups(gm, sk, where, pos, b)
-            self._overlap_groups(gm, sk, where, pos)
+            self._hand_groups(gm, sk, where, pos, b, bases)
+            self._overlap_groups(gm, sk, where, pos, bases)
+            if not pos.fixed:
+                self._tower_groups(gm, sk, pos)
             where[obj] = pos
         self._objective(gm, skeleton)
         return gm
 
     # ------------------------------------------------------------------ positions
     def _start(self, obj) -> Position:
-        x, y, theta = obj.start
+        x, y, theta = self.problem.start_pose(obj.name)
         return Position(x, y, _parity(theta), "start", True)
 
     def _release_position(self, gm, sk, before: Position, grasp_b, b) -> Position:
@@ -225,9 +271,9 @@ class ModelBuilder:
                     expr=before.parity + grasp_b + b == parity + 2 * block.k
                 )
             return Position(gx, gy, parity, "goal", True)
-        x0, y0, x1, y1 = self.region.bounds()
-        setattr(m, f"x_{t}", pyo.Var(bounds=(x0, x1)))
-        setattr(m, f"y_{t}", pyo.Var(bounds=(y0, y1)))
+        box = self.boxes.get(t, self.table_box())
+        setattr(m, f"x_{t}", pyo.Var(bounds=box.x))
+        setattr(m, f"y_{t}", pyo.Var(bounds=box.y))
         setattr(m, f"p_{t}", pyo.Var(domain=pyo.Binary))
         setattr(m, f"k_{t}", pyo.Var(domain=pyo.Binary))
         x, y, p, k = (getattr(m, f"{n}_{t}") for n in "xypk")
@@ -240,6 +286,36 @@ class ModelBuilder:
             for expr in self._inside(placed):
                 block.inside.add(expr)
         return pos
+
+    def _stack_position(self, gm, sk, before: Position, grasp_b, b, under: Position) -> Position:
+        """A stacking release: centred on the support ``under`` (so as fixed as it is), turned
+        by any quarter turn (a parity binary, as at a buffer), inside the table."""
+        m, t, obj = gm.model, sk.step, sk.role.object
+        setattr(m, f"p_{t}", pyo.Var(domain=pyo.Binary))
+        setattr(m, f"k_{t}", pyo.Var(domain=pyo.Binary))
+        p, k = getattr(m, f"p_{t}"), getattr(m, f"k_{t}")
+        setattr(m, f"turn_{t}", pyo.Constraint(expr=before.parity + grasp_b + b == p + 2 * k))
+        pos = Position(under.x, under.y, p, sk.role.location, under.fixed)
+        block = self._group(gm, Group(t, sk.action.name, obj, None, "table-region"))
+        block.inside = pyo.ConstraintList()
+        for part in self.problem.by_name[obj].parts:
+            for expr in self._inside(Placed(pos, as_shape(part.primitive, self.shape), p)):
+                block.inside.add(expr)
+        return pos
+
+    def _tower_groups(self, gm, sk, pos: Position) -> None:
+        """Buffers keep out of every tower's goal region (:func:`tamp_core.rules.tower_regions`):
+        a buffer there would stand in the way of the tower being built."""
+        obj = sk.role.object
+        mine = [
+            Placed(pos, as_shape(p.primitive, self.shape), pos.parity)
+            for p in self.problem.by_name[obj].parts
+        ]
+        for bottom, region in tower_regions(self.problem):
+            there = Position(region.cx, region.cy, 0, "goal", True)
+            zone = Placed(there, Rect(0.0, 0.0, region.w, region.d), 0)
+            group = Group(sk.step, sk.action.name, obj, bottom, "goal-region")
+            self._separate(gm, group, mine, [zone])
 
     def _inside(self, placed: Placed) -> Iterator:
         x0, y0, x1, y1 = self.region.bounds()
@@ -259,21 +335,24 @@ class ModelBuilder:
         gm.groups[group] = block
         return block
 
-    def _hand_groups(self, gm, sk, where, pos: Position, b) -> None:
-        """(1b): every hand primitive against every other object reaching above it."""
+    def _hand_groups(self, gm, sk, where, pos: Position, b, bases=None) -> None:
+        """(1b): every hand primitive against every other object whose top reaches above it
+        (``bases``: base heights at this step; absent: everything on the table)."""
         obj = sk.role.object
         held = self.problem.by_name[obj]
-        level = self.problem.hand.grasp_level(held)
+        bases = bases or {}
+        level = bases.get(obj, 0.0) + self.problem.hand.grasp_level(held)
         hand_base = Position(pos.x, pos.y, 0, "hand", pos.fixed)
         for hp in self.problem.hand.primitives:
             hand = Placed(hand_base, as_shape(hp.primitive, self.shape), b)
             for other in self.problem.objects:
                 if other.name == obj:
                     continue
+                rel = level - bases.get(other.name, 0.0)  # the hand's level above its base
                 parts = [
                     p
                     for p in other.parts
-                    if p.height > level + hp.bottom + 1e-6 and not self._covered(hp, level, p)
+                    if p.height > rel + hp.bottom + 1e-6 and not self._covered(hp, rel, p)
                 ]
                 if not parts:
                     continue
@@ -295,15 +374,17 @@ class ModelBuilder:
                 return True
         return False
 
-    def _overlap_groups(self, gm, sk, where, pos: Position) -> None:
-        """(1a): the released object against every other object where it stands."""
+    def _overlap_groups(self, gm, sk, where, pos: Position, bases=None) -> None:
+        """(1a): the released object against every other object where it stands, if that
+        reaches above the released object's base (not its support, nor what is below)."""
         obj = sk.role.object
+        bases = bases or {}
         mine = [
             Placed(pos, as_shape(p.primitive, self.shape), pos.parity)
             for p in self.problem.by_name[obj].parts
         ]
         for other in self.problem.objects:
-            if other.name == obj:
+            if other.name == obj or not reaches_above(self.problem, other.name, bases, obj):
                 continue
             there = where[other.name]
             theirs = [
@@ -322,10 +403,13 @@ class ModelBuilder:
         gm.lazy[group] = pairs
         block.cons = pyo.ConstraintList()
         for i, (a, b) in enumerate(pairs):
-            if self.shape == "aabb":
-                self._big_m(block, i, a, b)
-            else:
+            if self.shape == "circle":
                 self._circles(block, a, b)
+            elif not self._big_m(block, i, a, b):
+                # no values within the bounds separate them: over the whole table, an IIS
+                # by itself; within a confinement, only that confinement is infeasible
+                (gm.empty if self.boxes else gm.constant_conflicts).append(group)
+                return
 
     def _separate_fixed(self, gm, group: Group, pairs) -> None:
         """Positions fixed: forbid exactly the binary combinations that overlap (no-good cuts)."""
@@ -334,8 +418,13 @@ class ModelBuilder:
         cuts = []
         for combo in itertools.product((0, 1), repeat=len(keys)):
             values = dict(zip(keys, combo, strict=True))
+
+            def turn_of(v: pyo.Var, values=values) -> int:
+                return values[id(v)]
+
             if any(
-                intersects(a.numeric(values), b.numeric(values), tol=MARGIN_M / 2) for a, b in pairs
+                intersects(a.numeric(turn_of), b.numeric(turn_of), tol=MARGIN_M / 2)
+                for a, b in pairs
             ):
                 cuts.append(values)
         if not cuts:
@@ -351,7 +440,7 @@ class ModelBuilder:
                 sum((1 - binaries[k]) if v else binaries[k] for k, v in values.items()) >= 1
             )
 
-    def _big_m(self, block, i: int, a: Placed, b: Placed) -> None:
+    def _big_m(self, block, i: int, a: Placed, b: Placed) -> bool:
         """Eq. 2: one of four separating half-planes holds, chosen by binaries.
 
         Each half-plane gets the smallest big-M its variables' bounds allow (interval
@@ -369,13 +458,16 @@ class ModelBuilder:
             (by - bhy - (ay + ahy), _gap_range(byr, bhyr, ayr, ahyr)),
         ]
         possible = [(gap, lo) for gap, (lo, hi) in sides if hi >= MARGIN_M]
+        if not possible:
+            return False
         if any(lo >= MARGIN_M for _, lo in possible):
-            return  # some half-plane holds whatever the values: always separated
+            return True  # some half-plane holds whatever the values: always separated
         d = pyo.Var(range(len(possible)), domain=pyo.Binary)
         block.add_component(f"d{i}", d)
         for k, (gap, lo) in enumerate(possible):
             block.cons.add(gap >= MARGIN_M - (MARGIN_M - lo) * (1 - d[k]))
         block.cons.add(sum(d[k] for k in range(len(possible))) >= 1)
+        return True
 
     def _circles(self, block, a: Placed, b: Placed) -> None:
         """Eq. 3: squared centre distance at least the squared sum of radii (non-convex)."""

@@ -13,6 +13,7 @@ from typing import Literal
 import pyomo.environ as pyo  # noqa: F401 - must precede the solver factory (else it returns None)
 from pyomo.contrib.solver.common.factory import SolverFactory
 from pyomo.contrib.solver.common.results import SolutionStatus, TerminationCondition
+from pyomo.core.expr.visitor import identify_variables
 
 SOLVERS = {"highs": "highs", "scip": "scip_persistent"}
 
@@ -36,24 +37,37 @@ def make_solver(name: str):
     return solver
 
 
-def _options(name: str) -> dict:
+def _options(name: str, gap: float) -> dict:
     if name == "scip":
         # SCIP's default feasibility tolerance applies to squared distances; see STACK.md
-        return {"numerics/feastol": 1e-9, "limits/gap": 0.0}
-    return {"mip_rel_gap": 0.0}
+        return {"numerics/feastol": 1e-9, "limits/gap": gap}
+    return {"mip_rel_gap": gap}
 
 
-def run(solver, name: str, model, time_limit: float) -> Outcome:
-    """Solve ``model`` within ``time_limit`` seconds; load the solution when there is one."""
+def _unconstrained(model) -> bool:
+    """No active constraint and a constant objective: nothing for a solver to decide."""
+    if next(model.component_data_objects(pyo.Constraint, active=True), None) is not None:
+        return False
+    return next(identify_variables(model.objective.expr), None) is None
+
+
+def run(solver, name: str, model, time_limit: float, gap: float = 0.0) -> Outcome:
+    """Solve ``model`` within ``time_limit`` seconds, to a relative ``gap`` (0: proven
+    optimal); load the solution when there is one. Only gap 0 can report ``optimal``."""
     if time_limit <= 0:
         return Outcome("timeout", reason="no time left")
+    if _unconstrained(model):
+        # every value is optimal (HiGHS calls such an empty model's termination 'unknown'):
+        # the variables keep their initial values
+        value = float(pyo.value(model.objective))
+        return Outcome("optimal", value, value)
     try:
         res = solver.solve(
             model,
             time_limit=time_limit,
             load_solutions=False,
             raise_exception_on_nonoptimal_result=False,
-            solver_options=_options(name),
+            solver_options=_options(name, gap),
         )
     except Exception as err:  # noqa: BLE001 - e.g. HiGHS refusing a MIQP: a reported outcome
         return Outcome("error", reason=f"{name}: {type(err).__name__}: {err}")
@@ -66,6 +80,7 @@ def run(solver, name: str, model, time_limit: float) -> Outcome:
     if tc == TerminationCondition.convergenceCriteriaSatisfied and has_solution:
         inc, bound = res.incumbent_objective, res.objective_bound
         proven = inc is None or bound is None or abs(inc - bound) <= 1e-9 * max(1.0, abs(inc))
+        proven = proven and gap == 0.0
         return Outcome("optimal" if proven else "feasible", inc, bound)
     if tc in (TerminationCondition.maxTimeLimit, TerminationCondition.iterationLimit):
         if has_solution:

@@ -285,3 +285,45 @@ def test_gurobi_cross_check():
 
     assert infeasible(iis)
     assert not any(infeasible(iis - {grp}) for grp in iis)
+
+
+def test_a_skeleton_with_nothing_to_decide_is_grounded_not_an_error():
+    """One object, its goal free of everything: no constraint and a constant objective (HiGHS
+    reports such an empty model's termination as 'unknown')."""
+    data = op_problem(3, 0).model_dump(mode="json")
+    data["objects"] = [
+        {
+            "name": "target",
+            "shape": {"type": "box", "size": [0.03, 0.03, 0.03]},
+            "start": [0.4, 0.0, 0.0],
+        }
+    ]
+    data["goals"] = [{"object": "target", "pose": [0.5, 0.1, 0.0]}]
+    r = _ground(Problem.model_validate(data), ["pick(target)", "place(target)"])
+    assert r.status == GroundingStatus.GROUNDED and r.grounding.optimal
+    assert r.grounding.objective == pytest.approx(0.2)
+
+
+def test_a_solver_that_is_not_installed_is_a_reported_error(tmp_path):
+    """In a process where highspy cannot be imported (as if never installed), opt-iis ends
+    with status error naming the solver and what to install, not a traceback."""
+    import subprocess
+    import sys
+
+    script = """
+import sys
+sys.modules["highspy"] = None  # any import of it now fails, as when it is not installed
+from tamp_core.families.op import OpFamily
+from tamp_core.loop import solve
+from tamp_core.pipeline import load_pipeline
+from tamp_core.plugins import load_registry
+spec, label = load_pipeline("opt-iis")
+plan = solve(OpFamily().generate(3, 0), spec, load_registry(), label, timeout_s=60)
+print(plan.status, "|", plan.message)
+"""
+    out = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=300, check=True
+    )
+    status, message = out.stdout.strip().splitlines()[-1].split(" | ", 1)
+    assert status == "error"
+    assert "'highs' is not available" in message and "pip install highspy" in message

@@ -1,0 +1,149 @@
+"""Where a buffer may stand, as far as the objects that stand still decide: the regions that
+give the least costs of :mod:`tamp_grounder_opt.bounds` (boxes only).
+
+A buffer placed at step ``t`` stays until it is picked again. Meanwhile it must clear every
+object standing still at ``t`` (its footprint, and the hand releasing it), every object later
+put down at a goal (whose footprint is fixed), and the hand at every later grasp or release at
+a fixed position, whichever way the hand turns there. Each of these is an axis-aligned
+rectangle of positions in configuration space. Constraints that involve other buffers are left
+out, which only enlarges the regions: the least costs stay lower bounds.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tamp_core.grounding import support_in
+from tamp_core.model import Problem
+from tamp_core.model.geometry import Rect
+from tamp_core.skeleton import Skeleton, SkeletonStep
+from tamp_grounder_opt.bounds import Box, Free, Region
+from tamp_grounder_opt.model import _parity, _place, as_shape
+
+Fixed = tuple[float, float, int]
+"""A position that no variable decides: x, y and the parity of the object's orientation."""
+
+
+def free_space(problem: Problem, skeleton: Skeleton) -> Free:
+    """Per buffer, its regions for each choice of its parity and of the hand's turn."""
+    still = _table_starts(problem)
+    free: Free = {}
+    for i, sk in enumerate(skeleton.steps):
+        obj = problem.by_name[sk.role.object]
+        if sk.role.kind == "release" and sk.role.location == "goal":
+            gx, gy, gtheta = problem.goal_of(obj.name)
+            still[obj.name] = (gx, gy, _parity(gtheta))
+            continue
+        if sk.role.kind == "release" and support_in(sk.role.location) is None:
+            later = skeleton.steps[i + 1 :]
+            free[sk.step] = [
+                Region(_inside_table(problem, obj, p), _blocked(problem, obj, p, b, still, later))
+                for p in (0, 1)
+                for b in (0, 1)
+            ]
+        still[obj.name] = None  # held, in a buffer or on another object: not fixed
+    return free
+
+
+def _table_starts(problem: Problem) -> dict[str, Fixed | None]:
+    """Start positions of what stands on the table (stacked objects are left out)."""
+    on_others = problem.start_supports
+    return {
+        n: None if n in on_others else (x, y, _parity(theta))
+        for n, (x, y, theta) in problem.start_poses.items()
+    }
+
+
+def _parts(obj, parity: int) -> list[Rect]:
+    return [_place(as_shape(p.primitive, "aabb"), 0.0, 0.0, parity) for p in obj.parts]
+
+
+def _inside_table(problem: Problem, obj, parity: int) -> Box:
+    x0, y0, x1, y1 = problem.table.region.bounds()
+    box = Box((x0, x1), (y0, y1))
+    for m in _parts(obj, parity):
+        box = box.meet(
+            Box(
+                (x0 + m.w / 2 - m.cx, x1 - m.w / 2 - m.cx),
+                (y0 + m.d / 2 - m.cy, y1 - m.d / 2 - m.cy),
+            )
+        )
+    return box
+
+
+def _grown(fixed: Rect, mover: Rect) -> tuple[float, float, float, float]:
+    """Positions at which ``mover`` (placed relative to the position) overlaps ``fixed``."""
+    hx, hy = (mover.w + fixed.w) / 2, (mover.d + fixed.d) / 2
+    cx, cy = fixed.cx - mover.cx, fixed.cy - mover.cy
+    return (cx - hx, cy - hy, cx + hx, cy + hy)
+
+
+def _blocked(problem, obj, parity: int, turn: int, still, later) -> np.ndarray:
+    mine = _parts(obj, parity)
+    level = problem.hand.grasp_level(obj)
+    rects = []
+    for name, at in still.items():
+        if name == obj.name or at is None:
+            continue
+        for part in problem.by_name[name].parts:
+            c = _place(as_shape(part.primitive, "aabb"), *at)
+            rects += [_grown(c, m) for m in mine]
+            rects += [_grown(c, h) for h in _hand(problem, turn, level, part.height)]
+    rects += _later(problem, obj, mine, dict(still), later)
+    return np.array(rects, dtype=float).reshape(-1, 4)
+
+
+def _hand(problem: Problem, turn: int, level: float, height: float) -> list[Rect]:
+    """The hand's primitives at ``turn`` that an object of ``height`` reaches, with the hand
+    holding something whose grasp is at ``level``."""
+    return [
+        _place(as_shape(hp.primitive, "aabb"), 0.0, 0.0, turn)
+        for hp in problem.hand.primitives
+        if height > level + hp.bottom + 1e-6
+    ]
+
+
+def _later(problem, obj, mine: list[Rect], still, later: tuple[SkeletonStep, ...]) -> list:
+    """Blocks from the steps after the buffer's release, until it is picked again."""
+    rects = []
+    for sk in later:
+        other = problem.by_name[sk.role.object]
+        if other.name == obj.name:
+            break
+        at = still.get(other.name)
+        if sk.role.kind == "release":
+            if sk.role.location != "goal":
+                still[other.name] = None
+                continue
+            gx, gy, gtheta = problem.goal_of(other.name)
+            at = still[other.name] = (gx, gy, _parity(gtheta))
+            for part in other.parts:
+                c = _place(as_shape(part.primitive, "aabb"), *at)
+                rects += [_grown(c, m) for m in mine]
+        if at is None:
+            continue
+        rects += _hand_anyway(problem, obj, mine, other, at[:2])
+        if sk.role.kind == "grasp":
+            still[other.name] = None
+    return rects
+
+
+def _hand_anyway(problem, obj, mine: list[Rect], other, centre: tuple[float, float]) -> list:
+    """Positions where ``obj`` blocks the hand at ``centre`` (holding ``other``) whichever
+    way it turns: pairwise overlaps of the rectangles blocked at either turn."""
+    level = problem.hand.grasp_level(other)
+    per_turn = []
+    for turn in (0, 1):
+        turned = []
+        for part, m in zip(obj.parts, mine, strict=True):
+            for h in _hand(problem, turn, level, part.height):
+                placed = Rect(centre[0] + h.cx, centre[1] + h.cy, h.w, h.d)
+                turned.append(_grown(placed, m))
+        per_turn.append(turned)
+    out = []
+    for a in per_turn[0]:
+        for b in per_turn[1]:
+            r = (max(a[0], b[0]), max(a[1], b[1]), min(a[2], b[2]), min(a[3], b[3]))
+            if r[0] < r[2] and r[1] < r[3]:
+                out.append(r)
+    return out
