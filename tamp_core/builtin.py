@@ -7,8 +7,9 @@ from tamp_core.hookspecs import hookimpl
 
 @hookimpl
 def tamp_components() -> list[type]:
+    from tamp_core.families.chess import ChessFamily
     from tamp_core.families.op import OpFamily
     from tamp_core.families.tower import TowerFamily
     from tamp_core.feedback import BlockPolicy, IisPolicy, NonePolicy
 
-    return [BlockPolicy, NonePolicy, IisPolicy, OpFamily, TowerFamily]
+    return [BlockPolicy, NonePolicy, IisPolicy, ChessFamily, OpFamily, TowerFamily]
