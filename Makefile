@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 PYPROJECTS := pyproject.toml requirements.txt $(wildcard plugins/*/*/pyproject.toml)
 
-.PHONY: install demo test lint format clean
+.PHONY: install demo test lint format clean render-setup
 
 install: $(STAMP)
 
@@ -29,6 +29,16 @@ test: $(STAMP)
 format: $(STAMP)
 	$(BIN)/ruff format .
 	$(BIN)/ruff check --fix .
+
+# Optional: CPU rendering for `tamp show --3d` and `tamp solve --render` with a *-sapien pipeline.
+# Debian 12's Mesa 22 lavapipe lacks what SAPIEN needs; Mesa 25 from bookworm-backports works
+# (docs/motion.md). Needs root and apt; nothing else in the project depends on it.
+BACKPORTS := /etc/apt/sources.list.d/bookworm-backports.sources
+render-setup:
+	test -f $(BACKPORTS) || printf 'Types: deb\nURIs: http://deb.debian.org/debian\nSuites: bookworm-backports\nComponents: main\nSigned-By: /usr/share/keyrings/debian-archive-keyring.gpg\n' > $(BACKPORTS)
+	apt-get update -qq
+	DEBIAN_FRONTEND=noninteractive apt-get install -y -qq -t bookworm-backports mesa-vulkan-drivers libvulkan1
+	$(BIN)/python -m tamp_sim_sapien.render --check
 
 clean:
 	rm -rf $(VENV) demo out .pytest_cache .ruff_cache

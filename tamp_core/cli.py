@@ -49,19 +49,31 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--pipeline", default="smp2", help="built-in name or pipeline YAML")
     s.add_argument("--timeout", type=float, help="overall timeout in seconds")
     s.add_argument("--out", type=Path, default=Path("."), help="output directory")
-    s.add_argument("--render", action="store_true", help="also write DIR/storyboard.png")
+    s.add_argument(
+        "--render",
+        action="store_true",
+        help="also write DIR/storyboard.png (and DIR/animation.gif with a *-sapien pipeline)",
+    )
+    s.add_argument(
+        "--execute", action="store_true", help="replay the plan in the motion backend's physics"
+    )
     s.add_argument("-v", "--verbose", action="store_true", help="print every skeleton tried")
     s.set_defaults(run=cmd_solve)
 
     s = sub.add_parser("validate", help="check a plan against its problem")
     s.add_argument("problem", type=Path)
     s.add_argument("plan", type=Path)
+    s.add_argument("--physics", action="store_true", help="also replay it in physics")
+    s.add_argument("--pipeline", help="whose motion backend executes (default: the plan's)")
     s.set_defaults(run=cmd_validate)
 
     s = sub.add_parser("show", help="draw a problem (and a plan as a storyboard)")
     s.add_argument("problem", type=Path)
     s.add_argument("plan", type=Path, nargs="?")
     s.add_argument("-o", "--output", required=True, type=Path)
+    s.add_argument(
+        "--3d", dest="three_d", action="store_true", help="render start and goal in 3D (sapien)"
+    )
     s.set_defaults(run=cmd_show)
 
     from tamp_core.bench.cli import add_bench_parser
@@ -134,7 +146,63 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
         draw_storyboard(problem, plan, args.out / "storyboard.png")
         print(f"storyboard: {args.out / 'storyboard.png'}")
+        render_3d(problem, plan, spec.motion, registry, args.out / "animation.gif", True)
+    executed = plan.status == "solved" and args.execute
+    if executed and not execute_in_physics(problem, plan, spec.motion, registry, args.pipeline):
+        return EXIT_NO_PLAN
     return EXIT_OK if plan.status == "solved" else EXIT_NO_PLAN
+
+
+def render_3d(problem, plan, motion, registry, output: Path, animate: bool) -> bool:
+    """Draw with the motion backend's renderer (``MotionBackend.render``, in its plugin).
+
+    False, after one line on stderr, when the backend has no renderer or no Vulkan device here.
+    """
+    from tamp_core.roles import RenderUnavailable
+
+    cls = registry.get("motion", motion.name, "pipeline", "motion.name")
+    try:
+        written = cls.render(
+            problem, cls.Options.model_validate(motion.options), plan, output, animate
+        )
+    except RenderUnavailable as err:
+        print(f"no 3D rendering: {err}", file=sys.stderr)
+        return False
+    if written is None:
+        if not animate:
+            print(f"no 3D rendering: motion backend {motion.name!r} has none", file=sys.stderr)
+        return False
+    print(f"{'animation' if animate else '3D picture'}: {written}")
+    return True
+
+
+def execute_in_physics(problem, plan, motion, registry, source: str) -> bool:
+    """Replay ``plan`` with the motion backend ``motion`` (a ComponentRef) and print the report.
+
+    The physics lives in the backend's plugin (``MotionBackend.execute``), so tamp-core keeps
+    no simulator dependency; a backend without physics is an input error.
+    """
+    from pydantic import ValidationError
+
+    from tamp_core.errors import from_validation_error
+
+    cls = registry.get("motion", motion.name, source, "motion.name")
+    try:
+        options = cls.Options.model_validate(motion.options)
+    except ValidationError as err:
+        raise from_validation_error(source, err) from None
+    report = cls.execute(problem, options, plan)
+    if report is None:
+        raise InputError(
+            source,
+            "motion.name",
+            f"motion backend {motion.name!r} has no physics: use a *-sapien pipeline "
+            "(tamp-sim-sapien, pip install -e plugins/sims/sapien)",
+        )
+    print(report.summary)
+    for line in report.details:
+        print(f"  {line}")
+    return report.ok
 
 
 def _summary(plan, path: Path) -> str:
@@ -197,6 +265,16 @@ def cmd_validate(args: argparse.Namespace) -> int:
     violations = validate(problem, plan)
     if not violations:
         print(f"valid: {len(plan.actions)} actions reach the goal of {problem.name}")
+        if args.physics:
+            from tamp_core.pipeline import BUILTIN, load_pipeline
+            from tamp_core.plugins import load_registry
+
+            name = args.pipeline or (
+                plan.pipeline if plan.pipeline in BUILTIN else "opt-iis-sapien"
+            )
+            spec, _ = load_pipeline(name)
+            if not execute_in_physics(problem, plan, spec.motion, load_registry(), name):
+                return EXIT_NO_PLAN
         return EXIT_OK
     print(f"invalid: {len(violations)} violation(s)")
     for v in violations:
@@ -210,6 +288,14 @@ def cmd_show(args: argparse.Namespace) -> int:
     from tamp_core.viz import draw_problem, draw_storyboard
 
     problem = load_problem(args.problem)
+    if args.three_d:
+        from tamp_core.pipeline import load_pipeline
+        from tamp_core.plugins import load_registry
+
+        plan = None if args.plan is None else load_plan(args.plan)
+        motion = load_pipeline("opt-iis-sapien")[0].motion
+        ok = render_3d(problem, plan, motion, load_registry(), args.output, False)
+        return EXIT_OK if ok else EXIT_BAD_INPUT
     if args.plan is None:
         draw_problem(problem, args.output)
     else:

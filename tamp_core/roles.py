@@ -21,8 +21,11 @@ from tamp_core.model import Problem
 from tamp_core.skeleton import Skeleton
 
 if TYPE_CHECKING:
+    from pathlib import Path
+
     from tamp_core.feedback import Constraint
     from tamp_core.grounding import GroundedStep
+    from tamp_core.plan import Plan
 
 
 class NoOptions(BaseModel):
@@ -103,8 +106,44 @@ class MotionResult:
     timed_out: bool = False
 
 
+@dataclass(frozen=True)
+class ExecutionReport:
+    """The outcome of executing a plan in a backend's physics (``tamp solve --execute``)."""
+
+    ok: bool
+    summary: str
+    details: tuple[str, ...] = ()
+    """One line per object: its final pose error and the verdict."""
+
+
+class RenderUnavailable(Exception):
+    """A backend can render but not here (no Vulkan device); the message says how to enable it."""
+
+
 class MotionBackend(Component):
     """Checks and plans the motions of a grounded skeleton."""
+
+    @classmethod
+    def render(
+        cls, problem: Problem, options: BaseModel, plan: Plan | None, output: Path, animate: bool
+    ) -> Path | None:
+        """Draw the scene in 3D to ``output``; None when this backend has no renderer.
+
+        ``animate=False``: start and goal side by side (goal after ``plan`` if given, else the
+        problem's goals), a PNG; ``animate=True``: an animation of ``plan``'s trajectories.
+        Raises :class:`RenderUnavailable` when rendering is possible in principle but not on
+        this machine. A class method, like :meth:`execute`, so the renderer stays in the plugin.
+        """
+        return None
+
+    @classmethod
+    def execute(cls, problem: Problem, options: BaseModel, plan: Plan) -> ExecutionReport | None:
+        """Replay ``plan``'s trajectories in this backend's physics; None when it has none.
+
+        A class method so that ``tamp validate --physics`` can run it on a plan file without
+        building the rest of a pipeline; the simulator stays inside the plugin.
+        """
+        return None
 
     @abstractmethod
     def check_step(self, world: World, step: GroundedStep) -> StepFailure | None:

@@ -1,0 +1,169 @@
+"""The ``sapien-ompl`` motion backend: a UR5 beside the table, OMPL in joint space.
+
+``check_step`` is what samplers call for every candidate grasp or release: IK for the pre-pose
+and the hand pose and a collision check of the straight descent between them (a few ms).
+``refine`` plans every step of a grounding (ascent, transit or transfer, descent) and returns
+one joint trajectory per step, or the first step that fails with the reason and the objects in
+the way, which the loop's feedback policy turns into constraints (``block``: the state-action
+pair). The scene is built once per backend, on first use (~0.1 s).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from tamp_core.grounding import GroundedStep, Grounding, World
+from tamp_core.model import Problem
+from tamp_core.plan import Plan
+from tamp_core.roles import ExecutionReport, MotionBackend, MotionResult, StepFailure
+from tamp_core.skeleton import Skeleton
+from tamp_sim_sapien.motions import Approach, Failure, Settings, StepMotions
+from tamp_sim_sapien.planning import PLANNERS
+from tamp_sim_sapien.scene import ArmScene
+
+
+class Options(BaseModel):
+    """Options of ``sapien-ompl`` (pipeline ``motion: {name: sapien-ompl, options: {...}}``)."""
+
+    model_config = ConfigDict(extra="forbid")
+    planner: str = Field("RRTConnect", description="an OMPL geometric planner by class name")
+    time_limit_s: float = Field(5.0, gt=0, description="per transit or transfer motion")
+    resolution_rad: float = Field(
+        0.01, gt=0, le=0.1, description="joint-space distance between collision checks"
+    )
+    simplify: bool = Field(True, description="shortcut and smooth every planned path")
+    approach_m: float = Field(
+        0.10, gt=0, le=0.5, description="least height of the pre-grasp above the grasp"
+    )
+    clearance_m: float = Field(
+        0.03, ge=0, le=0.3, description="how far a carried object clears the tallest other one"
+    )
+    flange_height_m: float = Field(
+        0.20, gt=0, le=0.4, description="gripper length: fingertips to the UR5 flange"
+    )
+    table_height_m: float = Field(
+        0.0, ge=-0.5, le=0.5, description="table top above the robot base's mounting plane"
+    )
+
+    @field_validator("planner")
+    @classmethod
+    def _known_planner(cls, value: str) -> str:
+        if value not in PLANNERS:
+            raise ValueError(f"unknown OMPL planner {value!r}; choose one of {', '.join(PLANNERS)}")
+        return value
+
+
+class SapienOmplBackend(MotionBackend):
+    name = "sapien-ompl"
+    Options = Options
+
+    def __init__(self, problem: Problem, task, options: BaseModel, seed: int) -> None:
+        super().__init__(problem, task, options, seed)
+        self.motions = self._motions()  # built here: setup time, not the loop's motion phase
+
+    def _motions(self) -> StepMotions:
+        o = self.options
+        assert isinstance(o, Options)
+        scene = ArmScene(self.problem, o.flange_height_m, o.table_height_m)
+        settings = Settings(
+            o.planner,
+            o.time_limit_s,
+            o.resolution_rad,
+            o.simplify,
+            o.approach_m,
+            o.clearance_m,
+            self.seed,
+        )
+        return StepMotions(scene, settings)
+
+    @classmethod
+    def render(
+        cls, problem: Problem, options: BaseModel, plan: Plan | None, output: Path, animate: bool
+    ) -> Path:
+        """Start/goal PNG or plan GIF (see :mod:`tamp_sim_sapien.render`); needs Vulkan."""
+        from tamp_sim_sapien.render import animation, start_goal
+
+        assert isinstance(options, Options)
+        draw = animation if animate else start_goal
+        if animate and plan is None:
+            raise ValueError("an animation needs a plan")
+        return draw(problem, plan, output, options.flange_height_m, options.table_height_m)
+
+    @classmethod
+    def execute(cls, problem: Problem, options: BaseModel, plan: Plan) -> ExecutionReport:
+        """Replay ``plan`` in SAPIEN physics (see :mod:`tamp_sim_sapien.execute`)."""
+        from tamp_sim_sapien.execute import PLACED_TOL_M, UNTOUCHED_TOL_M, replay
+
+        assert isinstance(options, Options)
+        try:
+            run = replay(problem, plan, options.flange_height_m, options.table_height_m)
+        except ValueError as err:
+            return ExecutionReport(False, f"cannot execute: {err}")
+        bad = [e.name for e in run.objects if not e.ok]
+        verdict = "passed" if run.ok else f"FAILED for {', '.join(bad)}"
+        summary = (
+            f"physics execution {verdict}: {len(plan.actions)} actions, {run.simulated_s:.1f} s "
+            f"simulated (placed objects within {PLACED_TOL_M * 1000:g} mm, untouched "
+            f"within {UNTOUCHED_TOL_M * 1000:g} mm)"
+        )
+        return ExecutionReport(run.ok, summary, tuple(str(e) for e in run.objects))
+
+    def check_step(self, world: World, step: GroundedStep) -> StepFailure | None:
+        self.motions.enter(world)
+        result = self.motions.approach(step)
+        if isinstance(result, Failure):
+            return StepFailure(step.step, result.reason, result.objects)
+        return None
+
+    def refine(self, skeleton: Skeleton, grounding: Grounding, deadline: float) -> MotionResult:
+        world = World.initial(self.problem)
+        previous: Approach | None = None
+        trajectories: list[np.ndarray] = []
+        for step in grounding.steps:
+            if time.monotonic() > deadline:
+                return MotionResult(False, step.step, "the deadline passed", timed_out=True)
+            result = self._step(world, step, previous, deadline)
+            if isinstance(result, _StepFailed):
+                return _failed(result.step, result.failure)
+            previous, trajectory = result
+            trajectories.append(trajectory)
+            world = world.apply(step)
+        return MotionResult(True, trajectories=tuple(t.tolist() for t in trajectories))
+
+    def _step(
+        self, world: World, step: GroundedStep, previous: Approach | None, deadline: float
+    ) -> tuple[Approach, np.ndarray] | _StepFailed:
+        """The trajectory reaching ``step`` in ``world``, or (failed step, failure)."""
+        m = self.motions
+        m.enter(world)
+        prefix = [m.home[None, :]]
+        start = m.home
+        if previous is not None:
+            up = previous.line[::-1]
+            # the same configurations as the descent, checked in the same (top-down) order
+            blocked = m.check_line(previous.line, f"ascent after step {step.step - 1} blocked")
+            if blocked is not None:
+                return _StepFailed(step.step - 1, blocked)
+            prefix, start = [up], previous.pre
+        approach = m.approach(step, near=start)
+        if isinstance(approach, Failure):
+            return _StepFailed(step.step, approach)
+        path = m.connect(start, approach.pre, deadline)
+        if isinstance(path, Failure):
+            return _StepFailed(step.step, path)
+        return approach, np.vstack([*prefix, path[1:], approach.line[1:]])
+
+
+@dataclass(frozen=True)
+class _StepFailed:
+    step: int
+    failure: Failure
+
+
+def _failed(step: int, failure: Failure) -> MotionResult:
+    return MotionResult(False, step, failure.reason, failure.objects, timed_out=failure.timed_out)

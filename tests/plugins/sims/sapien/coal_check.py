@@ -1,0 +1,171 @@
+"""An independent collision check of planned trajectories with coal, on the same geometry.
+
+It reads the generated URDF itself (the UR5's STL collision meshes and the hand's boxes), builds
+coal shapes for the table and every object, and tests every link against every obstacle at
+configurations far denser than the planner's. Only the forward kinematics (link poses) come
+from SAPIEN's Pinocchio model; the collision detection shares no code with PhysX.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+
+import coal
+import numpy as np
+from tamp_sim_sapien.planning import densify
+from tamp_sim_sapien.scene import EPSILON, TABLE_THICKNESS, TOUCH, ArmScene, object_parts
+from tamp_sim_sapien.sim import sapien
+
+from tamp_core.grounding import World
+from tamp_core.model import Problem
+from tamp_core.plan import Plan
+
+
+def _transform(pose: sapien.Pose) -> coal.Transform3s:
+    return coal.Transform3s(pose.to_transformation_matrix()[:3, :3], pose.p.astype(float))
+
+
+def _origin(el: ET.Element | None) -> sapien.Pose:
+    if el is None:
+        return sapien.Pose()
+    xyz = [float(v) for v in el.get("xyz", "0 0 0").split()]
+    rpy = [float(v) for v in el.get("rpy", "0 0 0").split()]
+    pose = sapien.Pose(xyz)
+    pose.set_rpy(rpy)
+    return pose
+
+
+def _geometry(geom: ET.Element) -> coal.CollisionGeometry:
+    mesh, box, cyl = geom.find("mesh"), geom.find("box"), geom.find("cylinder")
+    if mesh is not None:
+        geometry = coal.MeshLoader().load(mesh.get("filename"))
+    elif box is not None:
+        geometry = coal.Box(*[float(v) for v in box.get("size").split()])
+    else:
+        assert cyl is not None
+        geometry = coal.Cylinder(float(cyl.get("radius")), float(cyl.get("length")))
+    geometry.computeLocalAABB()
+    return geometry
+
+
+@dataclass
+class Shape:
+    name: str
+    geometry: coal.CollisionGeometry
+    local: sapien.Pose
+
+
+class CoalChecker:
+    """Robot links against table and objects, with the tolerances the backend documents."""
+
+    def __init__(self, scene: ArmScene) -> None:
+        self.scene = scene
+        self.links = {name: i for i, name in enumerate(scene.link_names)}
+        self.robot = self._robot_shapes()
+
+    def _robot_shapes(self) -> list[Shape]:
+        root = ET.parse(self.scene.files.urdf).getroot()
+        shapes = []
+        for link in root.findall("link"):
+            for col in link.findall("collision"):
+                shapes.append(
+                    Shape(
+                        link.get("name"),
+                        _geometry(col.find("geometry")),
+                        _origin(col.find("origin")),
+                    )
+                )
+        return shapes
+
+    def _object_shapes(self, name: str) -> list[Shape]:
+        out = []
+        for kind, (cx, cy), extent, height in object_parts(self.scene.problem.by_name[name]):
+            local = sapien.Pose([cx, cy, height / 2])
+            geom = (
+                coal.Box(extent[0], extent[1], height)
+                if kind == "box"
+                else coal.Cylinder(extent[0], height)
+            )
+            geom.computeLocalAABB()
+            out.append(Shape(name, geom, local))
+        return out
+
+    def obstacles(self, world: World) -> list[tuple[Shape, sapien.Pose | None]]:
+        """(shape, world pose of its frame) for the table and each object; the held object's
+        pose is None (it follows the tool)."""
+        t = self.scene.problem.table
+        slab = coal.Box(t.size[0], t.size[1], TABLE_THICKNESS)
+        slab.computeLocalAABB()
+        table = Shape("table", slab, sapien.Pose())
+        z = self.scene.table_height - TABLE_THICKNESS / 2
+        out = [(table, sapien.Pose([t.center[0], t.center[1], z]))]
+        held = world.held[0] if world.held else None
+        for name, pose in world.poses.items():
+            frame = None if name == held else self.scene.object_pose(pose)
+            out += [(s, frame) for s in self._object_shapes(name)]
+        return out
+
+    def collisions(
+        self, q: np.ndarray, world: World, obstacles, offset: sapien.Pose | None
+    ) -> list[str]:
+        kin = self.scene.kinematics
+        kin.model.compute_forward_kinematics(np.asarray(q, dtype=float))
+        poses = {n: kin.base * kin.model.get_link_pose(i) for n, i in self.links.items()}
+        links = [(link, poses[link.name] * link.local) for link in self.robot]
+        links = [(link, pose, _transform(pose)) for link, pose in links]
+        held = world.held[0] if world.held else None
+        found = []
+        for obstacle, frame in obstacles:
+            pose = (poses["tcp"] * offset if frame is None else frame) * obstacle.local
+            placed = _transform(pose)
+            for link, link_pose, link_tf in links:
+                if obstacle.name == "table" and link.name == "base_link":
+                    continue
+                if obstacle.name == held and link.name == "hand":
+                    continue
+                if _far(link, link_pose, obstacle, pose):
+                    continue
+                depth = _depth(link, link_tf, obstacle, placed)
+                allowed = TOUCH if obstacle.name == "table" else EPSILON
+                if depth > allowed:
+                    found.append(f"{link.name} into {obstacle.name} by {depth * 1000:.2f} mm")
+        return found
+
+
+def _far(a: Shape, pa: sapien.Pose, b: Shape, pb: sapien.Pose) -> bool:
+    """Bounding spheres apart: no need to ask coal."""
+    ca = pa * sapien.Pose(a.geometry.aabb_center)
+    cb = pb * sapien.Pose(b.geometry.aabb_center)
+    return float(np.linalg.norm(ca.p - cb.p)) > a.geometry.aabb_radius + b.geometry.aabb_radius
+
+
+def _depth(a: Shape, ta: coal.Transform3s, b: Shape, tb: coal.Transform3s) -> float:
+    """Penetration depth (0 when apart)."""
+    request = coal.CollisionRequest()
+    request.enable_contact = True
+    request.num_max_contacts = 1
+    result = coal.CollisionResult()
+    coal.collide(a.geometry, ta, b.geometry, tb, request, result)
+    if not result.isCollision():
+        return 0.0
+    return float(max(abs(c.penetration_depth) for c in result.getContacts()))
+
+
+def check_plan(scene: ArmScene, plan: Plan, problem: Problem, resolution: float) -> list[str]:
+    """Every collision along every trajectory of ``plan``, each in the world it runs in."""
+    from tamp_sim_sapien.backend import SapienOmplBackend  # noqa: F401 (the backend under test)
+    from tamp_sim_sapien.motions import Settings, StepMotions
+
+    checker = CoalChecker(scene)
+    motions = StepMotions(scene, Settings("RRTConnect", 1.0, resolution, False, 0.1, 0.03))
+    world = World.initial(problem)
+    found = []
+    for action in plan.actions:
+        offset = motions._held_offset(world, world.held[0]) if world.held else None
+        obstacles = checker.obstacles(world)
+        for q in densify(np.array(action.trajectory), resolution):
+            for hit in checker.collisions(q, world, obstacles, offset):
+                found.append(f"step {action.step}: {hit}")
+        world = world.apply(action.grounded())
+    return found
