@@ -137,8 +137,12 @@ def _iterate(run: _Run, say: Progress) -> Plan:
         if skeleton is None:
             return _no_skeleton_left(run, planner.horizon)
         run.stats.skeletons += 1
+        grounding_started = time.monotonic()
         result = run.ground(skeleton)
-        head = f"[{run.clock.elapsed():7.1f}s] skeleton {run.stats.skeletons} ({len(skeleton)} actions)"
+        head = (
+            f"[{run.clock.elapsed():7.1f}s] skeleton {run.stats.skeletons} ({len(skeleton)} "
+            f"actions, grounding {time.monotonic() - grounding_started:.2f} s)"
+        )
         if result.status == GroundingStatus.TIMEOUT:
             raise PlanningTimeout
         if result.status == GroundingStatus.ERROR:

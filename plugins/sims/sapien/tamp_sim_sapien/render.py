@@ -39,8 +39,10 @@ FRAMES_PER_ACTION = 4
 FRAME_MS = 250
 _CYLINDER_UP = sapien.Pose(q=[math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0])
 _TABLE_COLOUR = [0.76, 0.65, 0.5, 1.0]
-_GOAL_COLOUR = [0.85, 0.25, 0.2, 1.0]
-_OTHER_COLOURS = ([0.3, 0.5, 0.8, 1.0], [0.35, 0.7, 0.45, 1.0], [0.9, 0.75, 0.3, 1.0])
+_GOAL_COLOUR = [0.25, 0.45, 0.85, 1.0]
+"""Objects with a goal are blue and the rest red, as in the paper's figures (Chess: the blue
+back rank among red pieces); three shades of red tell neighbours apart."""
+_OTHER_COLOURS = ([0.85, 0.25, 0.2, 1.0], [0.7, 0.2, 0.18, 1.0], [0.95, 0.4, 0.3, 1.0])
 
 
 def render_system() -> None:
