@@ -192,6 +192,7 @@ def _finish(
         stats.makespan = len(grounding.steps)
         stats.ee_displacement_m = round(ee_displacement(grounding.steps), 6)
         stats.objective = grounding.objective
+        stats.objective_optimal = grounding.optimal if grounding.objective is not None else None
         for i, step in enumerate(grounding.steps):
             action = PlanAction.of(step)
             if trajectories is not None and trajectories[i] is not None:

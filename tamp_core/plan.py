@@ -77,6 +77,11 @@ class Stats(_Strict):
     makespan: int | None = None
     ee_displacement_m: float | None = None
     objective: float | None = None
+    objective_optimal: bool | None = Field(
+        default=None,
+        description="whether the grounder proved the objective optimal (false: e.g. the "
+        "solver's time limit came first, and the grounding is only the best found)",
+    )
 
 
 class Plan(_Strict):

@@ -203,3 +203,20 @@ def test_sizes_and_box_shapes_are_refused():
         ChessFamily().generate(3, 0)
     with pytest.raises(ValueError, match="circle"):
         ChessFamily().generate(None, 0, "box")
+
+
+@pytest.mark.slow
+def test_generate_solve_validate_show(tmp_path, capsys) -> None:
+    """The issue's acceptance run: seed 3 solved by OPT-IIS, validated, and drawn."""
+    from tamp_core.cli import main
+    from tamp_core.plan import load_plan
+
+    problem, out = tmp_path / "chess3.yaml", tmp_path / "out"
+    assert main(["generate", "chess", "--seed", "3", "-o", str(problem)]) == 0
+    assert main(["solve", str(problem), "--pipeline", "opt-iis", "--out", str(out)]) == 0
+    plan = load_plan(out / "plan.json")
+    assert plan.stats.makespan >= 16  # each of the 8 pieces is picked and placed at least once
+    assert main(["validate", str(problem), str(out / "plan.json")]) == 0
+    assert main(["show", str(problem), "-o", str(tmp_path / "c.png")]) == 0
+    assert (tmp_path / "c.png").stat().st_size > 0
+    capsys.readouterr()

@@ -109,7 +109,7 @@ def test_opt_iis_plans_validate_with_the_optimal_makespan(registry, size, seed):
     assert plan.status == "solved", plan.message
     assert validate(problem, plan) == []
     assert plan.stats.makespan == 2 * size
-    assert plan.stats.objective is not None
+    assert plan.stats.objective is not None and plan.stats.objective_optimal is True
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
