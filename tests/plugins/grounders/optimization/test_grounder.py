@@ -193,6 +193,20 @@ def test_iis_is_infeasible_and_irreducible():
         assert feasible(set(iis) - {grp}), grp
 
 
+def test_a_time_limit_inside_the_iis_search_is_a_reported_status():
+    """The skeleton is proven infeasible, then the IIS search runs out of time: the result is
+    infeasible with the reason and no conflicts (none was proven), never a grounding."""
+    p = cramped()
+    g = _grounder(p)
+    skeleton = Skeleton.from_actions(g.task, TOY_PLAN)
+    gm = g.builder.build(skeleton)
+    solver = make_solver("highs")
+    assert run(solver, "highs", gm.model, 60).status == "infeasible"
+    result = g._explain(gm, solver, time.monotonic() - 1)  # the deadline has passed
+    assert result.status == GroundingStatus.INFEASIBLE and result.grounding is None
+    assert result.conflicts == () and "IIS search stopped" in result.reason
+
+
 def test_the_three_iis_searches_agree():
     """Deletion filter, QuickXplain and SCIP's generateIIS find the same conflicts here."""
     a = _ground(cramped(), TOY_PLAN, iis="deletion")
