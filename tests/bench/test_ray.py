@@ -2,7 +2,9 @@
 
 The test starts a local Ray instance (the STACK.md recipe) and runs ``tamp bench`` as a separate
 driver joining it with ``--address``, exactly as a user joins a cluster; the local records come
-from the local executor in this process. Only measured times and the host may differ.
+from the local executor in this process. Only measured times and the host may differ. Ray runs
+its workers at niceness 15 (docs/benchmark.md), so on a machine busy with other work these runs
+can overstay their timeout: run it on an otherwise idle machine, as CI does.
 """
 
 from __future__ import annotations
