@@ -168,13 +168,15 @@ class _Costs:
         self.free = {k: (free or {}).get(k) or [Region(table)] for k in self.keys}
         self._cells: dict[tuple[int, Box], list[tuple[np.ndarray, np.ndarray]]] = {}
 
-    def ends(self, key: int, boxes: dict[int, Box], owned: bool = False) -> np.ndarray:
+    def ends(
+        self, key: int, boxes: dict[int, Box], owned: bool = False, skip: int | None = None
+    ) -> np.ndarray:
         """The far ends of ``key``'s moves as intervals, shape (n, 2 axes, 2 bounds). With
         ``owned``, a move between two buffers counts for the earlier one only, so that a sum
-        over buffers counts every move once."""
+        over buffers counts every move once; moves touching ``skip`` are left out."""
         out = []
         for a, b in self.counted:
-            if key not in (a, b) or a == b:
+            if key not in (a, b) or a == b or skip in (a, b):
                 continue
             other = b if a == key else a
             if owned and isinstance(other, int) and other < key:
@@ -267,64 +269,52 @@ def _others(costs: _Costs, boxes, least: dict[int, float], key: int) -> float:
         if k == key:
             continue
         if k in near:  # its moves to ``key`` are counted with ``key``'s
-            ends = np.array(
-                [
-                    e
-                    for e, (a, b) in zip(
-                        costs.ends(k, boxes, owned=True), _owned_moves(costs, k), strict=True
-                    )
-                    if key not in (a, b)
-                ]
-            ).reshape(-1, 2, 2)
-            total += least_cost(costs, k, ends, boxes)
+            total += least_cost(costs, k, costs.ends(k, boxes, owned=True, skip=key), boxes)
         else:
             total += least[k]
     return max(0.0, total - SLACK)
 
 
-def _owned_moves(costs: _Costs, key: int) -> list[tuple[Anchor, Anchor]]:
-    """The moves :meth:`_Costs.ends` with ``owned`` lists for ``key``, in its order."""
-    out = []
-    for a, b in costs.counted:
-        if key not in (a, b) or a == b:
-            continue
-        other = b if a == key else a
-        if isinstance(other, int) and other < key:
-            continue
-        out.append((a, b))
-    return out
+class Bounds:
+    """Least costs and implied boxes of one hand path; the free cells computed for one
+    guessed cost are kept for the next (a search tries several)."""
+
+    def __init__(self, path: Sequence[Anchor], table: Box, objective: str, free: Free | None):
+        self.costs, self.table = _Costs(path, table, objective, free), table
+
+    def least_total(self) -> float:
+        """A lower bound on the objective of every grounding of the path."""
+        least = _least_costs(self.costs, {k: self.table for k in self.costs.keys})
+        return max(0.0, sum(least.values()) - SLACK)
+
+    def implied(self, cost: float, rounds: int = 2) -> dict[int, Box] | None:
+        """Bounds every buffer keeps in any grounding whose program objective is at most
+        ``cost``, or None when no grounding can cost that little.
+
+        Each buffer is confined in turn; a confined buffer raises its neighbours' least costs,
+        so a second round tightens further.
+        """
+        costs = self.costs
+        budget = cost + SLACK * (1 + abs(cost))
+        boxes = {k: self.table for k in costs.keys}
+        for _ in range(rounds):
+            least = _least_costs(costs, boxes)
+            for key in costs.keys:
+                box = confine(costs, key, boxes, budget - _others(costs, boxes, least, key))
+                if box is None:
+                    return None
+                boxes[key] = box
+                least = _least_costs(costs, boxes) if costs.neighbours(key) - {key} else least
+        return boxes
 
 
 def implied_boxes(
-    path: Sequence[Anchor],
-    table: Box,
-    cost: float,
-    objective: str,
-    free: Free | None = None,
-    rounds: int = 2,
+    path: Sequence[Anchor], table: Box, cost: float, objective: str, free: Free | None = None
 ) -> dict[int, Box] | None:
-    """Bounds every buffer keeps in any grounding whose program objective is at most
-    ``cost``, or None when no grounding can cost that little.
-
-    Each buffer is confined in turn; a confined buffer raises its neighbours' least costs,
-    so a second round tightens further.
-    """
-    costs = _Costs(path, table, objective, free)
-    budget = cost + SLACK * (1 + abs(cost))
-    boxes = {k: table for k in costs.keys}
-    for _ in range(rounds):
-        least = _least_costs(costs, boxes)
-        for key in costs.keys:
-            box = confine(costs, key, boxes, budget - _others(costs, boxes, least, key))
-            if box is None:
-                return None
-            boxes[key] = box
-            least = _least_costs(costs, boxes) if costs.neighbours(key) - {key} else least
-    return boxes
+    """:meth:`Bounds.implied` of one path, for one cost."""
+    return Bounds(path, table, objective, free).implied(cost)
 
 
 def least_total(path: Sequence[Anchor], table: Box, objective: str, free: Free | None) -> float:
-    """A lower bound on the objective of every grounding of the path."""
-    costs = _Costs(path, table, objective, free)
-    least = _least_costs(costs, {k: table for k in costs.keys})
-    return max(0.0, sum(least.values()) - SLACK)
+    """:meth:`Bounds.least_total` of one path."""
+    return Bounds(path, table, objective, free).least_total()

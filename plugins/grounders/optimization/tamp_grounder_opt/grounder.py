@@ -26,7 +26,7 @@ from tamp_core.model import Problem
 from tamp_core.roles import Grounder, OptionError, StepCheck
 from tamp_core.rules import check_world_step
 from tamp_core.skeleton import Skeleton
-from tamp_grounder_opt.bounds import implied_boxes, least_total
+from tamp_grounder_opt.bounds import Bounds
 from tamp_grounder_opt.freespace import free_space
 from tamp_grounder_opt.iis import SEARCHES, IisTimeout, deletion_filter
 from tamp_grounder_opt.model import GroundingModel, Group, ModelBuilder, Shape, path_cost
@@ -117,14 +117,19 @@ class _OptimizationGrounder(Grounder):
         """
         if not self.options.confine:
             return self._solve_within(skeleton, {}, solver, deadline)
-        path, table = self.builder.hand_path(skeleton), self.builder.table_box()
-        free, objective = self._free_space(skeleton), self.options.objective
-        least = least_total(path, table, objective, free)
+        objective = self.options.objective
+        bounds = Bounds(
+            self.builder.hand_path(skeleton),
+            self.builder.table_box(),
+            objective,
+            self._free_space(skeleton),
+        )
+        least = bounds.least_total()
         slack = GUESS_SLACK * least + GUESS_MIN[objective]
         for _ in range(GUESSES):
             guess = least + slack
             slack *= GUESS_GROWTH
-            boxes = implied_boxes(path, table, guess, objective, free)
+            boxes = bounds.implied(guess)
             if boxes is None:
                 continue  # nothing costs that little
             gm, outcome = self._solve_within(skeleton, boxes, solver, deadline)
@@ -134,7 +139,7 @@ class _OptimizationGrounder(Grounder):
                 continue  # no grounding costs at most the guess
             if outcome.status != "optimal" or outcome.objective <= guess:
                 return gm, outcome  # anything cheaper would lie within the bounds
-            boxes = implied_boxes(path, table, outcome.objective, objective, free)
+            boxes = bounds.implied(outcome.objective)
             if boxes is not None:
                 gm, outcome = self._solve_within(skeleton, boxes, solver, deadline)
                 if outcome.status != "infeasible":  # it holds the solution found: numerics
