@@ -40,6 +40,16 @@ def target_and_blocker(blocker_size: list[float], blocker_xy: list[float]) -> Pr
 
 
 @pytest.fixture(scope="session")
+def tower3():
+    """``tamp generate tower --seed 3`` and its grounded task, shared by the grounder tests."""
+    from tamp_core.domains import ground
+    from tamp_core.families.tower import TowerFamily
+
+    problem = TowerFamily().generate(None, 3)
+    return problem, ground(problem)
+
+
+@pytest.fixture(scope="session")
 def op4_seed7() -> Problem:
     """The issue's acceptance instance: ``tamp generate op --size 4 --seed 7``."""
     return op_problem(4, 7)

@@ -9,8 +9,7 @@ from tamp_grounder_opt.grounder import AabbMipGrounder, OptOptions
 from tamp_grounder_opt.model import ModelBuilder
 from tamp_sim_planar.backend import PlanarBackend
 
-from tamp_core.domains import ground
-from tamp_core.families.tower import SKELETON, TowerFamily
+from tamp_core.families.tower import SKELETON
 from tamp_core.feedback import IisPolicy
 from tamp_core.grounding import GroundingStatus, support_in
 from tamp_core.plan import Plan, PlanAction
@@ -22,12 +21,6 @@ FAR = 1e9
 NAMES = [name for name, *_ in SKELETON]
 
 
-@pytest.fixture(scope="module")
-def setup():
-    p = TowerFamily().generate(None, 3)
-    return p, ground(p)
-
-
 def _ground(problem, task, names):
     grounder = AabbMipGrounder(problem, task, OptOptions(solver="highs", objective="l1"), 0)
     check = PlanarBackend(problem, task, None, 0).check_step
@@ -35,8 +28,8 @@ def _ground(problem, task, names):
     return skeleton, grounder.ground(skeleton, check, time.monotonic() + FAR)
 
 
-def test_the_shortest_skeleton_grounds_to_a_valid_plan(setup):
-    p, task = setup
+def test_the_shortest_skeleton_grounds_to_a_valid_plan(tower3):
+    p, task = tower3
     _, result = _ground(p, task, NAMES)
     assert result.status == GroundingStatus.GROUNDED, result.reason
     steps = result.grounding.steps
@@ -54,10 +47,10 @@ def test_the_shortest_skeleton_grounds_to_a_valid_plan(setup):
         poses[s.object] = s.object_pose
 
 
-def test_pairs_only_where_heights_meet(setup):
+def test_pairs_only_where_heights_meet(tower3):
     """Stacking t2 onto t1 needs no overlap group against t1 (it rests on it, so their
     heights only touch), and every buffer placement has a tower-region group."""
-    p, task = setup
+    p, task = tower3
     gm = ModelBuilder(p, "aabb", "l1").build(Skeleton.from_actions(task, NAMES))
     groups = list(gm.groups) + gm.constant_conflicts
     at = {(g.step, g.rule, g.other) for g in groups}
@@ -69,10 +62,10 @@ def test_pairs_only_where_heights_meet(setup):
     assert all((i, "goal-region", "t1") in at for i in buffers)
 
 
-def test_an_obstacle_left_in_place_is_a_proven_conflict(setup):
+def test_an_obstacle_left_in_place_is_a_proven_conflict(tower3):
     """Without moving o3, neither t3 (on t2) nor t2 can be grasped: the IIS names o3 at its
     start, and the feedback constraint it becomes is a proof."""
-    p, task = setup
+    p, task = tower3
     names = [n for n in NAMES if "(o3)" not in n]
     skeleton, result = _ground(p, task, names)
     assert result.status == GroundingStatus.INFEASIBLE

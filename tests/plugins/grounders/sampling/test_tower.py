@@ -8,8 +8,7 @@ import pytest
 from tamp_grounder_sampling.sampler import SamplingGrounder, SamplingOptions
 from tamp_sim_planar.backend import PlanarBackend
 
-from tamp_core.domains import ground
-from tamp_core.families.tower import SKELETON, TowerFamily
+from tamp_core.families.tower import SKELETON
 from tamp_core.grounding import GroundingStatus, support_in
 from tamp_core.plan import Plan, PlanAction
 from tamp_core.rules import in_tower_region
@@ -20,12 +19,6 @@ FAR = 1e9
 NAMES = [name for name, *_ in SKELETON]
 
 
-@pytest.fixture(scope="module")
-def setup():
-    p = TowerFamily().generate(None, 3)
-    return p, ground(p)
-
-
 def _ground(problem, task, mode, seed, check, keep_off=False):
     options = SamplingOptions(mode=mode, keep_off_towers=keep_off)
     grounder = SamplingGrounder(problem, task, options, seed)
@@ -33,10 +26,10 @@ def _ground(problem, task, mode, seed, check, keep_off=False):
 
 
 @pytest.mark.parametrize("mode", ["smp1", "smp2"])
-def test_every_candidate_stacks_centred_and_buffers_off_the_tower(setup, mode):
+def test_every_candidate_stacks_centred_and_buffers_off_the_tower(tower3, mode):
     """With a check that accepts everything, the sampler's choices are what it was given:
     a stack centred on its support, buffers outside the tower's region when told so."""
-    p, task = setup
+    p, task = tower3
     seen = []
 
     def accept(world, step):
@@ -53,10 +46,10 @@ def test_every_candidate_stacks_centred_and_buffers_off_the_tower(setup, mode):
             assert in_tower_region(p, s.object, s.object_pose) is None
 
 
-def test_smp2_grounds_the_shortest_skeleton_validly(setup):
+def test_smp2_grounds_the_shortest_skeleton_validly(tower3):
     """Under the planar backend's checks, a few seeds ground the 14-action skeleton, and what
     they ground, the validator accepts (a sampler may fail: that is recorded, not hidden)."""
-    p, task = setup
+    p, task = tower3
     backend = PlanarBackend(p, task, None, 0)
     grounded = 0
     for seed in range(6):
@@ -71,9 +64,9 @@ def test_smp2_grounds_the_shortest_skeleton_validly(setup):
     assert grounded >= 1
 
 
-def test_the_baselines_do_not_see_the_tower_coming(setup):
+def test_the_baselines_do_not_see_the_tower_coming(tower3):
     """By default (the paper's SMP1/SMP2) buffer draws may land on the tower's region."""
-    p, task = setup
+    p, task = tower3
     grounder = SamplingGrounder(p, task, SamplingOptions(), 0)
     draws = [grounder._table_point("o1") for _ in range(2000)]
     inside = [xy for xy in draws if in_tower_region(p, "o1", (*xy, 0.0)) is not None]
