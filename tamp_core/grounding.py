@@ -7,6 +7,7 @@ turn more than at its grasp is itself turned by a quarter turn more.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import Literal
@@ -91,6 +92,14 @@ class World:
     @classmethod
     def initial(cls, problem: Problem) -> World:
         return cls(dict(problem.start_poses), support=dict(problem.start_supports))
+
+    @classmethod
+    def after(cls, problem: Problem, steps: Iterable[GroundedStep]) -> World:
+        """The world once ``steps`` are applied from the start, in order."""
+        world = cls.initial(problem)
+        for step in steps:
+            world = world.apply(step)
+        return world
 
     def bases(self, problem: Problem) -> dict[str, float]:
         """Every object's base height above the table in this world."""

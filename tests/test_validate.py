@@ -114,10 +114,7 @@ def _at(violations: list[Violation], step: int) -> list[tuple[str, int, tuple[st
 
 def _poses_before(problem: Problem, plan: Plan, step: int) -> dict[str, Pose]:
     """Every object's pose just before ``step`` of the (unperturbed) plan."""
-    world = World.initial(problem)
-    for action in plan.actions[:step]:
-        world = world.apply(action.grounded())
-    return world.poses
+    return World.after(problem, (a.grounded() for a in plan.actions[:step])).poses
 
 
 def _release_at(plan: Plan, step: int, x: float, y: float, hand_theta: float | None = None) -> Plan:

@@ -65,9 +65,7 @@ class Execution:
 
 def expected_poses(problem: Problem, plan: Plan) -> tuple[dict[str, Pose], set[str]]:
     """Where every object must end, and which objects the plan moves."""
-    world = World.initial(problem)
-    for action in plan.actions:
-        world = world.apply(action.grounded())
+    world = World.after(problem, (a.grounded() for a in plan.actions))
     return world.poses, {a.object for a in plan.actions}
 
 

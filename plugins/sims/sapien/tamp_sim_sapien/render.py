@@ -134,8 +134,7 @@ def goal_world(problem: Problem, plan: Plan | None) -> tuple[dict[str, Pose], di
     """Poses and base heights at the goal: after the plan, or the problem's goals."""
     world = World.initial(problem)
     if plan is not None and plan.actions:
-        for action in plan.actions:
-            world = world.apply(action.grounded())
+        world = World.after(problem, (a.grounded() for a in plan.actions))
         return world.poses, world.bases(problem)
     poses, bases = dict(world.poses), dict.fromkeys(world.poses, 0.0)
     for goal in problem.goals:
