@@ -18,7 +18,7 @@ from tamp_core.model import Problem
 from tamp_core.model.geometry import Rect
 from tamp_core.skeleton import Skeleton, SkeletonStep
 from tamp_grounder_opt.bounds import Box, Free, Region
-from tamp_grounder_opt.model import _parity, _place, as_shape
+from tamp_grounder_opt.model import as_shape, parity_of, place_at
 
 Fixed = tuple[float, float, int]
 """A position that no variable decides: x, y and the parity of the object's orientation."""
@@ -32,7 +32,7 @@ def free_space(problem: Problem, skeleton: Skeleton) -> Free:
         obj = problem.by_name[sk.role.object]
         if sk.role.kind == "release" and sk.role.location == "goal":
             gx, gy, gtheta = problem.goal_of(obj.name)
-            still[obj.name] = (gx, gy, _parity(gtheta))
+            still[obj.name] = (gx, gy, parity_of(gtheta))
             continue
         if sk.role.kind == "release" and support_in(sk.role.location) is None:
             later = skeleton.steps[i + 1 :]
@@ -49,13 +49,13 @@ def _table_starts(problem: Problem) -> dict[str, Fixed | None]:
     """Start positions of what stands on the table (stacked objects are left out)."""
     on_others = problem.start_supports
     return {
-        n: None if n in on_others else (x, y, _parity(theta))
+        n: None if n in on_others else (x, y, parity_of(theta))
         for n, (x, y, theta) in problem.start_poses.items()
     }
 
 
 def _parts(obj, parity: int) -> list[Rect]:
-    return [_place(as_shape(p.primitive, "aabb"), 0.0, 0.0, parity) for p in obj.parts]
+    return [place_at(as_shape(p.primitive, "aabb"), 0.0, 0.0, parity) for p in obj.parts]
 
 
 def _inside_table(problem: Problem, obj, parity: int) -> Box:
@@ -86,7 +86,7 @@ def _blocked(problem, obj, parity: int, turn: int, still, later) -> np.ndarray:
         if name == obj.name or at is None:
             continue
         for part in problem.by_name[name].parts:
-            c = _place(as_shape(part.primitive, "aabb"), *at)
+            c = place_at(as_shape(part.primitive, "aabb"), *at)
             rects += [_grown(c, m) for m in mine]
             rects += [_grown(c, h) for h in _hand(problem, turn, level, part.height)]
     rects += _later(problem, obj, mine, dict(still), later)
@@ -97,7 +97,7 @@ def _hand(problem: Problem, turn: int, level: float, height: float) -> list[Rect
     """The hand's primitives at ``turn`` that an object of ``height`` reaches, with the hand
     holding something whose grasp is at ``level``."""
     return [
-        _place(as_shape(hp.primitive, "aabb"), 0.0, 0.0, turn)
+        place_at(as_shape(hp.primitive, "aabb"), 0.0, 0.0, turn)
         for hp in problem.hand.primitives
         if height > level + hp.bottom + 1e-6
     ]
@@ -116,9 +116,9 @@ def _later(problem, obj, mine: list[Rect], still, later: tuple[SkeletonStep, ...
                 still[other.name] = None
                 continue
             gx, gy, gtheta = problem.goal_of(other.name)
-            at = still[other.name] = (gx, gy, _parity(gtheta))
+            at = still[other.name] = (gx, gy, parity_of(gtheta))
             for part in other.parts:
-                c = _place(as_shape(part.primitive, "aabb"), *at)
+                c = place_at(as_shape(part.primitive, "aabb"), *at)
                 rects += [_grown(c, m) for m in mine]
         if at is None:
             continue

@@ -86,7 +86,7 @@ class Placed:
         """The primitive in numbers, its binary turn (if any) valued by ``turn_of``: a
         combination being enumerated, or the solution the solver left."""
         turn = self.turn if isinstance(self.turn, int) else turn_of(self.turn)
-        return _place(self.local, _value(self.base.x), _value(self.base.y), turn)
+        return place_at(self.local, _value(self.base.x), _value(self.base.y), turn)
 
     def centre(self) -> tuple[Scalar, Scalar]:
         p, t = self.local, self.turn
@@ -116,7 +116,7 @@ class Placed:
         return ((1 - t) * p.w / 2 + t * p.d / 2, (1 - t) * p.d / 2 + t * p.w / 2)
 
 
-def _place(local: Primitive, x: float, y: float, turn: int) -> Primitive:
+def place_at(local: Primitive, x: float, y: float, turn: int) -> Primitive:
     cx = x + (1 - turn) * local.cx - turn * local.cy
     cy = y + (1 - turn) * local.cy + turn * local.cx
     if isinstance(local, Circle):
@@ -255,14 +255,14 @@ class ModelBuilder:
     # ------------------------------------------------------------------ positions
     def _start(self, obj) -> Position:
         x, y, theta = self.problem.start_pose(obj.name)
-        return Position(x, y, _parity(theta), "start", True)
+        return Position(x, y, parity_of(theta), "start", True)
 
     def _release_position(self, gm, sk, before: Position, grasp_b, b) -> Position:
         m, t, obj = gm.model, sk.step, sk.role.object
         o = self.problem.by_name[obj]
         if sk.role.location == "goal":
             gx, gy, gtheta = self.problem.goal_of(obj)
-            parity = _parity(gtheta)
+            parity = parity_of(gtheta)
             if not _symmetric(o):
                 # rigid grasp: parity after = parity before + grasp turn + release turn (mod 2)
                 block = self._group(gm, Group(t, sk.action.name, obj, None, "goal"))
@@ -508,7 +508,7 @@ def path_cost(hand_poses: list[tuple[float, float, float]], objective: str) -> f
     return total
 
 
-def _parity(theta: float) -> int:
+def parity_of(theta: float) -> int:
     """Quarter turns mod 2: what decides a box's footprint (problems only hold quarter turns)."""
     turns = quarter_turns(theta)
     assert turns is not None, f"not a quarter turn: {theta}"
