@@ -287,20 +287,25 @@ class Bounds:
         least = _least_costs(self.costs, {k: self.table for k in self.costs.keys})
         return max(0.0, sum(least.values()) - SLACK)
 
-    def implied(self, cost: float, rounds: int = 2) -> dict[int, Box] | None:
+    def implied(
+        self, cost: float, rounds: int = 2, others: dict[int, float] | None = None
+    ) -> dict[int, Box] | None:
         """Bounds every buffer keeps in any grounding whose program objective is at most
         ``cost``, or None when no grounding can cost that little.
 
         Each buffer is confined in turn; a confined buffer raises its neighbours' least costs,
-        so a second round tightens further.
+        so a second round tightens further. ``others`` may give, per buffer, a lower bound of
+        its own on the cost of the moves that do not touch it (the larger bound is used).
         """
         costs = self.costs
         budget = cost + SLACK * (1 + abs(cost))
         boxes = {k: self.table for k in costs.keys}
+        given = others or {}
         for _ in range(rounds):
             least = _least_costs(costs, boxes)
             for key in costs.keys:
-                box = confine(costs, key, boxes, budget - _others(costs, boxes, least, key))
+                rest = max(_others(costs, boxes, least, key), given.get(key, 0.0))
+                box = confine(costs, key, boxes, budget - rest)
                 if box is None:
                     return None
                 boxes[key] = box

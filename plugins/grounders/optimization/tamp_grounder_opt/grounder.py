@@ -10,6 +10,7 @@ under the validator's rules before it is returned.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -30,6 +31,14 @@ from tamp_grounder_opt.bounds import Bounds
 from tamp_grounder_opt.freespace import free_space
 from tamp_grounder_opt.iis import SEARCHES, IisTimeout, deletion_filter
 from tamp_grounder_opt.model import GroundingModel, Group, ModelBuilder, Shape, path_cost
+from tamp_grounder_opt.relax import (
+    NO_BUFFER,
+    Screening,
+    add_cuts,
+    cuts_of,
+    others_bounds,
+    screen,
+)
 from tamp_grounder_opt.solve import Outcome, make_solver, run
 
 GUESS_SLACK = 0.04
@@ -40,6 +49,9 @@ GUESS_GROWTH = 1.4
 since a guess far above the optimum gives wide bounds, and an infeasible guess is cheap."""
 GUESSES = 10
 """How many guesses before the whole table (the last is about 0.8 above the least cost)."""
+PROOF_TRY_S = 1.0
+"""How long a proof is tried without the relaxations' cuts: enough for most programs up to
+OP-7, for which the relaxations would cost more than they save."""
 
 
 class OptOptions(BaseModel):
@@ -93,30 +105,56 @@ class _OptimizationGrounder(Grounder):
 
     def ground(self, skeleton: Skeleton, check: StepCheck, deadline: float) -> GroundingResult:
         try:
-            solver = make_solver(self.options.solver)
+            make_solver(self.options.solver)
         except ValueError as err:
             return GroundingResult(GroundingStatus.ERROR, reason=str(err))
-        gm, outcome = self._solve_confined(skeleton, solver, deadline)
-        if gm.constant_conflicts:
-            group = gm.constant_conflicts[0]
+        whole = self.builder.build(skeleton)
+        if whole.constant_conflicts:
+            group = whole.constant_conflicts[0]
             return self._infeasible([group], 0.0, f"{_describe(group)} whatever the choices")
-        if outcome.status == "infeasible":
-            return self._explain(gm, solver, deadline)
-        if outcome.status == "timeout":
-            return GroundingResult(GroundingStatus.TIMEOUT, reason=outcome.reason)
-        if outcome.status == "error":
-            return GroundingResult(GroundingStatus.ERROR, reason=outcome.reason)
-        return self._grounding(skeleton, gm, outcome.objective, outcome.status == "optimal")
+        pair = whole.unary_conflict()
+        if pair is not None:
+            return self._infeasible(pair, 0.0, "; ".join(_describe(g) for g in pair))
+        # a conflict among binaries and fixed poses only is refuted by a tiny program
+        screening = screen(whole, lambda m: self._run(m, deadline), [NO_BUFFER])
+        if screening.stopped is None and screening.infeasible is None:
+            gm, outcome = self._solve_confined(skeleton, whole, deadline)
+            if outcome.status != "infeasible":
+                if outcome.status in ("timeout", "error"):
+                    return self._stopped(outcome)
+                optimal = outcome.status == "optimal"
+                return self._grounding(skeleton, gm, outcome.objective, optimal)
+            # infeasible over the whole table: a relaxation over a buffer or two may say why
+            screening = cuts_of(whole, lambda m: self._run(m, deadline))
+            if screening.infeasible is None and screening.stopped is None:
+                screening = Screening(infeasible=tuple(whole.groups))
+        if screening.stopped is not None:
+            return self._stopped(screening.stopped)
+        return self._explain(whole, deadline, list(screening.infeasible))
 
-    def _solve_confined(self, skeleton: Skeleton, solver, deadline: float):
+    @staticmethod
+    def _stopped(outcome: Outcome) -> GroundingResult:
+        status = GroundingStatus.TIMEOUT if outcome.status == "timeout" else GroundingStatus.ERROR
+        return GroundingResult(status, reason=outcome.reason)
+
+    def _run(self, gm: GroundingModel, deadline: float, cutoff: float | None = None) -> Outcome:
+        """One solve of ``gm`` as its groups are set, by a solver kept for this model (a
+        persistent interface then updates, instead of rebuilding, between solves)."""
+        if gm.solver is None:
+            gm.solver = make_solver(self.options.solver)
+        left = deadline - time.monotonic()
+        return run(gm.solver, self.options.solver, gm.model, left, cutoff=cutoff)
+
+    def _solve_confined(self, skeleton: Skeleton, whole: GroundingModel, deadline: float):
         """Solve within the bounds a guessed cost implies, so the program stays small, and
         prove the result optimal for the whole table (see :mod:`bounds`).
 
-        Returns the last model and its outcome. An infeasible outcome (or constant conflicts)
-        comes only from the model over the whole table, so its IIS is one of the real program.
+        Returns the model holding the solution and its outcome. An infeasible outcome comes
+        only from the model over the whole table (``whole``), so its IIS is one of the real
+        program.
         """
         if not self.options.confine:
-            return self._solve_within(skeleton, {}, solver, deadline)
+            return whole, self._solve_lazily(whole, deadline)
         objective = self.options.objective
         bounds = Bounds(
             self.builder.hand_path(skeleton),
@@ -132,31 +170,72 @@ class _OptimizationGrounder(Grounder):
             boxes = bounds.implied(guess)
             if boxes is None:
                 continue  # nothing costs that little
-            gm, outcome = self._solve_within(skeleton, boxes, solver, deadline)
-            if gm.constant_conflicts:
-                return gm, outcome  # they involve fixed poses only: no bounds change them
+            gm, outcome = self._solve_within(skeleton, boxes, deadline)
             if outcome.status == "infeasible":
                 continue  # no grounding costs at most the guess
             if outcome.status != "optimal" or outcome.objective <= guess:
                 return gm, outcome  # anything cheaper would lie within the bounds
-            boxes = bounds.implied(outcome.objective)
-            if boxes is not None:
-                gm, outcome = self._solve_within(skeleton, boxes, solver, deadline)
-                if outcome.status != "infeasible":  # it holds the solution found: numerics
-                    return gm, outcome
-            break
-        return self._solve_within(skeleton, {}, solver, deadline)
+            return self._prove(skeleton, bounds, gm, outcome, deadline)
+        return whole, self._solve_lazily(whole, deadline)
+
+    def _prove(self, skeleton, bounds: Bounds, found: GroundingModel, incumbent, deadline):
+        """Prove ``incumbent`` (``found``'s solution, dearer than the guess it was found
+        under) optimal, or find a better grounding.
+
+        Every grounding as cheap lies within the bounds its cost implies, so the program
+        within them, with everything dearer cut off, decides. It is first given a short try;
+        if that is not enough, the relaxations over single buffers and pairs (:mod:`relax`)
+        bound it tightly: their cuts join the program, and the lower bounds they prove on the
+        other buffers' costs shrink each buffer's bounds before the program is built again.
+        """
+        cost = incumbent.objective
+        boxes = bounds.implied(cost)
+        if boxes is None:
+            return found, incumbent
+        gm = self.builder.build(skeleton, boxes)
+        if gm.constant_conflicts or gm.empty:
+            return found, incumbent  # it holds the incumbent: numerics
+        quick = min(deadline, time.monotonic() + PROOF_TRY_S)
+        outcome = self._solve_lazily(gm, quick, cutoff=cost)
+        if outcome.status in ("optimal", "infeasible") or time.monotonic() >= deadline:
+            return self._proven(found, incumbent, gm, outcome)
+        screening = cuts_of(gm, lambda m: self._run(m, deadline))
+        if screening.stopped is not None:
+            return found, replace(incumbent, status="feasible", reason=screening.stopped.reason)
+        if screening.infeasible is not None:
+            return found, incumbent  # it holds the incumbent: numerics
+        others = others_bounds(gm, screening.cuts)
+        tighter = bounds.implied(cost, others=others) or boxes
+        gm = self.builder.build(skeleton, tighter)
+        if gm.constant_conflicts or gm.empty:
+            return found, incumbent  # it holds the incumbent: numerics
+        add_cuts(gm, screening.cuts)  # proven within wider bounds: valid within these
+        return self._proven(found, incumbent, gm, self._solve_lazily(gm, deadline, cutoff=cost))
+
+    @staticmethod
+    def _proven(found: GroundingModel, incumbent: Outcome, gm: GroundingModel, outcome: Outcome):
+        """The better of the incumbent (in ``found``) and what the cut-off program ``gm``
+        found, and whether it is proven optimal."""
+        if outcome.status == "infeasible":
+            return found, incumbent  # nothing is cheaper
+        if outcome.status == "optimal":
+            return gm, outcome  # the best of all that cost at most the incumbent's cost
+        if outcome.status == "feasible" and outcome.objective < incumbent.objective:
+            return gm, outcome  # better, not proven: the solver's time ran out
+        return found, replace(incumbent, status="feasible", reason=outcome.reason)
 
     def _free_space(self, skeleton: Skeleton):
         return free_space(self.problem, skeleton) if self.shape == "aabb" else {}
 
-    def _solve_within(self, skeleton: Skeleton, boxes, solver, deadline: float):
+    def _solve_within(self, skeleton: Skeleton, boxes, deadline: float):
         gm = self.builder.build(skeleton, boxes)
         if gm.constant_conflicts or gm.empty:
             return gm, Outcome("infeasible")
-        return gm, self._solve_lazily(gm, solver, deadline)
+        return gm, self._solve_lazily(gm, deadline)
 
-    def _solve_lazily(self, gm: GroundingModel, solver, deadline: float) -> Outcome:
+    def _solve_lazily(
+        self, gm: GroundingModel, deadline: float, cutoff: float | None = None
+    ) -> Outcome:
         """Solve with the pairwise groups over buffer positions off, switching on those the
         solution violates, until it violates none.
 
@@ -169,7 +248,7 @@ class _OptimizationGrounder(Grounder):
             for group in gm.lazy:
                 gm.groups[group].deactivate()
         while True:
-            outcome = run(solver, self.options.solver, gm.model, deadline - time.monotonic())
+            outcome = self._run(gm, deadline, cutoff)
             if outcome.status not in ("optimal", "feasible"):
                 return outcome
             violated = gm.violated()
@@ -203,19 +282,19 @@ class _OptimizationGrounder(Grounder):
             Grounding(tuple(steps), objective=round(cost, 9), optimal=optimal),
         )
 
-    def _explain(self, gm: GroundingModel, solver, deadline: float) -> GroundingResult:
-        """An IIS of groups: the reason the skeleton cannot be grounded."""
+    def _explain(self, gm: GroundingModel, deadline: float, groups: list[Group]) -> GroundingResult:
+        """An IIS among ``groups``, which are infeasible together: the reason the skeleton
+        cannot be grounded."""
         if self.options.iis == "none":
             return GroundingResult(GroundingStatus.INFEASIBLE, reason="proven infeasible")
         started = time.monotonic()
         gm.model.objective.deactivate()
-        groups = [g for g, block in gm.groups.items() if block.active]  # those proven infeasible
 
         def feasible(active) -> bool:
             on = set(active)
             for g, block in gm.groups.items():
                 block.activate() if g in on else block.deactivate()
-            outcome = run(solver, self.options.solver, gm.model, deadline - time.monotonic())
+            outcome = self._run(gm, deadline)
             if outcome.status in ("timeout", "error"):
                 raise IisTimeout(outcome.reason)
             return outcome.status != "infeasible"
@@ -224,7 +303,9 @@ class _OptimizationGrounder(Grounder):
             if self.options.iis == "scip":
                 # SCIP finds an irreducible set of rows; the groups owning them are infeasible
                 # together, and a deletion filter over those few makes them irreducible
-                groups = scip_iis_groups(gm, solver)
+                if feasible(groups):
+                    raise IisTimeout("the groups given are feasible together")
+                groups = scip_iis_groups(gm, gm.solver)
                 iis = deletion_filter(groups, feasible)
             else:
                 iis = SEARCHES[self.options.iis](groups, feasible)

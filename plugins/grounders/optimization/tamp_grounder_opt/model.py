@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -69,6 +69,8 @@ class Position:
     parity: int | pyo.Var  # quarter turns mod 2 of the object's orientation
     location: str
     fixed: bool
+    buffer: int | None = None
+    """The step whose buffer variables decide this position (None: constants)."""
 
 
 @dataclass
@@ -133,6 +135,15 @@ def as_shape(prim: Primitive, shape: Shape) -> Primitive:
     return prim
 
 
+@dataclass(frozen=True)
+class Move:
+    """A hand move that the objective counts, into step ``step``; ``buffers`` are the buffer
+    placements whose variables decide its ends."""
+
+    step: int
+    buffers: frozenset[int]
+
+
 @dataclass
 class GroundingModel:
     """The Pyomo model of one skeleton, with its groups and the variables to read back."""
@@ -141,6 +152,27 @@ class GroundingModel:
     groups: dict[Group, pyo.Block]
     constant_conflicts: list[Group]
     hand: dict[int, tuple[Scalar, Scalar, int | pyo.Var]] = field(default_factory=dict)
+    buffers: dict[Group, frozenset[int]] = field(default_factory=dict)
+    """The buffer placements whose variables each group involves (empty: binaries only)."""
+    moves: list[Move] = field(default_factory=list)
+    costs: list = field(default_factory=list)
+    """Each move's cost as an expression (``moves[i]`` costs ``costs[i]``); the objective is
+    their sum weighted by the mutable ``model.weight`` (1 each; a relaxation sets some to 0)."""
+    solver: object = None
+    """The persistent solver interface that holds this model, once it has been solved."""
+    hand_at: dict[int, int | None] = field(default_factory=dict)
+    """Per step, the buffer placement whose variables decide the hand's position (or None)."""
+    forbids: dict[tuple[int, int], Group] = field(default_factory=dict)
+    """(binary's id, value) -> a group that forbids that value of that binary by itself."""
+
+    def unary_conflict(self) -> list[Group] | None:
+        """Two groups that forbid both values of one binary: an IIS found without a solve."""
+        for (key, value), group in self.forbids.items():
+            other = self.forbids.get((key, 1 - value))
+            if other is not None:
+                return [group, other]
+        return None
+
     empty: list[Group] = field(default_factory=list)
     """Groups that no values within the buffers' bounds satisfy (bounds tighter than the
     table's only: over the whole table they are constant conflicts)."""
@@ -226,12 +258,14 @@ class ModelBuilder:
         # what stands on what at each step (the skeleton's symbolic state): heights follow
         support = dict(self.problem.start_supports)
         held_turn: dict[str, pyo.Var] = {}
+        hand_at: dict[int, int | None] = {}  # the buffer deciding the hand's position, per step
         for sk in skeleton.steps:
             t, obj, role = sk.step, sk.role.object, sk.role
             b = m.b[t]
             if role.kind == "grasp":
                 pos = where[obj]
                 gm.hand[t] = (pos.x, pos.y, b)
+                hand_at[t] = pos.buffer
                 held_turn[obj] = b
                 self._hand_groups(gm, sk, where, pos, b, stack_bases(self.problem, support))
                 support.pop(obj, None)
@@ -244,12 +278,14 @@ class ModelBuilder:
                 pos = self._stack_position(gm, sk, before, held_turn.pop(obj), b, where[below])
             bases = stack_bases(self.problem, support)
             gm.hand[t] = (pos.x, pos.y, b)
+            hand_at[t] = pos.buffer
             self._hand_groups(gm, sk, where, pos, b, bases)
             self._overlap_groups(gm, sk, where, pos, bases)
             if not pos.fixed:
                 self._tower_groups(gm, sk, pos)
             where[obj] = pos
-        self._objective(gm, skeleton)
+        gm.hand_at = hand_at
+        self._objective(gm, skeleton, hand_at)
         return gm
 
     # ------------------------------------------------------------------ positions
@@ -278,8 +314,8 @@ class ModelBuilder:
         setattr(m, f"k_{t}", pyo.Var(domain=pyo.Binary))
         x, y, p, k = (getattr(m, f"{n}_{t}") for n in "xypk")
         setattr(m, f"turn_{t}", pyo.Constraint(expr=before.parity + grasp_b + b == p + 2 * k))
-        pos = Position(x, y, p, sk.role.location, False)
-        block = self._group(gm, Group(t, sk.action.name, obj, None, "table-region"))
+        pos = Position(x, y, p, sk.role.location, False, t)
+        block = self._group(gm, Group(t, sk.action.name, obj, None, "table-region"), [t])
         block.inside = pyo.ConstraintList()
         for part in o.parts:
             placed = Placed(pos, as_shape(part.primitive, self.shape), p)
@@ -295,8 +331,9 @@ class ModelBuilder:
         setattr(m, f"k_{t}", pyo.Var(domain=pyo.Binary))
         p, k = getattr(m, f"p_{t}"), getattr(m, f"k_{t}")
         setattr(m, f"turn_{t}", pyo.Constraint(expr=before.parity + grasp_b + b == p + 2 * k))
-        pos = Position(under.x, under.y, p, sk.role.location, under.fixed)
-        block = self._group(gm, Group(t, sk.action.name, obj, None, "table-region"))
+        pos = Position(under.x, under.y, p, sk.role.location, under.fixed, under.buffer)
+        group = Group(t, sk.action.name, obj, None, "table-region")
+        block = self._group(gm, group, [] if under.buffer is None else [under.buffer])
         block.inside = pyo.ConstraintList()
         for part in self.problem.by_name[obj].parts:
             for expr in self._inside(Placed(pos, as_shape(part.primitive, self.shape), p)):
@@ -330,9 +367,10 @@ class ModelBuilder:
         yield cy + hy <= y1 - MARGIN_M
 
     # ------------------------------------------------------------------ groups
-    def _group(self, gm: GroundingModel, group: Group) -> pyo.Block:
+    def _group(self, gm: GroundingModel, group: Group, buffers: Iterable[int] = ()) -> pyo.Block:
         block = gm.model.groups[len(gm.groups)]
         gm.groups[group] = block
+        gm.buffers[group] = frozenset(buffers)
         return block
 
     def _hand_groups(self, gm, sk, where, pos: Position, b, bases=None) -> None:
@@ -342,7 +380,7 @@ class ModelBuilder:
         held = self.problem.by_name[obj]
         bases = bases or {}
         level = bases.get(obj, 0.0) + self.problem.hand.grasp_level(held)
-        hand_base = Position(pos.x, pos.y, 0, "hand", pos.fixed)
+        hand_base = Position(pos.x, pos.y, 0, "hand", pos.fixed, pos.buffer)
         for hp in self.problem.hand.primitives:
             hand = Placed(hand_base, as_shape(hp.primitive, self.shape), b)
             for other in self.problem.objects:
@@ -394,22 +432,33 @@ class ModelBuilder:
             self._separate(gm, group, mine, theirs)
 
     def _separate(self, gm, group: Group, a_parts: list[Placed], b_parts: list[Placed]) -> None:
-        """All of ``a_parts`` clear of all of ``b_parts``, as one group."""
+        """All of ``a_parts`` clear of all of ``b_parts``, as one group (none when the bounds
+        keep every pair apart whatever the values)."""
         pairs = [(a, b) for a in a_parts for b in b_parts]
         if all(a.base.fixed and b.base.fixed for a, b in pairs):
             self._separate_fixed(gm, group, pairs)
             return
-        block = self._group(gm, group)
-        gm.lazy[group] = pairs
-        block.cons = pyo.ConstraintList()
-        for i, (a, b) in enumerate(pairs):
-            if self.shape == "circle":
-                self._circles(block, a, b)
-            elif not self._big_m(block, i, a, b):
+        needed = []
+        for a, b in pairs:
+            sides = self._sides(a, b)
+            if sides is None:
                 # no values within the bounds separate them: over the whole table, an IIS
                 # by itself; within a confinement, only that confinement is infeasible
                 (gm.empty if self.boxes else gm.constant_conflicts).append(group)
                 return
+            if sides:
+                needed.append((a, b, sides))
+        if not needed:
+            return
+        buffers = {p.base.buffer for a, b in pairs for p in (a, b) if p.base.buffer is not None}
+        block = self._group(gm, group, buffers)
+        gm.lazy[group] = pairs
+        block.cons = pyo.ConstraintList()
+        for i, (a, b, sides) in enumerate(needed):
+            if self.shape == "circle":
+                self._circles(block, a, b)
+            else:
+                self._big_m(block, i, sides)
 
     def _separate_fixed(self, gm, group: Group, pairs) -> None:
         """Positions fixed: forbid exactly the binary combinations that overlap (no-good cuts)."""
@@ -432,6 +481,8 @@ class ModelBuilder:
         if len(cuts) == 2 ** len(keys):  # infeasible whatever the binaries: an IIS by itself
             gm.constant_conflicts.append(group)
             return
+        if len(keys) == 1:  # it forbids one value of one binary
+            gm.forbids.setdefault((keys[0], cuts[0][keys[0]]), group)
         block = self._group(gm, group)
         block.cuts = pyo.ConstraintList()
         for values in cuts:
@@ -440,16 +491,17 @@ class ModelBuilder:
                 sum((1 - binaries[k]) if v else binaries[k] for k, v in values.items()) >= 1
             )
 
-    def _big_m(self, block, i: int, a: Placed, b: Placed) -> bool:
-        """Eq. 2: one of four separating half-planes holds, chosen by binaries.
-
-        Each half-plane gets the smallest big-M its variables' bounds allow (interval
-        arithmetic), and a half-plane that no values can satisfy is left out: both keep the
-        relaxation tight, which is most of what makes the MIP fast.
-        """
+    def _sides(self, a: Placed, b: Placed) -> list | None:
+        """What keeps ``a`` and ``b`` apart within the variables' bounds: None when nothing
+        can, an empty list when they are apart whatever the values, else the separating
+        half-planes that some values satisfy (for boxes, Eq. 2: as ``(gap, least gap)``)."""
+        (axr, ayr), (bxr, byr) = a.centre_range(), b.centre_range()
+        if self.shape == "circle":
+            reach = a.local.r + b.local.r + MARGIN_M
+            apart = max(axr[0] - bxr[1], bxr[0] - axr[1], ayr[0] - byr[1], byr[0] - ayr[1])
+            return [] if apart >= reach else [True]
         (ax, ay), (bx, by) = a.centre(), b.centre()
         (ahx, ahy), (bhx, bhy) = a.half_extents(), b.half_extents()
-        (axr, ayr), (bxr, byr) = a.centre_range(), b.centre_range()
         (ahxr, ahyr), (bhxr, bhyr) = a.half_range(), b.half_range()
         sides = [
             (ax - ahx - (bx + bhx), _gap_range(axr, ahxr, bxr, bhxr)),
@@ -459,15 +511,23 @@ class ModelBuilder:
         ]
         possible = [(gap, lo) for gap, (lo, hi) in sides if hi >= MARGIN_M]
         if not possible:
-            return False
+            return None
         if any(lo >= MARGIN_M for _, lo in possible):
-            return True  # some half-plane holds whatever the values: always separated
+            return []  # some half-plane holds whatever the values: always separated
+        return possible
+
+    def _big_m(self, block, i: int, possible: list) -> None:
+        """Eq. 2: one of the separating half-planes holds, chosen by binaries.
+
+        Each half-plane gets the smallest big-M its variables' bounds allow (interval
+        arithmetic, in :meth:`_sides`), and a half-plane that no values can satisfy is left
+        out: both keep the relaxation tight, which is most of what makes the MIP fast.
+        """
         d = pyo.Var(range(len(possible)), domain=pyo.Binary)
         block.add_component(f"d{i}", d)
         for k, (gap, lo) in enumerate(possible):
             block.cons.add(gap >= MARGIN_M - (MARGIN_M - lo) * (1 - d[k]))
         block.cons.add(sum(d[k] for k in range(len(possible))) >= 1)
-        return True
 
     def _circles(self, block, a: Placed, b: Placed) -> None:
         """Eq. 3: squared centre distance at least the squared sum of radii (non-convex)."""
@@ -476,26 +536,37 @@ class ModelBuilder:
         block.cons.add((ax - bx) ** 2 + (ay - by) ** 2 >= reach**2)
 
     # ------------------------------------------------------------------ objective
-    def _objective(self, gm: GroundingModel, skeleton: Skeleton) -> None:
+    def _objective(self, gm: GroundingModel, skeleton: Skeleton, hand_at) -> None:
+        """The sum of the hand's moves that have a buffer end (the others are constants)."""
         m = gm.model
-        moves = []
+        diffs = []
         for t in range(1, len(skeleton)):
-            (x0, y0, _), (x1, y1, _) = gm.hand[t - 1], gm.hand[t]
-            if isinstance(x0, float) and isinstance(x1, float):
+            ends = {hand_at[t - 1], hand_at[t]} - {None}
+            if not ends:
                 continue
-            moves.append((x1 - x0, y1 - y0))
+            (x0, y0, _), (x1, y1, _) = gm.hand[t - 1], gm.hand[t]
+            gm.moves.append(Move(t, frozenset(ends)))
+            diffs.append((x1 - x0, y1 - y0))
         if self.objective == "squared":
-            m.objective = pyo.Objective(
-                expr=sum(dx**2 + dy**2 for dx, dy in moves) if moves else 0.0
+            # epigraph variables keep the objective linear: cuts on them are linear too, and
+            # SCIP's persistent interface mishandles a quadratic objective whose variables
+            # leave and re-enter the model as groups are switched
+            m.t = pyo.Var(range(len(diffs)), domain=pyo.NonNegativeReals)
+            m.squares = pyo.Constraint(
+                range(len(diffs)), rule=lambda m, i: m.t[i] >= diffs[i][0] ** 2 + diffs[i][1] ** 2
             )
-            return
-        m.u = pyo.Var(range(len(moves)), range(2), domain=pyo.NonNegativeReals)
-        m.l1 = pyo.ConstraintList()
-        for i, (dx, dy) in enumerate(moves):
-            for j, diff in enumerate((dx, dy)):
-                m.l1.add(m.u[i, j] >= diff)
-                m.l1.add(m.u[i, j] >= -diff)
-        m.objective = pyo.Objective(expr=sum(m.u.values()) if moves else 0.0)
+            gm.costs = [m.t[i] for i in range(len(diffs))]
+        else:
+            m.u = pyo.Var(range(len(diffs)), range(2), domain=pyo.NonNegativeReals)
+            m.l1 = pyo.ConstraintList()
+            for i, (dx, dy) in enumerate(diffs):
+                for j, diff in enumerate((dx, dy)):
+                    m.l1.add(m.u[i, j] >= diff)
+                    m.l1.add(m.u[i, j] >= -diff)
+            gm.costs = [m.u[i, 0] + m.u[i, 1] for i in range(len(diffs))]
+        m.weight = pyo.Param(range(len(diffs)), mutable=True, initialize=1.0)
+        total = sum(m.weight[i] * c for i, c in enumerate(gm.costs)) if diffs else 0.0
+        m.objective = pyo.Objective(expr=total)
 
 
 def path_cost(hand_poses: list[tuple[float, float, float]], objective: str) -> float:

@@ -17,6 +17,9 @@ from pyomo.core.expr.visitor import identify_variables
 
 SOLVERS = {"highs": "highs", "scip": "scip_persistent"}
 
+CUTOFF_SLACK = 1e-9
+"""Added to a cutoff, so that the grounding known to reach it is not cut off by rounding."""
+
 Status = Literal["optimal", "feasible", "infeasible", "timeout", "error"]
 
 
@@ -37,11 +40,12 @@ def make_solver(name: str):
     return solver
 
 
-def _options(name: str, gap: float) -> dict:
+def _options(name: str, gap: float, cutoff: float | None) -> dict:
     if name == "scip":
         # SCIP's default feasibility tolerance applies to squared distances; see STACK.md
         return {"numerics/feastol": 1e-9, "limits/gap": gap}
-    return {"mip_rel_gap": gap}
+    bound = {} if cutoff is None else {"objective_bound": cutoff + CUTOFF_SLACK * (1 + abs(cutoff))}
+    return {"mip_rel_gap": gap, **bound}
 
 
 def _unconstrained(model) -> bool:
@@ -51,9 +55,15 @@ def _unconstrained(model) -> bool:
     return next(identify_variables(model.objective.expr), None) is None
 
 
-def run(solver, name: str, model, time_limit: float, gap: float = 0.0) -> Outcome:
+def run(
+    solver, name: str, model, time_limit: float, gap: float = 0.0, cutoff: float | None = None
+) -> Outcome:
     """Solve ``model`` within ``time_limit`` seconds, to a relative ``gap`` (0: proven
-    optimal); load the solution when there is one. Only gap 0 can report ``optimal``."""
+    optimal); load the solution when there is one. Only gap 0 can report ``optimal``.
+
+    ``cutoff``: a cost that some grounding is known to reach, so that the solver may prune
+    everything dearer (HiGHS; other solvers ignore it); ``infeasible`` then means that
+    nothing is cheaper than it."""
     if time_limit <= 0:
         return Outcome("timeout", reason="no time left")
     if _unconstrained(model):
@@ -67,7 +77,7 @@ def run(solver, name: str, model, time_limit: float, gap: float = 0.0) -> Outcom
             time_limit=time_limit,
             load_solutions=False,
             raise_exception_on_nonoptimal_result=False,
-            solver_options=_options(name, gap),
+            solver_options=_options(name, gap, cutoff),
         )
     except Exception as err:  # noqa: BLE001 - e.g. HiGHS refusing a MIQP: a reported outcome
         return Outcome("error", reason=f"{name}: {type(err).__name__}: {err}")

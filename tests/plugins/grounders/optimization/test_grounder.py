@@ -200,9 +200,8 @@ def test_a_time_limit_inside_the_iis_search_is_a_reported_status():
     g = _grounder(p)
     skeleton = Skeleton.from_actions(g.task, TOY_PLAN)
     gm = g.builder.build(skeleton)
-    solver = make_solver("highs")
-    assert run(solver, "highs", gm.model, 60).status == "infeasible"
-    result = g._explain(gm, solver, time.monotonic() - 1)  # the deadline has passed
+    assert run(make_solver("highs"), "highs", gm.model, 60).status == "infeasible"
+    result = g._explain(gm, time.monotonic() - 1, list(gm.groups))  # the deadline has passed
     assert result.status == GroundingStatus.INFEASIBLE and result.grounding is None
     assert result.conflicts == () and "IIS search stopped" in result.reason
 
