@@ -16,30 +16,12 @@ solvable problem.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
-from tamp_core.domains import GroundedTask, Literal_, location_atom, location_in
+from tamp_core.constraints import Constraint
+from tamp_core.domains import GroundedTask, location_atom, location_in
 from tamp_core.grounding import GroundingResult, support_in
 from tamp_core.roles import FeedbackPolicy, MotionResult
 from tamp_core.skeleton import Skeleton, SkeletonStep
-
-
-@dataclass(frozen=True)
-class Constraint:
-    """At every step: if all ``literals`` hold, ``action`` is not taken."""
-
-    literals: frozenset[Literal_]
-    action: str
-    horizon: int | None = None
-    """Holds in skeletons of this length only; None: in every skeleton."""
-    proof: bool = True
-    """True when it only removes skeletons that cannot be grounded, so that running out of
-    skeletons under such constraints proves the problem infeasible."""
-
-    def __str__(self) -> str:
-        lits = " & ".join(sorted(a if v else f"!{a}" for a, v in self.literals)) or "true"
-        scope = "" if self.horizon is None else f" (horizon {self.horizon})"
-        return f"[{lits}] -> !{self.action}{scope}"
 
 
 def block_state_action(

@@ -13,7 +13,12 @@ from enum import StrEnum
 from typing import Literal
 
 from tamp_core.model import Pose, Problem
+from tamp_core.model.geometry import same_footprint
 from tamp_core.model.problem import stack_bases
+
+SAME_PLACE_TOL_M = 1e-5
+"""How close two footprints of one object must be to count as the same place (the validator's
+tolerance for "the object is where the plan says")."""
 
 
 @dataclass(frozen=True)
@@ -63,6 +68,22 @@ class GroundingResult:
     reason: str = ""
     iis_s: float = 0.0
     """Of the grounding time, how much went into computing an IIS (reported as its own phase)."""
+
+
+def same_place(problem: Problem, obj: str, a: Pose, b: Pose, tol: float = SAME_PLACE_TOL_M) -> bool:
+    """Whether ``obj`` covers the same footprint at pose ``a`` as at pose ``b``.
+
+    A box turned by half a turn is at the same place; a box turned by other than a quarter turn
+    never is (its footprint would not be axis-aligned).
+    """
+    o = problem.by_name[obj]
+    try:
+        return all(
+            same_footprint(p, q, tol=tol)
+            for (p, _), (q, _) in zip(o.footprint(a), o.footprint(b), strict=True)
+        )
+    except ValueError:
+        return False
 
 
 ON_PREFIX = "on "

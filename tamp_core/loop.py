@@ -3,16 +3,25 @@
 The loop owns the clock: one overall deadline that every role receives, and the time spent in
 each phase (task planning, grounding, IIS, motion planning). It never raises for a planning
 outcome: infeasible problems, timeouts and component errors all come back as a :class:`Plan`.
+
+It trusts no component: each result is checked against its role's contract
+(:mod:`tamp_core.contracts`) before it is used, and a plan is called solved only once the
+independent validator accepts it.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from traceback import format_exc
+from typing import TypeVar
 
-from tamp_core.domains import ground
+from tamp_core import contracts
+from tamp_core.constraints import Constraint
+from tamp_core.contracts import ComponentFailure, ContractError, one_line
+from tamp_core.domains import GroundedTask, ground
 from tamp_core.grounding import GroundedStep, Grounding, GroundingResult, GroundingStatus, World
 from tamp_core.model import Problem
 from tamp_core.pipeline import Assembly, PipelineSpec, assemble
@@ -20,6 +29,9 @@ from tamp_core.plan import Plan, PlanAction, Stats
 from tamp_core.plugins import Registry
 from tamp_core.roles import PlanningTimeout, StepFailure
 from tamp_core.skeleton import Skeleton
+from tamp_core.validate import validate
+
+T = TypeVar("T")
 
 PHASES = ("task_planning", "grounding", "iis", "motion_planning")
 Progress = Callable[[str], None]
@@ -30,6 +42,7 @@ class PhaseClock:
 
     def __init__(self) -> None:
         self.start = time.monotonic()
+        self.end: float | None = None
         self.spent = dict.fromkeys(PHASES, 0.0)
         self._stack: list[str] = []
         self._mark = self.start
@@ -56,8 +69,12 @@ class PhaseClock:
         self.spent[source] -= seconds
         self.spent[target] += seconds
 
+    def stop(self) -> None:
+        """Freeze :meth:`elapsed`: what comes after (validation) is not the loop's time."""
+        self.end = time.monotonic()
+
     def elapsed(self) -> float:
-        return time.monotonic() - self.start
+        return (self.end if self.end is not None else time.monotonic()) - self.start
 
 
 def ee_displacement(steps: tuple[GroundedStep, ...]) -> float:
@@ -68,32 +85,81 @@ def ee_displacement(steps: tuple[GroundedStep, ...]) -> float:
 
 
 class _Run:
-    """One solve: the components, the clock and the statistics being gathered."""
+    """One solve: the components, the clock and the statistics being gathered.
 
-    def __init__(self, problem: Problem, parts: Assembly, clock: PhaseClock, deadline: float):
-        self.problem, self.parts, self.clock, self.deadline = problem, parts, clock, deadline
+    Every call into a component goes through :meth:`call`, and every result through a check of
+    :mod:`tamp_core.contracts`, so an exception or a broken result ends the solve as a
+    :class:`ComponentFailure` that names the component, never as a wrong answer.
+    """
+
+    def __init__(
+        self,
+        problem: Problem,
+        task: GroundedTask,
+        parts: Assembly,
+        clock: PhaseClock,
+        deadline: float,
+    ):
+        self.problem, self.task, self.parts = problem, task, parts
+        self.clock, self.deadline = clock, deadline
         self.stats = Stats()
         self.only_proofs = True  # every skeleton removed so far was proven ungroundable
+        self.skeleton: Skeleton | None = None  # the one being worked on, for messages
+
+    def call(self, field: str, method: str, fn: Callable[..., T], *args) -> T:
+        """``fn(*args)``, a method of the component in pipeline field ``field``: an exception
+        it raises becomes a :class:`ComponentFailure` that names the component and the call."""
+        try:
+            return fn(*args)
+        except (PlanningTimeout, ComponentFailure):
+            raise
+        except Exception as err:  # noqa: BLE001 - a component's crash is reported by name
+            message = f"raised {type(err).__name__} in {method}(): {err}"
+            raise ComponentFailure(self.parts.labels[field], message, format_exc()) from None
+
+    def checked(self, field: str, check: Callable[..., T], *args) -> T:
+        """``check(*args)`` of :mod:`tamp_core.contracts`, blaming ``field``'s component."""
+        try:
+            return check(*args)
+        except ContractError as err:
+            raise ComponentFailure(self.parts.labels[field], str(err)) from None
 
     def timed_check(self, world: World, step: GroundedStep) -> StepFailure | None:
         with self.clock.phase("motion_planning"):
-            return self.parts.motion.check_step(world, step)
+            failure = self.call("motion", "check_step", self.parts.motion.check_step, world, step)
+        return self.checked("motion", contracts.check_step_failure, failure)
 
-    def ground(self, skeleton: Skeleton) -> GroundingResult:
+    def ground(self, skeleton: Skeleton) -> tuple[GroundingResult, str]:
+        """The grounding result and the pipeline field of the grounder that produced it."""
         with self.clock.phase("grounding"):
-            result = self.parts.grounder.ground(skeleton, self.timed_check, self.deadline)
+            field = "grounder"
+            result = self._ground_with(field, self.parts.grounder, skeleton)
             fallback = self.parts.fallback_grounder
             if result.status == GroundingStatus.INFEASIBLE and fallback is not None:
-                result = fallback.ground(skeleton, self.timed_check, self.deadline)
+                field = "fallback_grounder"
+                result = self._ground_with(field, fallback, skeleton)
         self.clock.move(result.iis_s, "grounding", "iis")
-        return result
+        return result, field
 
-    def learn(self, skeleton: Skeleton, constraints, proven: bool) -> None:
+    def _ground_with(self, field: str, grounder, skeleton: Skeleton) -> GroundingResult:
+        result = self.call(
+            field, "ground", grounder.ground, skeleton, self.timed_check, self.deadline
+        )
+        return self.checked(field, contracts.check_grounding_result, result, skeleton, self.problem)
+
+    def feedback(self, method: str, skeleton: Skeleton, result) -> Sequence[Constraint]:
+        constraints = self.call(
+            "feedback", method, getattr(self.parts.feedback, method), skeleton, result
+        )
+        return self.checked("feedback", contracts.check_constraints, constraints, f"{method}()")
+
+    def learn(self, skeleton: Skeleton, constraints: Sequence[Constraint], proven: bool) -> None:
         """Feed ``constraints`` to the planner and never propose ``skeleton`` again."""
         self.only_proofs &= proven and all(c.proof for c in constraints)
+        planner = self.parts.task_planner
         with self.clock.phase("task_planning"):
-            self.parts.task_planner.add_constraints(constraints)
-            self.parts.task_planner.reject(skeleton)
+            self.call("task_planner", "add_constraints", planner.add_constraints, constraints)
+            self.call("task_planner", "reject", planner.reject, skeleton)
         self.stats.constraints_added += len(constraints)
 
 
@@ -106,24 +172,56 @@ def solve(
     progress: Progress | None = None,
     source: str = "pipeline",
 ) -> Plan:
-    """Run the loop on ``problem`` with the pipeline ``spec``; never raises for an outcome."""
+    """Run the loop on ``problem`` with the pipeline ``spec``; never raises for an outcome.
+
+    A plan is ``solved`` only once the independent validator (:func:`tamp_core.validate.validate`)
+    accepts it; the time that takes is ``stats.validation_s``, outside ``total_s``. A component
+    that raises or breaks its contract gives status ``error`` with a one-line message naming it
+    and its distribution (its traceback, if it raised, is :attr:`Plan.traceback`). Bad input
+    (an unknown component, bad options) raises :class:`~tamp_core.errors.InputError`.
+    """
     say = progress or (lambda _msg: None)
     setup_start = time.monotonic()
     task = ground(problem)
-    parts = assemble(spec, registry, problem, task, source)
+    try:
+        parts = assemble(spec, registry, problem, task, source)
+    except ComponentFailure as failure:
+        return _failed_setup(problem, label, setup_start, failure, say)
     clock = PhaseClock()
     deadline = setup_start + (timeout_s if timeout_s is not None else spec.timeout_s)
-    run = _Run(problem, parts, clock, deadline)
+    run = _Run(problem, task, parts, clock, deadline)
     run.stats.setup_s = round(clock.start - setup_start, 6)
     try:
         plan = _iterate(run, say)
     except PlanningTimeout:
         plan = _finish(run, "timeout", "the overall timeout was reached")
-    except Exception as err:  # noqa: BLE001 - a component's crash is an outcome, reported
-        plan = _finish(run, "error", f"{type(err).__name__}: {err}")
+    except ComponentFailure as failure:
+        _say_failure(run, failure, say)
+        plan = _finish(run, "error", str(failure))
+        plan.traceback = failure.traceback
+    except Exception as err:  # noqa: BLE001 - the loop's own crash is an outcome too
+        plan = _finish(run, "error", f"{type(err).__name__}: {one_line(str(err))}")
+        plan.traceback = format_exc()
     plan.problem = problem.name
     plan.pipeline = label
     return plan
+
+
+def _failed_setup(problem, label, started, failure: ComponentFailure, say: Progress) -> Plan:
+    say(f"error: {failure}")
+    stats = Stats(setup_s=round(time.monotonic() - started, 6))
+    plan = Plan(problem=problem.name, pipeline=label, status="error", message=str(failure))
+    plan.stats = stats
+    plan.traceback = failure.traceback
+    return plan
+
+
+def _say_failure(run: _Run, failure: ComponentFailure, say: Progress) -> None:
+    """With ``-v``: the component and the skeleton it failed on."""
+    where = ""
+    if run.skeleton is not None:
+        where = f" on skeleton {run.stats.skeletons}: {', '.join(run.skeleton.names)}"
+    say(f"[{run.clock.elapsed():7.1f}s] error{where}\n  {failure}")
 
 
 def _iterate(run: _Run, say: Progress) -> Plan:
@@ -131,14 +229,19 @@ def _iterate(run: _Run, say: Progress) -> Plan:
     while True:
         if time.monotonic() > run.deadline:
             raise PlanningTimeout
+        run.skeleton = None
         with run.clock.phase("task_planning"):
-            skeleton = planner.next_skeleton(run.deadline)
-        run.stats.horizon = planner.horizon
+            proposed = run.call(
+                "task_planner", "next_skeleton", planner.next_skeleton, run.deadline
+            )
+            skeleton = run.checked("task_planner", contracts.check_skeleton, proposed, run.task)
+            run.stats.horizon = run.call("task_planner", "horizon", lambda: planner.horizon)
         if skeleton is None:
-            return _no_skeleton_left(run, planner.horizon)
+            return _no_skeleton_left(run, run.stats.horizon)
+        run.skeleton = skeleton
         run.stats.skeletons += 1
         grounding_started = time.monotonic()
-        result = run.ground(skeleton)
+        result, grounded_by = run.ground(skeleton)
         head = (
             f"[{run.clock.elapsed():7.1f}s] skeleton {run.stats.skeletons} ({len(skeleton)} "
             f"actions, grounding {time.monotonic() - grounding_started:.2f} s)"
@@ -146,23 +249,53 @@ def _iterate(run: _Run, say: Progress) -> Plan:
         if result.status == GroundingStatus.TIMEOUT:
             raise PlanningTimeout
         if result.status == GroundingStatus.ERROR:
-            return _finish(run, "error", f"grounder: {result.reason}")
+            raise ComponentFailure(
+                run.parts.labels[grounded_by], f"reported an error: {result.reason}"
+            )
         if result.status != GroundingStatus.GROUNDED:
             say(f"{head}: grounding {result.status}: {result.reason}")
             proven = result.status == GroundingStatus.INFEASIBLE
-            run.learn(skeleton, run.parts.feedback.after_grounding(skeleton, result), proven)
+            run.learn(skeleton, run.feedback("after_grounding", skeleton, result), proven)
             continue
-        assert result.grounding is not None
+        grounding = result.grounding
+        assert grounding is not None  # check_grounding_result guarantees it
+        motion = run.parts.motion
         with run.clock.phase("motion_planning"):
-            motion = run.parts.motion.refine(skeleton, result.grounding, run.deadline)
-        if not motion.ok:
+            refined = run.call("motion", "refine", motion.refine, skeleton, grounding, run.deadline)
+        refined = run.checked("motion", contracts.check_motion_result, refined, skeleton)
+        if not refined.ok:
             if time.monotonic() > run.deadline:
                 raise PlanningTimeout
-            say(f"{head}: motion failed at step {motion.failed_step}: {motion.reason}")
-            run.learn(skeleton, run.parts.feedback.after_motion(skeleton, motion), False)
+            say(f"{head}: motion failed at step {refined.failed_step}: {refined.reason}")
+            run.learn(skeleton, run.feedback("after_motion", skeleton, refined), False)
             continue
-        say(f"{head}: solved")
-        return _finish(run, "solved", "", result.grounding, motion.trajectories)
+        plan = _validated(run, grounding, refined.trajectories, grounded_by)
+        say(f"{head}: solved (validated in {run.stats.validation_s:.2f} s)")
+        return plan
+
+
+def _validated(run: _Run, grounding: Grounding, trajectories, grounded_by: str) -> Plan:
+    """The solved plan, once the independent validator accepts it.
+
+    A plan it rejects is the grounder's fault (it chose the poses) and the motion backend's (it
+    accepted them): the error names both and the first violation.
+    """
+    run.clock.stop()
+    plan = _finish(run, "solved", "", grounding, trajectories)
+    started = time.monotonic()
+    violations = validate(run.problem, plan, run.task)
+    plan.stats.validation_s = round(time.monotonic() - started, 6)
+    if not violations:
+        return plan
+    more = f" (and {len(violations) - 1} more)" if len(violations) > 1 else ""
+    failure = ComponentFailure(
+        run.parts.labels[grounded_by],
+        f"grounded a plan that {run.parts.labels['motion']} accepted but the validator "
+        f"rejects: {violations[0]}{more}",
+    )
+    rejected = _finish(run, "error", str(failure))
+    rejected.stats.validation_s = plan.stats.validation_s
+    return rejected
 
 
 def _no_skeleton_left(run: _Run, horizon: int) -> Plan:
@@ -183,7 +316,7 @@ def _finish(
     grounding: Grounding | None = None,
     trajectories: tuple[object, ...] | None = None,
 ) -> Plan:
-    stats = run.stats
+    stats = run.stats.model_copy()
     for phase, seconds in run.clock.spent.items():
         setattr(stats, f"{phase}_s", round(seconds, 6))
     stats.total_s = round(run.clock.elapsed(), 6)

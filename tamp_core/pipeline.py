@@ -7,17 +7,19 @@ their ``Options`` model when the pipeline is assembled for a problem.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from traceback import format_exc
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from tamp_core.contracts import ComponentFailure
 from tamp_core.domains import GroundedTask
 from tamp_core.errors import InputError, from_validation_error
 from tamp_core.model import Problem
 from tamp_core.model.problem import load_yaml
-from tamp_core.plugins import Registry
+from tamp_core.plugins import Entry, Registry
 from tamp_core.roles import FeedbackPolicy, Grounder, MotionBackend, OptionError, TaskPlanner
 
 
@@ -117,41 +119,70 @@ def load_pipeline(name_or_file: str) -> tuple[PipelineSpec, str]:
 
 @dataclass
 class Assembly:
-    """The components of one solve, built from a pipeline for one problem."""
+    """The components of one solve, built from a pipeline for one problem.
+
+    ``labels`` names each one for messages, by pipeline field (``grounder``,
+    ``fallback_grounder``, ...): ``grounder 'aabb-mip' (tamp-grounder-opt)``.
+    """
 
     task_planner: TaskPlanner
     grounder: Grounder
     fallback_grounder: Grounder | None
     feedback: FeedbackPolicy
     motion: MotionBackend
+    labels: dict[str, str] = field(default_factory=dict)
+
+
+_BAD_OPTIONS = (OptionError, ValueError)
+"""What a constructor raises for options it cannot run with: bad input, not a crash."""
 
 
 def assemble(
     spec: PipelineSpec, registry: Registry, problem: Problem, task: GroundedTask, source: str
 ) -> Assembly:
-    """Instantiate every role, checking each component's options against its schema."""
+    """Instantiate every role, checking each component's options against its schema.
 
-    def build(role: str, ref: ComponentRef, field: str):
+    Bad options are bad input (:class:`InputError`); any other exception a constructor raises
+    is the component's failure (:class:`ComponentFailure`, naming it and its distribution).
+    """
+    labels: dict[str, str] = {}
+
+    def construct(field_name: str, entry: Entry, make, bad_options: tuple[type, ...] = ()):
+        labels[field_name] = entry.label
+        try:
+            return make()
+        except (InputError, *bad_options):
+            raise
+        except Exception as err:  # noqa: BLE001 - a crashing constructor is reported by name
+            raise ComponentFailure(
+                entry.label, f"raised {type(err).__name__} in __init__(): {err}", format_exc()
+            ) from None
+
+    def build(role: str, ref: ComponentRef, field_name: str):
         ref = resolve_grounder(ref, problem) if role == "grounder" else ref
-        cls = registry.get(role, ref.name, source, f"{field}.name")
+        entry = registry.entry(role, ref.name, source, f"{field_name}.name")
+        cls = entry.cls
         try:
             options = cls.Options.model_validate(ref.options)
         except ValidationError as err:
             inner = from_validation_error(source, err)
-            raise InputError(source, f"{field}.options.{inner.field}", inner.message) from None
+            raise InputError(source, f"{field_name}.options.{inner.field}", inner.message) from None
         try:
-            return cls(problem, task, options, spec.seed)
+            return construct(
+                field_name, entry, lambda: cls(problem, task, options, spec.seed), _BAD_OPTIONS
+            )
         except OptionError as err:
-            raise InputError(source, f"{field}.options.{err.option}", str(err)) from None
+            raise InputError(source, f"{field_name}.options.{err.option}", str(err)) from None
         except ValueError as err:  # a combination of options the component cannot run
-            raise InputError(source, f"{field}.options", str(err)) from None
+            raise InputError(source, f"{field_name}.options", str(err)) from None
 
-    feedback_cls = registry.get("feedback", spec.feedback, source, "feedback")
+    feedback_entry = registry.entry("feedback", spec.feedback, source, "feedback")
     fallback = spec.fallback_grounder
     return Assembly(
         task_planner=build("task_planner", spec.task_planner, "task_planner"),
         grounder=build("grounder", spec.grounder, "grounder"),
         fallback_grounder=build("grounder", fallback, "fallback_grounder") if fallback else None,
-        feedback=feedback_cls(task),
+        feedback=construct("feedback", feedback_entry, lambda: feedback_entry.cls(task)),
         motion=build("motion", spec.motion, "motion"),
+        labels=labels,
     )

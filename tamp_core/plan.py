@@ -10,7 +10,7 @@ import json
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError
 
 from tamp_core.errors import InputError, from_validation_error
 from tamp_core.grounding import GroundedStep
@@ -67,6 +67,11 @@ class Stats(_Strict):
         default=0.0, description="parsing and grounding the PDDL and building the components"
     )
     total_s: float = Field(default=0.0, description="the planning loop, every phase included")
+    validation_s: float = Field(
+        default=0.0,
+        description="re-checking the plan with the independent validator before it is called "
+        "solved (not part of total_s)",
+    )
     task_planning_s: float = 0.0
     grounding_s: float = 0.0
     iis_s: float = 0.0
@@ -97,6 +102,20 @@ class Plan(_Strict):
     )
     actions: list[PlanAction] = Field(default_factory=list)
     stats: Stats = Field(default_factory=Stats)
+    _traceback: str | None = PrivateAttr(default=None)
+
+    @property
+    def traceback(self) -> str | None:
+        """For status ``error`` from an exception in a component: its formatted traceback.
+
+        Kept in memory by :func:`tamp_core.loop.solve` for ``tamp ... --traceback``; never
+        written to the plan file.
+        """
+        return self._traceback
+
+    @traceback.setter
+    def traceback(self, text: str | None) -> None:
+        self._traceback = text
 
 
 def save_plan(plan: Plan, path: str | Path) -> None:

@@ -38,6 +38,18 @@ class Entry:
     distribution: str
     version: str
 
+    @property
+    def label(self) -> str:
+        """How messages name the component: ``grounder 'grid' (tamp-grid-grounder)``."""
+        return f"{role_label(self.role)} {self.name!r} ({self.distribution})"
+
+
+def role_label(role: str) -> str:
+    """A role as prose: ``task planner``, ``motion backend``, ``feedback policy``."""
+    return {"motion": "motion backend", "feedback": "feedback policy"}.get(
+        role, role.replace("_", " ")
+    )
+
 
 @dataclass(frozen=True)
 class BrokenPlugin:
@@ -62,11 +74,15 @@ class Registry:
 
     def get(self, role: str, name: str, source: str = "pipeline", field: str = "") -> type:
         """The class of a component, or an error that says how to get it."""
+        return self.entry(role, name, source, field).cls
+
+    def entry(self, role: str, name: str, source: str = "pipeline", field: str = "") -> Entry:
+        """The registered component, or an error that says how to get it."""
         if role not in ROLES:
             raise ValueError(f"unknown role {role!r}")
         entry = self.entries.get((role, name))
         if entry is not None:
-            return entry.cls
+            return entry
         field = field or f"{role}.name"
         provider = PROVIDERS.get((role, name))
         if provider is not None:

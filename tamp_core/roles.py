@@ -11,21 +11,17 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from pathlib import Path
+from typing import ClassVar
 
 from pydantic import BaseModel, ConfigDict
 
+from tamp_core.constraints import Constraint
 from tamp_core.domains import GroundedTask
-from tamp_core.grounding import Grounding, GroundingResult, World
+from tamp_core.grounding import GroundedStep, Grounding, GroundingResult, World
 from tamp_core.model import Problem
+from tamp_core.plan import Plan
 from tamp_core.skeleton import Skeleton
-
-if TYPE_CHECKING:
-    from pathlib import Path
-
-    from tamp_core.feedback import Constraint
-    from tamp_core.grounding import GroundedStep
-    from tamp_core.plan import Plan
 
 
 class NoOptions(BaseModel):
@@ -77,7 +73,7 @@ class TaskPlanner(Component):
         return 0
 
 
-StepCheck = Callable[["World", "GroundedStep"], "StepFailure | None"]
+StepCheck = Callable[[World, GroundedStep], "StepFailure | None"]
 """A fast check of one grasp or release in a world, as the motion backend sees it."""
 
 

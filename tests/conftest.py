@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import textwrap
+from pathlib import Path
+
 import pytest
 
 from tamp_core.families.op import OpFamily
@@ -65,3 +68,13 @@ def op4_seed7_plan(op4_seed7: Problem, registry: Registry):
     plan = solve(op4_seed7, spec, registry, label, timeout_s=120)
     assert plan.status == "solved", plan.message
     return plan
+
+
+def fake_distribution(root: Path, name: str, module: str, source: str) -> None:
+    """An installed distribution ``name`` in ``root`` (put ``root`` on ``sys.path``) whose
+    ``tamp_core`` entry point ``module`` is a module with ``source``."""
+    info = root / f"{name.replace('-', '_')}-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text(f"[tamp_core]\n{module} = {module}\n")
+    (root / f"{module}.py").write_text(textwrap.dedent(source))

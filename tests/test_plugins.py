@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import textwrap
-
 import pytest
 
 from tamp_core.errors import ComponentError
 from tamp_core.plugins import load_registry
+from tests.conftest import fake_distribution
 
 
 def test_installed_components_are_registered_with_their_distribution():
@@ -39,17 +38,9 @@ def test_unknown_component_lists_what_is_installed():
         load_registry().get("grounder", "nope")
 
 
-def _fake_distribution(root, name: str, module: str, source: str) -> None:
-    info = root / f"{name.replace('-', '_')}-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text(f"[tamp_core]\n{module} = {module}\n")
-    (root / f"{module}.py").write_text(textwrap.dedent(source))
-
-
 def test_broken_plugin_is_reported_not_fatal(tmp_path, monkeypatch):
     """A plugin that fails to import is named with its distribution; others still load."""
-    _fake_distribution(tmp_path, "tamp-grounder-opt", "broken_opt", "raise ImportError('no pyomo')")
+    fake_distribution(tmp_path, "tamp-grounder-opt", "broken_opt", "raise ImportError('no pyomo')")
     monkeypatch.syspath_prepend(str(tmp_path))
     reg = load_registry()
     assert "tamp-grounder-opt" in [b.distribution for b in reg.broken]
@@ -62,7 +53,7 @@ def test_broken_plugin_is_reported_not_fatal(tmp_path, monkeypatch):
 
 def test_plugin_whose_hook_raises_is_reported_not_fatal(tmp_path, monkeypatch):
     """A plugin that imports its components lazily inside the hook fails there, not at load."""
-    _fake_distribution(
+    fake_distribution(
         tmp_path,
         "tamp-sim-lazy",
         "lazy_sim",
@@ -84,7 +75,7 @@ def test_plugin_whose_hook_raises_is_reported_not_fatal(tmp_path, monkeypatch):
 
 def test_third_party_grounder_plugs_in_without_touching_the_core(tmp_path, monkeypatch):
     """A user's own distribution adds a grounder that a pipeline can name."""
-    _fake_distribution(
+    fake_distribution(
         tmp_path,
         "my-grounder",
         "my_grounder",

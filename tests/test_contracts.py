@@ -1,0 +1,269 @@
+"""Contract checks in the loop: every way a third-party component can break its contract ends
+in status ``error`` with one line naming the component and its distribution, never ``solved``.
+
+The broken components are real classes in a real distribution (entry points on ``sys.path``),
+found by the real registry and run through the real loop with the real planner and backend.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from tamp_core.loop import solve
+from tamp_core.pipeline import PipelineSpec
+from tamp_core.plugins import load_registry
+from tests.conftest import fake_distribution, op_problem
+
+DIST = "tamp-bad-components"
+
+SOURCE = """
+from dataclasses import replace
+
+from tamp_core.grounding import Grounding, GroundingResult, GroundingStatus
+from tamp_core.hookspecs import hookimpl
+from tamp_core.roles import MotionBackend, MotionResult
+from tamp_grounder_sampling.sampler import SamplingGrounder
+from tamp_planner_smt.planner import SmtPlanner
+
+
+class Honest(SamplingGrounder):
+    name = "honest"
+
+
+class _Corrupting(SamplingGrounder):
+    '''Grounds with the real sampler, then breaks the result in one way.'''
+
+    def ground(self, skeleton, check, deadline):
+        result = super().ground(skeleton, check, deadline)
+        if result.status != GroundingStatus.GROUNDED:
+            return result
+        return self.corrupt(result, list(result.grounding.steps))
+
+
+class Empty(_Corrupting):
+    name = "empty"
+
+    def corrupt(self, result, steps):
+        return replace(result, grounding=Grounding(()))
+
+
+class Short(_Corrupting):
+    name = "short"
+
+    def corrupt(self, result, steps):
+        return replace(result, grounding=Grounding(tuple(steps[:-1])))
+
+
+class WrongAction(_Corrupting):
+    name = "wrong-action"
+
+    def corrupt(self, result, steps):
+        steps[0] = replace(steps[0], action="pick(zz)")
+        return replace(result, grounding=Grounding(tuple(steps)))
+
+
+class PoseOff(_Corrupting):
+    name = "pose-off"
+
+    def corrupt(self, result, steps):
+        i = next(i for i, s in enumerate(steps) if s.kind == "release")
+        x, y, theta = steps[i].object_pose
+        steps[i] = replace(steps[i], object_pose=(x + 0.05, y, theta))
+        return replace(result, grounding=Grounding(tuple(steps)))
+
+
+class ReturnsNone(SamplingGrounder):
+    name = "returns-none"
+
+    def ground(self, skeleton, check, deadline):
+        return None
+
+
+class ReturnsDict(SamplingGrounder):
+    name = "returns-dict"
+
+    def ground(self, skeleton, check, deadline):
+        return {"status": "grounded"}
+
+
+class NoGrounding(SamplingGrounder):
+    name = "no-grounding"
+
+    def ground(self, skeleton, check, deadline):
+        return GroundingResult(GroundingStatus.GROUNDED)
+
+
+class FailedNowhere(SamplingGrounder):
+    name = "failed-nowhere"
+
+    def ground(self, skeleton, check, deadline):
+        return GroundingResult(GroundingStatus.FAILED, reason="gave up")
+
+
+class Raises(SamplingGrounder):
+    name = "raises"
+
+    def ground(self, skeleton, check, deadline):
+        return 1 / 0
+
+
+class RaisesInInit(SamplingGrounder):
+    name = "raises-in-init"
+
+    def __init__(self, problem, task, options, seed):
+        raise RuntimeError("cannot start")
+
+
+class AcceptsAll(MotionBackend):
+    '''A motion backend that checks nothing.'''
+
+    name = "accepts-all"
+
+    def check_step(self, world, step):
+        return None
+
+    def refine(self, skeleton, grounding, deadline):
+        return MotionResult(True)
+
+
+class SilentFailure(AcceptsAll):
+    name = "silent-failure"
+
+    def refine(self, skeleton, grounding, deadline):
+        return MotionResult(False, reason="no")
+
+
+class NamesOnly(SmtPlanner):
+    name = "names-only"
+
+    def next_skeleton(self, deadline):
+        skeleton = super().next_skeleton(deadline)
+        return None if skeleton is None else list(skeleton.names)
+
+
+@hookimpl
+def tamp_components():
+    return [
+        Honest, Empty, Short, WrongAction, PoseOff, ReturnsNone, ReturnsDict,
+        NoGrounding, FailedNowhere, Raises, RaisesInInit, AcceptsAll, SilentFailure, NamesOnly,
+    ]
+"""
+
+
+@pytest.fixture(scope="module")
+def bad_registry(tmp_path_factory):
+    root = tmp_path_factory.mktemp("bad-components")
+    fake_distribution(root, DIST, "bad_components", SOURCE)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.syspath_prepend(str(root))
+        yield load_registry()
+
+
+@pytest.fixture(scope="module")
+def op3():
+    return op_problem(3, 0)
+
+
+def _solve(problem, registry, grounder: str, motion: str = "planar", planner: str = "smt"):
+    spec = PipelineSpec.model_validate(
+        {
+            "task_planner": {"name": planner, "options": {"max_horizon": 8}},
+            "grounder": {"name": grounder},
+            "feedback": "block",
+            "motion": {"name": motion},
+        }
+    )
+    return solve(problem, spec, registry, grounder, timeout_s=60)
+
+
+def test_an_honest_third_party_grounder_solves(bad_registry, op3):
+    """The control: the same base grounder, uncorrupted, gives a valid plan."""
+    plan = _solve(op3, bad_registry, "honest")
+    assert plan.status == "solved", plan.message
+    assert plan.stats.validation_s > 0
+    assert plan.stats.total_s >= plan.stats.grounding_s
+
+
+BROKEN = [
+    ("empty", "grounded 0 steps for a skeleton of 6 actions"),
+    ("short", "grounded 5 steps for a skeleton of 6 actions"),
+    ("wrong-action", "step 0: grounded 'pick(zz)'"),
+    ("pose-off", "object_pose"),
+    ("returns-none", "ground() returned None, expected a GroundingResult"),
+    ("returns-dict", "ground() returned a dict, expected a GroundingResult"),
+    ("no-grounding", "returned status 'grounded' without a grounding"),
+    ("failed-nowhere", "returned status 'failed' without failed_step"),
+    ("raises", "raised ZeroDivisionError in ground(): division by zero"),
+    ("raises-in-init", "raised RuntimeError in __init__(): cannot start"),
+]
+
+
+@pytest.mark.parametrize(("name", "reason"), BROKEN, ids=[b[0] for b in BROKEN])
+def test_a_broken_grounder_is_an_error_naming_it(bad_registry, op3, name, reason):
+    plan = _solve(op3, bad_registry, name)
+    assert plan.status == "error"
+    assert not plan.actions
+    assert "\n" not in plan.message
+    assert plan.message.startswith(f"grounder {name!r} ({DIST}) "), plan.message
+    assert reason in plan.message
+
+
+def test_an_object_pose_off_by_5_cm_says_where_the_hand_puts_it(bad_registry, op3):
+    plan = _solve(op3, bad_registry, "pose-off")
+    assert "is not where 'b" in plan.message or "is not where 'target'" in plan.message
+    assert "lands, with the hand at" in plan.message
+
+
+@pytest.mark.parametrize("name", ["raises", "raises-in-init"])
+def test_an_exception_keeps_its_traceback_for_debugging(bad_registry, op3, name):
+    plan = _solve(op3, bad_registry, name)
+    assert plan.traceback is not None and "Traceback (most recent call last)" in plan.traceback
+    assert "traceback" not in plan.model_dump_json()
+
+
+def test_a_broken_result_has_no_traceback(bad_registry, op3):
+    assert _solve(op3, bad_registry, "short").traceback is None
+
+
+def test_a_plan_the_validator_rejects_is_an_error_naming_grounder_and_backend(bad_registry, op3):
+    """With a backend whose checks accept anything, the sampler grounds OP-3's first skeleton
+    with the hand through a blocker: every contract check passes (the poses are consistent),
+    and the independent validator still refuses to call the plan solved."""
+    plan = _solve(op3, bad_registry, "honest", motion="accepts-all")
+    assert plan.status == "error" and not plan.actions
+    assert plan.message.startswith(f"grounder 'honest' ({DIST}) grounded a plan that ")
+    assert f"motion backend 'accepts-all' ({DIST}) accepted" in plan.message
+    assert "validator rejects: step 0: hand-clearance: " in plan.message
+    assert plan.stats.validation_s > 0
+
+
+def test_a_crash_is_named_on_the_skeleton_it_happened(bad_registry, op3):
+    """Progress (``tamp solve -v``) names the component and the skeleton it failed on."""
+    said: list[str] = []
+    spec = PipelineSpec.model_validate(
+        {
+            "task_planner": {"name": "smt"},
+            "grounder": {"name": "raises"},
+            "motion": {"name": "planar"},
+        }
+    )
+    solve(op3, spec, bad_registry, "raises", timeout_s=60, progress=said.append)
+    assert any(
+        "on skeleton 1: pick(" in line and f"grounder 'raises' ({DIST}) raised" in line
+        for line in said
+    ), said
+
+
+def test_a_motion_failure_without_its_step_is_an_error_naming_the_backend(bad_registry, op3):
+    plan = _solve(op3, bad_registry, "honest", motion="silent-failure")
+    assert plan.status == "error"
+    assert plan.message.startswith(f"motion backend 'silent-failure' ({DIST}) refine() returned")
+    assert "without failed_step" in plan.message
+
+
+def test_a_planner_returning_no_skeleton_object_is_an_error_naming_it(bad_registry, op3):
+    plan = _solve(op3, bad_registry, "honest", planner="names-only")
+    assert plan.status == "error"
+    assert plan.message == (
+        f"task planner 'names-only' ({DIST}) next_skeleton() returned a list, expected a Skeleton"
+    )
