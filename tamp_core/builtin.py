@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from tamp_core.hookspecs import hookimpl
+from tamp_core.hookspecs import PLUGIN_API_VERSION, hookimpl
+
+TAMP_PLUGIN_API = PLUGIN_API_VERSION
 
 
 @hookimpl

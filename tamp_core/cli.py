@@ -7,18 +7,22 @@ invalid plan, 2 bad input. Bad input is one line on stderr naming the file and t
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
 from tamp_core.errors import InputError
 
 EXIT_OK, EXIT_NO_PLAN, EXIT_BAD_INPUT = 0, 1, 2
+TRACEBACK_HINT = "rerun with --traceback (or TAMP_DEBUG=1) for the traceback"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
+    args.traceback = debugging(args)
     try:
         return args.run(args)
     except InputError as err:
@@ -27,6 +31,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("tamp: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `tamp plugins -v | head`: the reader has gone, so be quiet
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_NO_PLAN
+    except Exception as err:  # noqa: BLE001 - a crash is one line unless --traceback
+        from tamp_core.contracts import ComponentFailure, one_line
+
+        shown = getattr(err, "traceback", None) or traceback.format_exc()
+        if args.traceback:
+            print(shown.rstrip(), file=sys.stderr)
+        what = str(err) if isinstance(err, ComponentFailure) else f"{type(err).__name__}: {err}"
+        hint = "" if args.traceback else f" ({TRACEBACK_HINT})"
+        print(f"tamp: error: {one_line(what)}{hint}", file=sys.stderr)
+        return EXIT_NO_PLAN
+
+
+def debugging(args: argparse.Namespace) -> bool:
+    """``--traceback`` (before or after the command) or ``TAMP_DEBUG=1``: show tracebacks."""
+    return bool(getattr(args, "traceback", False)) or os.environ.get(
+        "TAMP_DEBUG", ""
+    ).strip() not in ("", "0")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -34,6 +58,9 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     s = sub.add_parser("plugins", help="list installed components")
+    s.add_argument(
+        "-v", "--verbose", action="store_true", help="also each component's options and defaults"
+    )
     s.set_defaults(run=cmd_plugins)
 
     s = sub.add_parser("generate", help="generate a problem of a family")
@@ -79,20 +106,28 @@ def _parser() -> argparse.ArgumentParser:
     from tamp_core.bench.cli import add_bench_parser
 
     add_bench_parser(sub)
+    for parser in (p, *sub.choices.values()):
+        parser.add_argument(
+            "--traceback",
+            action="store_true",
+            default=argparse.SUPPRESS,
+            help="show the traceback of a component that fails (also: TAMP_DEBUG=1)",
+        )
     return p
 
 
 def cmd_plugins(args: argparse.Namespace) -> int:
+    """The registry as a table; exit 1 when a plugin is broken."""
+    from tamp_core.catalog import describe_registry
     from tamp_core.plugins import load_registry
 
     registry = load_registry()
-    rows = sorted(registry.entries.values(), key=lambda e: (e.role, e.name))
-    print(f"{'role':<13} {'name':<14} {'distribution':<24} version")
-    for e in rows:
-        print(f"{e.role:<13} {e.name:<14} {e.distribution:<24} {e.version}")
-    for b in registry.broken:
-        print(f"broken plugin {b.entry_point!r} from {b.distribution}: {b.error}")
-    return EXIT_OK
+    print(describe_registry(registry, verbose=args.verbose))
+    for b in registry.broken if args.traceback else ():
+        if b.traceback:
+            print(f"traceback of {b.entry_point!r} ({b.distribution}):", file=sys.stderr)
+            print(b.traceback.rstrip(), file=sys.stderr)
+    return EXIT_NO_PLAN if registry.broken else EXIT_OK
 
 
 def cmd_generate(args: argparse.Namespace) -> int:

@@ -1,4 +1,10 @@
-"""The pluggy hook a plugin implements to contribute components."""
+"""The pluggy hook a plugin implements to contribute components, and the plugin API's version.
+
+A plugin's entry-point module implements :func:`tamp_components` and may declare the plugin API
+it was written against as a module attribute, ``TAMP_PLUGIN_API = "1.0"``. The registry loads
+it only if this tamp-core provides that major version at that minor version or later, and
+reports it broken, with the reason, otherwise (docs/plugins.md, "Stability").
+"""
 
 from __future__ import annotations
 
@@ -6,6 +12,10 @@ import pluggy
 
 PROJECT = "tamp_core"
 """The pluggy project name and the entry-point group plugins are found in."""
+
+PLUGIN_API_VERSION = "1.0"
+"""The plugin API this tamp-core provides, ``MAJOR.MINOR``: the role interfaces, the result
+types, this hook and the testing kit. A minor version only adds; a major version may change."""
 
 hookspec = pluggy.HookspecMarker(PROJECT)
 hookimpl = pluggy.HookimplMarker(PROJECT)

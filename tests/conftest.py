@@ -70,11 +70,13 @@ def op4_seed7_plan(op4_seed7: Problem, registry: Registry):
     return plan
 
 
-def fake_distribution(root: Path, name: str, module: str, source: str) -> None:
+def fake_distribution(
+    root: Path, name: str, module: str, source: str, entry_point: str | None = None
+) -> None:
     """An installed distribution ``name`` in ``root`` (put ``root`` on ``sys.path``) whose
-    ``tamp_core`` entry point ``module`` is a module with ``source``."""
+    ``tamp_core`` entry point (named ``module`` unless given) is a module with ``source``."""
     info = root / f"{name.replace('-', '_')}-0.1.dist-info"
     info.mkdir()
     (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text(f"[tamp_core]\n{module} = {module}\n")
+    (info / "entry_points.txt").write_text(f"[tamp_core]\n{entry_point or module} = {module}\n")
     (root / f"{module}.py").write_text(textwrap.dedent(source))

@@ -498,7 +498,7 @@ _ROLES = "task_planner: {name: smt}\nmotion: {name: planar}\n"
         (
             _ROLES + "grounder: {name: sampling}\nfeedback: nosuch\n",
             "feedback",
-            "unknown feedback 'nosuch'",
+            "unknown feedback policy 'nosuch'",
         ),
     ],
     ids=[
@@ -538,15 +538,15 @@ def test_grounder_not_installed(
     problem_file: Path,
 ) -> None:
     """A pipeline asking for aabb-mip when tamp-grounder-opt is not loaded (left out of the
-    TAMP_PLUGINS allow-list, as if not installed) is bad input naming the pipeline file, the
-    field, the distribution and the install command."""
+    TAMP_PLUGINS allow-list) is bad input naming the pipeline file, the field, the distribution
+    and how to load it (test_plugins.py covers a distribution that is not installed)."""
     monkeypatch.setenv("TAMP_PLUGINS", "smt,sampling,planar")
     pipeline = tmp_path / "pipeline.yaml"
     pipeline.write_text(_ROLES + "grounder: {name: aabb-mip}\n")
     line = bad_input(capsys, "solve", problem_file, "--pipeline", pipeline)
     assert line.startswith(f"tamp: error: {pipeline}: grounder.name: ")
-    assert "grounder 'aabb-mip' is not installed" in line
-    assert "tamp-grounder-opt (pip install -e plugins/grounders/optimization)" in line
+    assert "grounder 'aabb-mip' comes from tamp-grounder-opt: " in line
+    assert line.endswith("use TAMP_PLUGINS=smt,sampling,planar,opt, or unset TAMP_PLUGINS")
 
 
 def test_malformed_pipeline_yaml(
@@ -576,9 +576,9 @@ def test_unknown_smt_solver_option(
 
 
 def _plugin_rows(out: str) -> set[tuple[str, str, str]]:
-    lines = out.splitlines()
-    assert lines[0].split() == ["role", "name", "distribution", "version"]
-    return {tuple(line.split()[:3]) for line in lines[1:] if not line.startswith("broken")}
+    lines = out.split("\n\n")[0].splitlines()  # the table; notes follow a blank line
+    assert lines[0].split() == ["role", "name", "distribution", "version", "entry-point"]
+    return {tuple(line.split()[:3]) for line in lines[1:]}
 
 
 def test_plugins_lists_components_with_distributions(capsys: pytest.CaptureFixture[str]) -> None:
@@ -616,6 +616,6 @@ def test_allow_list_without_the_grounder(
     the distribution that provides it, never a silent fallback; no plan is written."""
     monkeypatch.setenv("TAMP_PLUGINS", "smt,planar")
     line = bad_input(capsys, "solve", problem_file, "--pipeline", "smp2", "--out", tmp_path)
-    assert "smp2: grounder.name: grounder 'sampling' is not installed" in line
-    assert "tamp-grounder-sampling" in line
+    assert "smp2: grounder.name: grounder 'sampling' comes from tamp-grounder-sampling" in line
+    assert "TAMP_PLUGINS=smt,planar leaves out its entry point 'sampling'" in line
     assert not (tmp_path / "plan.json").exists()

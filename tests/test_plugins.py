@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import pytest
 
 from tamp_core.errors import ComponentError
@@ -23,14 +25,46 @@ def test_allow_list_loads_only_named_plugins(monkeypatch):
     monkeypatch.setenv("TAMP_PLUGINS", "smt,planar")
     reg = load_registry()
     assert reg.names("task_planner") == ["smt"] and reg.names("grounder") == []
-    with pytest.raises(ComponentError, match=r"tamp-grounder-sampling .*pip install -e"):
+    with pytest.raises(ComponentError) as err:
         reg.get("grounder", "sampling")
+    assert str(err.value).endswith(
+        "grounder 'sampling' comes from tamp-grounder-sampling: TAMP_PLUGINS=smt,planar leaves "
+        "out its entry point 'sampling': use TAMP_PLUGINS=smt,planar,sampling, or unset "
+        "TAMP_PLUGINS"
+    )
+
+
+def test_an_unknown_name_under_the_allow_list_says_what_is_left_out(monkeypatch):
+    """Not "none installed": which entry points the allow-list skipped, and how to load one."""
+    monkeypatch.setenv("TAMP_PLUGINS", "smt,planar")
+    with pytest.raises(ComponentError) as err:
+        load_registry().get("grounder", "grid")
+    message = str(err.value)
+    assert "none installed" not in message
+    assert "unknown grounder 'grid'; loaded: none; TAMP_PLUGINS=smt,planar leaves out" in message
+    assert "sampling (tamp-grounder-sampling)" in message
+    assert message.endswith("add the one that provides it to TAMP_PLUGINS, or unset TAMP_PLUGINS")
 
 
 def test_autoload_can_be_disabled(monkeypatch):
     monkeypatch.setenv("TAMP_DISABLE_PLUGIN_AUTOLOAD", "1")
     reg = load_registry()
     assert {e.distribution for e in reg.entries.values()} == {"tamp-core"}
+
+
+def test_a_shipped_component_not_installed_says_how_to_install_it():
+    from tamp_core import builtin
+    from tamp_core.plugins import Registry
+
+    reg = Registry()
+    for cls in builtin.tamp_components():
+        reg.add(cls, "tamp-core", "0.1.0", "core")
+    with pytest.raises(ComponentError) as err:
+        reg.get("grounder", "aabb-mip")
+    assert str(err.value).endswith(
+        "grounder 'aabb-mip' is not installed: it is provided by tamp-grounder-opt "
+        "(pip install -e plugins/grounders/optimization)"
+    )
 
 
 def test_unknown_component_lists_what_is_installed():
@@ -95,3 +129,316 @@ def test_third_party_grounder_plugs_in_without_touching_the_core(tmp_path, monke
     reg = load_registry()
     entry = reg.entries[("grounder", "mine")]
     assert entry.distribution == "my-grounder" and entry.version == "0.1"
+
+
+def _load_with(monkeypatch, tmp_path, *dists: tuple[str, str, str]):
+    """The registry with fake distributions ``(name, module, source)`` installed."""
+    for name, module, source in dists:
+        fake_distribution(tmp_path, name, module, source)
+        monkeypatch.delitem(sys.modules, module, raising=False)  # a fresh import of each
+    monkeypatch.syspath_prepend(str(tmp_path))
+    return load_registry()
+
+
+def test_a_failed_third_party_import_is_named_when_its_component_is_asked_for(
+    tmp_path, monkeypatch
+):
+    reg = _load_with(monkeypatch, tmp_path, ("tamp-grid", "grid", "import numpyy\n"))
+    with pytest.raises(ComponentError) as err:
+        reg.get("grounder", "grid")
+    assert (
+        "plugins that failed to load, which may provide it: 'grid' of tamp-grid: "
+        "ModuleNotFoundError: No module named 'numpyy'"
+    ) in str(err.value)
+
+
+BAD_COMPONENTS = """
+from tamp_core.hookspecs import hookimpl
+from tamp_core.roles import Grounder
+from tamp_grounder_sampling.sampler import SamplingGrounder
+
+
+class Nameless(SamplingGrounder):
+    pass
+
+
+Nameless.name = None
+
+
+class NotARole:
+    name = "not-a-role"
+
+
+class BadName(SamplingGrounder):
+    name = "my:grounder"
+
+
+class BadOptions(SamplingGrounder):
+    name = "bad-options"
+    Options = dict
+
+
+class Fine(SamplingGrounder):
+    name = "fine"
+
+
+@hookimpl
+def tamp_components():
+    return [Nameless, Grounder, NotARole, BadName, BadOptions, "sampling", Fine]
+"""
+
+
+def test_bad_components_are_reported_by_name_and_the_rest_still_loads(tmp_path, monkeypatch):
+    reg = _load_with(monkeypatch, tmp_path, ("tamp-bad", "bad", BAD_COMPONENTS))
+    errors = [b.error for b in reg.broken if b.distribution == "tamp-bad"]
+    assert all(e.startswith("component ") for e in errors)
+    assert [e.split(" ", 2)[1] for e in errors[:5]] == [
+        "bad.Nameless",
+        "tamp_core.roles.Grounder",
+        "bad.NotARole",
+        "bad.BadName.name",
+        "bad.BadOptions.Options",
+    ]
+    assert "has no name: set the class attribute name = '...' (grounder)" in errors[0]
+    assert "is abstract: it does not implement ground" in errors[1]
+    assert "subclasses none of the roles" in errors[2]
+    assert "is not a component name" in errors[3]
+    assert "not a pydantic model" in errors[4]
+    assert errors[5] == "component 'sampling' is not a class"
+    assert reg.entries[("grounder", "fine")].distribution == "tamp-bad"
+    assert reg.entries[("grounder", "sampling")].distribution == "tamp-grounder-sampling"
+
+
+@pytest.mark.parametrize(
+    ("returned", "error"),
+    [
+        ('"sampling"', "tamp_components() returned a str, expected a list of component classes"),
+        ("{}", "tamp_components() returned a dict, expected a list of component classes"),
+        ("None", "tamp_components() returned a NoneType, expected a list of component classes"),
+    ],
+)
+def test_a_hook_returning_no_list_is_a_broken_plugin(tmp_path, monkeypatch, returned, error):
+    source = f"""
+from tamp_core.hookspecs import hookimpl
+
+@hookimpl
+def tamp_components():
+    return {returned}
+"""
+    reg = _load_with(monkeypatch, tmp_path, ("tamp-odd", "odd", source))
+    assert [(b.entry_point, b.error) for b in reg.broken] == [("odd", error)]
+    assert "smt" in reg.names("task_planner")
+
+
+def test_a_module_without_the_hook_is_a_broken_plugin(tmp_path, monkeypatch):
+    reg = _load_with(monkeypatch, tmp_path, ("tamp-empty", "empty", "x = 1\n"))
+    assert [b.error for b in reg.broken] == ["provides no tamp_components() hook"]
+
+
+def _grounder_plugin(name: str, extra: str = "") -> str:
+    return f"""
+from tamp_core.hookspecs import hookimpl
+from tamp_grounder_sampling.sampler import SamplingGrounder
+{extra}
+
+class Mine(SamplingGrounder):
+    name = {name!r}
+
+
+@hookimpl
+def tamp_components():
+    return [Mine]
+"""
+
+
+@pytest.mark.parametrize("first", ["aaa-grounders", "zzz-grounders"])
+def test_a_third_party_component_never_shadows_a_shipped_name(tmp_path, monkeypatch, first):
+    """Whatever the order of distributions, 'sampling' means tamp-grounder-sampling's; the
+    other is reachable as 'distribution:sampling', and the clash is reported."""
+    reg = _load_with(monkeypatch, tmp_path, (first, "mine", _grounder_plugin("sampling")))
+    assert reg.entry("grounder", "sampling").distribution == "tamp-grounder-sampling"
+    theirs = reg.entry("grounder", f"{first}:sampling")
+    assert theirs.distribution == first and theirs.cls.__module__ == "mine"
+    assert reg.entry("grounder", "tamp-grounder-sampling:sampling").cls.__module__ == (
+        "tamp_grounder_sampling.sampler"
+    )
+    [clash] = reg.clashes
+    assert str(clash) == (
+        f"grounder 'sampling' of {first} clashes with the shipped one of tamp-grounder-sampling, "
+        f"which the name means; name the other '{first}:sampling'"
+    )
+
+
+def test_a_shipped_name_stays_reserved_when_its_plugin_is_missing(tmp_path, monkeypatch):
+    monkeypatch.setenv("TAMP_PLUGINS", "smt,planar,mine")
+    reg = _load_with(monkeypatch, tmp_path, ("my-grounders", "mine", _grounder_plugin("sampling")))
+    with pytest.raises(ComponentError) as err:
+        reg.get("grounder", "sampling")
+    assert "comes from tamp-grounder-sampling" in str(err.value)
+    assert str(err.value).endswith("; installed under that name: 'my-grounders:sampling'")
+
+
+def test_two_third_party_components_of_one_name_must_be_qualified(tmp_path, monkeypatch):
+    a = ("tamp-a", "a_grid", _grounder_plugin("grid"))
+    b = ("tamp-b", "b_grid", _grounder_plugin("grid"))
+    reg = _load_with(monkeypatch, tmp_path, a, b)
+    with pytest.raises(ComponentError) as err:
+        reg.get("grounder", "grid")
+    assert str(err.value).endswith(
+        "grounder 'grid' is provided by tamp-a and tamp-b: a pipeline must name one, "
+        "'tamp-a:grid' or 'tamp-b:grid'"
+    )
+    assert reg.entry("grounder", "tamp-b:grid").cls.__module__ == "b_grid"
+    assert reg.entry("grounder", "Tamp_A:grid").cls.__module__ == "a_grid"
+
+
+def test_one_distribution_naming_two_components_alike_is_broken(tmp_path, monkeypatch):
+    source = _grounder_plugin("twice") + "\n\nclass Again(Mine):\n    pass\n"
+    source = source.replace("return [Mine]", "return [Mine, Again]")
+    reg = _load_with(monkeypatch, tmp_path, ("tamp-twice", "twice", source))
+    assert reg.entry("grounder", "twice").cls.__name__ == "Mine"
+    [broken] = reg.broken
+    assert "tamp-twice already provides a grounder named 'twice' (twice.Mine)" in broken.error
+
+
+@pytest.mark.parametrize(
+    ("declared", "loads"),
+    [("1.0", True), ("1.99", False), ("2.0", False), ("0.9", False), ("one", False), (1, False)],
+)
+def test_the_declared_plugin_api_is_checked_when_a_plugin_loads(
+    tmp_path, monkeypatch, declared, loads
+):
+    source = _grounder_plugin("versioned", f"TAMP_PLUGIN_API = {declared!r}")
+    reg = _load_with(monkeypatch, tmp_path, ("tamp-versioned", "versioned", source))
+    assert (("grounder", "versioned") in reg.entries) == loads
+    if not loads:
+        [broken] = reg.broken
+        assert "TAMP_PLUGIN_API" in broken.error or "written for plugin API" in broken.error
+
+
+def test_a_qualified_name_that_matches_nothing_says_what_there_is(registry):
+    with pytest.raises(
+        ComponentError,
+        match="tamp-grounder-sampling provides no grounder 'x' "
+        r"\(its grounders: sampling\)",
+    ):
+        registry.get("grounder", "tamp-grounder-sampling:x")
+    with pytest.raises(ComponentError, match="no distribution 'nope' with components"):
+        registry.get("grounder", "nope:sampling")
+
+
+def test_the_order_of_loading_is_the_same_on_every_run(tmp_path):
+    """Broken plugins and clashes come out in one order whatever the process's hash seed."""
+    import os
+    import subprocess
+
+    for dist, module in (("tamp-b", "b_x"), ("tamp-a", "a_x"), ("tamp-c", "c_x")):
+        fake_distribution(
+            tmp_path, dist, module, _grounder_plugin("x") + "\nimport nope\n" * (module == "c_x")
+        )
+    code = (
+        "from tamp_core.plugins import load_registry; r = load_registry(); "
+        "print([str(c) for c in r.clashes], [b.entry_point for b in r.broken])"
+    )
+    outs = set()
+    for seed in ("1", "2", "3"):
+        env = {**os.environ, "PYTHONHASHSEED": seed, "PYTHONPATH": str(tmp_path)}
+        outs.add(
+            subprocess.run(
+                [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+            ).stdout
+        )
+    assert len(outs) == 1, outs
+
+
+def _tamp(capsys, *argv) -> tuple[int, str, str]:
+    from tamp_core.cli import main
+
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_tamp_plugins_shows_entry_points(capsys):
+    code, out, _ = _tamp(capsys, "plugins")
+    assert code == 0
+    rows = [line.split() for line in out.splitlines()]
+    assert rows[0] == ["role", "name", "distribution", "version", "entry-point"]
+    assert ["grounder", "aabb-mip", "tamp-grounder-opt", "0.1.0", "opt"] in rows
+    assert ["feedback", "iis", "tamp-core", "0.1.0", "core"] in rows
+
+
+def test_tamp_plugins_verbose_shows_roles_options_and_defaults(capsys):
+    code, out, _ = _tamp(capsys, "plugins", "--verbose")
+    assert code == 0
+    block = out.split("grounder      sampling", 1)[1].split("\nmotion", 1)[0]
+    assert "class tamp_grounder_sampling.sampler.SamplingGrounder; plugin API 1.0" in block
+    assert "  mode: Literal['smp1', 'smp2'] = 'smp2'" in block
+    assert "  buffer_samples: int = 50  (buffer poses drawn per placement" in block
+    assert "options: none" in out.split("motion        planar", 1)[1]
+
+
+def test_tamp_plugins_exits_non_zero_and_names_a_broken_plugin(tmp_path, monkeypatch, capsys):
+    fake_distribution(tmp_path, "tamp-grid", "grid_broken", "import numpyy\n", entry_point="grid")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    code, out, err = _tamp(capsys, "plugins")
+    assert code == 1
+    assert "broken:\n  'grid' (tamp-grid): ModuleNotFoundError: No module named 'numpyy'" in out
+    assert "Traceback" not in out + err
+    code, out, err = _tamp(capsys, "plugins", "--traceback")
+    assert code == 1 and "Traceback (most recent call last)" in err and "numpyy" in err
+
+
+def test_tamp_plugins_lists_clashes_and_what_the_allow_list_leaves_out(
+    tmp_path, monkeypatch, capsys
+):
+    fake_distribution(tmp_path, "my-grounders", "mine_cli", _grounder_plugin("sampling"))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("TAMP_PLUGINS", "sampling,mine_cli,smt")
+    code, out, _ = _tamp(capsys, "plugins")
+    assert code == 0
+    assert ["grounder", "my-grounders:sampling", "my-grounders", "0.1", "mine_cli"] in [
+        line.split() for line in out.splitlines()
+    ]
+    assert "clashes:\n  grounder 'sampling' of my-grounders clashes with the shipped one" in out
+    assert "not loaded (TAMP_PLUGINS=sampling,mine_cli,smt): " in out
+    assert "planar (tamp-sim-planar)" in out
+
+
+def test_a_pipeline_picks_a_clashing_component_by_its_distribution(tmp_path, monkeypatch):
+    """With a third-party 'sampling' installed, smp2 still runs the shipped sampler (its
+    options are the shipped one's), and 'my-grounders:sampling' runs the other."""
+    from tamp_core.loop import solve
+    from tamp_core.pipeline import PipelineSpec, load_pipeline
+    from tests.conftest import op_problem
+
+    source = """
+from tamp_core.hookspecs import hookimpl
+from tamp_grounder_sampling.sampler import SamplingGrounder
+
+CALLS = []
+
+
+class Mine(SamplingGrounder):
+    name = "sampling"
+
+    def ground(self, skeleton, check, deadline):
+        CALLS.append(len(skeleton))
+        return super().ground(skeleton, check, deadline)
+
+
+@hookimpl
+def tamp_components():
+    return [Mine]
+"""
+    reg = _load_with(monkeypatch, tmp_path, ("my-grounders", "mine_pipe", source))
+    calls = sys.modules["mine_pipe"].CALLS
+    problem = op_problem(3, 0)
+    spec, label = load_pipeline("smp2")
+    assert solve(problem, spec, reg, label, timeout_s=60).status == "solved"
+    assert calls == []
+    qualified = spec.model_dump()
+    qualified["grounder"]["name"] = "my-grounders:sampling"
+    plan = solve(problem, PipelineSpec.model_validate(qualified), reg, "mine", timeout_s=60)
+    assert plan.status == "solved", plan.message
+    assert calls
