@@ -134,7 +134,8 @@ def cmd_generate(args: argparse.Namespace) -> int:
     from tamp_core.model import save_problem
     from tamp_core.plugins import load_registry
 
-    family = load_registry().get("family", args.family, "tamp generate", "FAMILY")()
+    entry = load_registry().entry("family", args.family, "tamp generate", "FAMILY")
+    family = entry.cls()
     if args.seed < 0:
         raise InputError("tamp generate", "--seed", "expected a non-negative integer")
     if family.sizes is not None and args.size is not None and args.size not in family.sizes:
@@ -152,11 +153,29 @@ def cmd_generate(args: argparse.Namespace) -> int:
             "--shape",
             f"family {args.family!r} has shapes {', '.join(family.shapes)}",
         )
-    problem = family.generate(args.size, args.seed, shape)
+    problem = _generated(entry, family, args.size, args.seed, shape)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     save_problem(problem, args.output)
     print(f"wrote {args.output} ({problem.name}: {len(problem.objects)} objects)")
     return EXIT_OK
+
+
+def _generated(entry, family, size: int | None, seed: int, shape: str):
+    """``family.generate(...)``; a crash or a result that is no problem names the family."""
+    from tamp_core.contracts import ComponentFailure
+    from tamp_core.model import Problem
+
+    try:
+        problem = family.generate(size, seed, shape)
+    except InputError:
+        raise
+    except Exception as err:  # noqa: BLE001 - reported by name, with its traceback kept
+        message = f"raised {type(err).__name__} in generate(): {err}"
+        raise ComponentFailure(entry.label, message, traceback.format_exc()) from None
+    if not isinstance(problem, Problem):
+        kind = type(problem).__name__
+        raise ComponentFailure(entry.label, f"generate() returned a {kind}, expected a Problem")
+    return problem
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
@@ -176,6 +195,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     save_plan(plan, args.out / "plan.json")
     print(_summary(plan, args.out / "plan.json"))
+    if plan.traceback is not None:
+        print(plan.traceback.rstrip() if args.traceback else TRACEBACK_HINT, file=sys.stderr)
     if args.render and plan.status == "solved":
         from tamp_core.viz import draw_storyboard
 

@@ -21,7 +21,7 @@ from dataclasses import replace
 
 from tamp_core.grounding import Grounding, GroundingResult, GroundingStatus
 from tamp_core.hookspecs import hookimpl
-from tamp_core.roles import MotionBackend, MotionResult
+from tamp_core.roles import Family, MotionBackend, MotionResult
 from tamp_grounder_sampling.sampler import SamplingGrounder
 from tamp_planner_smt.planner import SmtPlanner
 
@@ -141,11 +141,25 @@ class NamesOnly(SmtPlanner):
         return None if skeleton is None else list(skeleton.names)
 
 
+class Crashing(Family):
+    name = "crashing"
+
+    def generate(self, size, seed, shape="box"):
+        raise KeyError("seed")
+
+
+class NoProblem(Family):
+    name = "no-problem"
+
+    def generate(self, size, seed, shape="box"):
+        return {"name": "p"}
+
+
 @hookimpl
 def tamp_components():
     return [
         Honest, Empty, Short, WrongAction, PoseOff, ReturnsNone, ReturnsDict,
-        NoGrounding, FailedNowhere, Raises, RaisesInInit, AcceptsAll, SilentFailure, NamesOnly,
+        NoGrounding, FailedNowhere, Raises, RaisesInInit, AcceptsAll, SilentFailure, NamesOnly, Crashing, NoProblem,
     ]
 """
 
@@ -267,3 +281,107 @@ def test_a_planner_returning_no_skeleton_object_is_an_error_naming_it(bad_regist
     assert plan.message == (
         f"task planner 'names-only' ({DIST}) next_skeleton() returned a list, expected a Skeleton"
     )
+
+
+def _pipeline_file(tmp_path, grounder: str):
+    path = tmp_path / f"{grounder}.yaml"
+    path.write_text(
+        "task_planner: {name: smt, options: {max_horizon: 8}}\n"
+        f"grounder: {{name: {grounder}}}\nfeedback: block\nmotion: {{name: planar}}\n"
+    )
+    return path
+
+
+@pytest.fixture(scope="module")
+def op3_file(tmp_path_factory, op3):
+    from tamp_core.model import save_problem
+
+    path = tmp_path_factory.mktemp("op3") / "problem.yaml"
+    save_problem(op3, path)
+    return path
+
+
+def _tamp(capsys, *argv):
+    from tamp_core.cli import main
+
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("name", [n for n, _ in BROKEN])
+def test_tamp_solve_reports_a_broken_grounder_in_one_line_without_traceback(
+    bad_registry, op3_file, tmp_path, capsys, name
+):
+    code, out, err = _tamp(
+        capsys, "solve", op3_file, "--pipeline", _pipeline_file(tmp_path, name), "--out", tmp_path
+    )
+    assert code == 1
+    first = out.splitlines()[0]
+    assert first.startswith(f"op-3-seed0 with {name}: error (grounder {name!r} ({DIST}) ")
+    assert "Traceback" not in out + err
+    assert '"status": "error"' in (tmp_path / "plan.json").read_text()
+
+
+@pytest.mark.parametrize(
+    "how", [("--traceback", "solve"), ("solve", "--traceback"), ("TAMP_DEBUG=1", "solve")]
+)
+def test_traceback_shows_where_a_grounder_raised(
+    bad_registry, op3_file, tmp_path, capsys, monkeypatch, how
+):
+    argv = [a for a in how if "=" not in a]
+    if "TAMP_DEBUG=1" in how:
+        monkeypatch.setenv("TAMP_DEBUG", "1")
+    argv += [op3_file, "--pipeline", _pipeline_file(tmp_path, "raises"), "--out", tmp_path]
+    code, out, err = _tamp(capsys, *argv)
+    assert code == 1
+    assert "Traceback (most recent call last)" in err
+    assert "return 1 / 0" in err and "ZeroDivisionError: division by zero" in err
+
+
+def test_without_traceback_a_raising_grounder_says_how_to_see_it(
+    bad_registry, op3_file, tmp_path, capsys
+):
+    code, out, err = _tamp(
+        capsys,
+        "solve",
+        op3_file,
+        "--pipeline",
+        _pipeline_file(tmp_path, "raises-in-init"),
+        "--out",
+        tmp_path,
+    )
+    assert code == 1 and "Traceback" not in err
+    assert err.strip() == "rerun with --traceback (or TAMP_DEBUG=1) for the traceback"
+
+
+def test_verbose_names_the_component_and_the_skeleton(bad_registry, op3_file, tmp_path, capsys):
+    code, out, err = _tamp(
+        capsys,
+        "solve",
+        op3_file,
+        "--pipeline",
+        _pipeline_file(tmp_path, "short"),
+        "--out",
+        tmp_path,
+        "-v",
+    )
+    assert code == 1
+    line = next(line for line in err.splitlines() if " error on skeleton " in line)
+    actions = line.split(": ", 1)[1].split(", ")
+    assert len(actions) == 6 and actions[-1] == "place(target)", line
+    assert f"\n  grounder 'short' ({DIST}) grounded 5 steps for a skeleton of 6 actions" in err
+
+
+@pytest.mark.parametrize(
+    ("family", "reason"),
+    [
+        ("crashing", "raised KeyError in generate(): 'seed'"),
+        ("no-problem", "generate() returned a dict, expected a Problem"),
+    ],
+)
+def test_tamp_generate_names_a_broken_family(bad_registry, tmp_path, capsys, family, reason):
+    code, out, err = _tamp(capsys, "generate", family, "--seed", 0, "-o", tmp_path / "p.yaml")
+    assert code == 1 and "Traceback" not in err
+    [line] = err.strip().splitlines()
+    assert line.startswith(f"tamp: error: family {family!r} ({DIST}) {reason}")
