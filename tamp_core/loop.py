@@ -15,6 +15,7 @@ import math
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from pathlib import Path
 from traceback import format_exc
 from typing import TypeVar
 
@@ -24,9 +25,9 @@ from tamp_core.contracts import ComponentFailure, ContractError, one_line
 from tamp_core.domains import GroundedTask, ground
 from tamp_core.grounding import GroundedStep, Grounding, GroundingResult, GroundingStatus, World
 from tamp_core.model import Problem
-from tamp_core.pipeline import Assembly, PipelineSpec, assemble
+from tamp_core.pipeline import Assembly, PipelineSpec, assemble, load_pipeline
 from tamp_core.plan import Plan, PlanAction, Stats
-from tamp_core.plugins import Registry
+from tamp_core.plugins import Registry, load_registry
 from tamp_core.roles import PlanningTimeout, StepFailure
 from tamp_core.skeleton import Skeleton
 from tamp_core.validate import validate
@@ -165,14 +166,20 @@ class _Run:
 
 def solve(
     problem: Problem,
-    spec: PipelineSpec,
-    registry: Registry,
-    label: str,
+    spec: PipelineSpec | str | Path = "smp2",
+    registry: Registry | None = None,
+    label: str | None = None,
     timeout_s: float | None = None,
     progress: Progress | None = None,
     source: str = "pipeline",
 ) -> Plan:
-    """Run the loop on ``problem`` with the pipeline ``spec``; never raises for an outcome.
+    """Run the loop on ``problem`` with a pipeline; never raises for an outcome.
+
+    ``spec`` is a :class:`PipelineSpec`, or a built-in pipeline's name or a pipeline file (read
+    with :func:`~tamp_core.pipeline.load_pipeline`). ``registry`` defaults to the installed
+    plugins (:func:`~tamp_core.plugins.load_registry`); ``label`` is what the plan records as
+    its pipeline; ``timeout_s`` overrides the pipeline's; ``progress`` receives one line per
+    event (what ``tamp solve -v`` prints).
 
     A plan is ``solved`` only once the independent validator (:func:`tamp_core.validate.validate`)
     accepts it; the time that takes is ``stats.validation_s``, outside ``total_s``. A component
@@ -180,6 +187,12 @@ def solve(
     and its distribution (its traceback, if it raised, is :attr:`Plan.traceback`). Bad input
     (an unknown component, bad options) raises :class:`~tamp_core.errors.InputError`.
     """
+    if not isinstance(spec, PipelineSpec):
+        source = str(spec)
+        spec, loaded_label = load_pipeline(source)
+        label = label or loaded_label
+    registry = registry if registry is not None else load_registry()
+    label = label or "pipeline"
     say = progress or (lambda _msg: None)
     setup_start = time.monotonic()
     task = ground(problem)
