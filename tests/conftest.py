@@ -1,4 +1,10 @@
-"""Shared fixtures: real generated problems and the real plugin registry."""
+"""Shared fixtures: real generated problems and the real plugin registry.
+
+The general ones live in the testing kit (:mod:`tamp_core.testing`, a pytest plugin of
+tamp-core) so that plugin authors have them too: ``tamp_registry``, ``tamp_problem``,
+``tamp_family_problem``, and the scene helpers re-exported here for the tests that import them
+from this module. What stays here is this project's own.
+"""
 
 from __future__ import annotations
 
@@ -7,49 +13,27 @@ from pathlib import Path
 
 import pytest
 
-from tamp_core.families.op import OpFamily
 from tamp_core.model import Problem
-from tamp_core.plugins import Registry, load_registry
+from tamp_core.plugins import Registry
+from tamp_core.testing import op_problem, solve_and_validate, target_and_blocker, with_goals
+
+__all__ = ["fake_distribution", "op_problem", "target_and_blocker", "with_goals"]
 
 
 @pytest.fixture(scope="session")
-def registry() -> Registry:
-    return load_registry()
-
-
-def op_problem(size: int, seed: int) -> Problem:
-    return OpFamily().generate(size, seed)
-
-
-def with_goals(problem: Problem, names: list[str]) -> Problem:
-    """The same scene with goals for ``names``, each at the object's own start pose."""
-    goals = [{"object": n, "pose": list(problem.by_name[n].start)} for n in names]
-    data = problem.model_dump(mode="json")
-    data["goals"] = goals
-    return Problem.model_validate(data)
-
-
-def target_and_blocker(blocker_size: list[float], blocker_xy: list[float]) -> Problem:
-    """The OP hand and table with a 30 mm target at (0.45, 0), one box beside it, and the
-    target's goal at (0.3, 0.2): the smallest scene in which a grasp can be obstructed."""
-    data = op_problem(3, 0).model_dump(mode="json")
-    box = {"type": "box"}
-    data["objects"] = [
-        {"name": "target", "shape": {**box, "size": [0.03, 0.03, 0.03]}, "start": [0.45, 0.0, 0.0]},
-        {"name": "b1", "shape": {**box, "size": blocker_size}, "start": [*blocker_xy, 0.0]},
-    ]
-    data["goals"] = [{"object": "target", "pose": [0.3, 0.2, 0.0]}]
-    return Problem.model_validate(data)
+def registry(tamp_registry: Registry) -> Registry:
+    """The installed plugins' registry: the testing kit's ``tamp_registry``."""
+    return tamp_registry
 
 
 @pytest.fixture(scope="session")
 def tower3():
     """``tamp generate tower --seed 3`` and its grounded task, shared by the grounder tests."""
     from tamp_core.domains import ground
-    from tamp_core.families.tower import TowerFamily
+    from tamp_core.testing import problem
 
-    problem = TowerFamily().generate(None, 3)
-    return problem, ground(problem)
+    tower = problem("tower", None, 3)
+    return tower, ground(tower)
 
 
 @pytest.fixture(scope="session")
@@ -60,14 +44,9 @@ def op4_seed7() -> Problem:
 
 @pytest.fixture(scope="session")
 def op4_seed7_plan(op4_seed7: Problem, registry: Registry):
-    """Its SMP2 plan, solved once per test session (read-only: copy before perturbing)."""
-    from tamp_core.loop import solve
-    from tamp_core.pipeline import load_pipeline
-
-    spec, label = load_pipeline("smp2")
-    plan = solve(op4_seed7, spec, registry, label, timeout_s=120)
-    assert plan.status == "solved", plan.message
-    return plan
+    """Its SMP2 plan, solved and validated once per test session (read-only: copy before
+    perturbing)."""
+    return solve_and_validate(op4_seed7, "smp2", registry, timeout_s=120)
 
 
 def fake_distribution(

@@ -313,7 +313,7 @@ class ModelBuilder:
         ]
         for bottom, region in tower_regions(self.problem):
             there = Position(region.cx, region.cy, 0, "goal", True)
-            zone = Placed(there, Rect(0.0, 0.0, region.w, region.d), 0)
+            zone = Placed(there, as_shape(Rect(0.0, 0.0, region.w, region.d), self.shape), 0)
             group = Group(sk.step, sk.action.name, obj, bottom, "goal-region")
             self._separate(gm, group, mine, [zone])
 

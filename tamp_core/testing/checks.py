@@ -1,0 +1,242 @@
+"""Assertions for plugin tests: a grounder's contract, a solve that validates, a small registry.
+
+:func:`check_grounder` is the contract checker of a grounder. It builds the grounder on each
+problem of the corpus (:mod:`tamp_core.testing.cases`), grounds each skeleton with the step
+check of tamp-core's own rules (what the ``planar`` backend checks), and asserts:
+
+- construction and ``ground`` raise nothing (a :class:`~tamp_core.roles.PlanningTimeout` only
+  once the deadline has passed);
+- every result passes the loop's contract checks (:func:`tamp_core.contracts.check_grounding_result`):
+  its type, its status against its fields, a grounding against the skeleton step by step;
+- every grounding is valid: the plan it makes passes the independent validator;
+- no proof is false: ``infeasible`` is never returned for a skeleton that has a grounding;
+- nothing is ``error`` or ``timeout`` (each skeleton is small, and the deadline generous);
+- with a deadline already past, ``ground`` returns (``timeout``, or any result that keeps the
+  contract) instead of raising or running on;
+- at least one feasible skeleton is grounded (a grounder that grounds nothing keeps the
+  contract vacuously).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from tamp_core.contracts import ContractError, check_grounding_result
+from tamp_core.grounding import GroundedStep, Grounding, GroundingResult, GroundingStatus, World
+from tamp_core.model import Problem
+from tamp_core.plan import Plan, PlanAction
+from tamp_core.plugins import Registry
+from tamp_core.roles import Grounder, PlanningTimeout, StepFailure
+from tamp_core.rules import check_world_step
+from tamp_core.testing.cases import Case, corpus
+from tamp_core.validate import validate
+
+
+def rules_check(problem: Problem):
+    """The step check a grounder receives, as the ``planar`` backend gives it: the rules of
+    Assumption 1 at one grasp or release."""
+
+    def check(world: World, step: GroundedStep) -> StepFailure | None:
+        violations = check_world_step(problem, world, step)
+        if not violations:
+            return None
+        first = violations[0]
+        return StepFailure(step.step, f"{first.rule}: {first.message}", first.objects)
+
+    return check
+
+
+@dataclass
+class Outcome:
+    """What a grounder did with one case."""
+
+    case: Case
+    status: str
+    reason: str = ""
+    seconds: float = 0.0
+
+    def __str__(self) -> str:
+        why = f": {self.reason}" if self.reason else ""
+        return f"{self.case} -> {self.status} ({self.seconds:.2f} s){why}"
+
+
+@dataclass
+class GrounderReport:
+    """Every case's outcome and every breach of the contract found."""
+
+    grounder: str
+    outcomes: list[Outcome] = field(default_factory=list)
+    failures: list[str] = field(default_factory=list)
+
+    def __str__(self) -> str:
+        lines = [f"check_grounder({self.grounder}): {len(self.outcomes)} cases"]
+        lines += [f"  {o}" for o in self.outcomes]
+        if self.failures:
+            lines += [f"{len(self.failures)} breach(es) of the grounder contract:"]
+            lines += [f"  - {f}" for f in self.failures]
+        return "\n".join(lines)
+
+
+def check_grounder(
+    grounder: type[Grounder],
+    options: Mapping[str, Any] | None = None,
+    *,
+    cases: Iterable[Case] | None = None,
+    seed: int = 0,
+    timeout_s: float = 60.0,
+    require_grounded: bool = True,
+) -> GrounderReport:
+    """Run ``grounder`` (with ``options`` for its ``Options`` model) over ``cases`` (default:
+    the whole corpus) and raise ``AssertionError`` listing every breach of the contract.
+
+    Returns the report (each case's status and time) when there is none. Pick cases by their
+    tags, e.g. ``cases=corpus(exclude={"stacking"})`` for a grounder that does not stack.
+    """
+    name = f"{grounder.__module__}.{grounder.__qualname__}"
+    report = GrounderReport(name)
+    chosen = list(corpus() if cases is None else cases)
+    if not chosen:
+        raise ValueError("check_grounder needs at least one case")
+    parsed = grounder.Options.model_validate(dict(options or {}))
+    for case in chosen:
+        _run_case(grounder, parsed, case, seed, timeout_s, report)
+    _run_case(grounder, parsed, next(c for c in chosen), seed, -1.0, report)
+    feasible = [o for o in report.outcomes if o.case.feasible and o.seconds >= 0]
+    if require_grounded and not any(o.status == "grounded" for o in feasible):
+        report.failures.append("grounded none of the feasible skeletons")
+    if report.failures:
+        raise AssertionError(str(report))
+    return report
+
+
+def _run_case(cls, options, case: Case, seed: int, timeout_s: float, report: GrounderReport):
+    """One case; a negative ``timeout_s`` runs it with its deadline already past."""
+    expired = timeout_s < 0
+    where = f"{case}{' with the deadline past' if expired else ''}"
+    fail = report.failures.append
+    try:
+        instance = cls(case.problem, case.task, options, seed)
+    except Exception as err:  # noqa: BLE001 - any exception is a breach, reported
+        return fail(f"{where}: __init__() raised {type(err).__name__}: {err}")
+    started = time.monotonic()
+    deadline = started + timeout_s
+    try:
+        raw = instance.ground(case.skeleton, rules_check(case.problem), deadline)
+    except PlanningTimeout:
+        if not expired:
+            fail(f"{where}: ground() raised PlanningTimeout before its deadline")
+        return None
+    except Exception as err:  # noqa: BLE001
+        return fail(f"{where}: ground() raised {type(err).__name__}: {err}")
+    seconds = time.monotonic() - started
+    try:
+        result = check_grounding_result(raw, case.skeleton, case.problem)
+    except ContractError as err:
+        return fail(f"{where}: {err}")
+    if not expired:
+        report.outcomes.append(Outcome(case, result.status.value, result.reason, seconds))
+    _judge(case, result, expired, where, fail)
+    return None
+
+
+def _judge(case: Case, result: GroundingResult, expired: bool, where: str, fail) -> None:
+    status = result.status
+    if status is GroundingStatus.GROUNDED:
+        assert result.grounding is not None
+        violations = validate(case.problem, _plan(result.grounding), case.task)
+        if violations:
+            fail(f"{where}: grounded a plan the validator rejects: {violations[0]}")
+        elif not case.feasible:  # the corpus itself would be wrong
+            raise AssertionError(f"corpus case {case} is grounded validly, yet marked infeasible")
+    elif expired:
+        return
+    elif status is GroundingStatus.INFEASIBLE and case.feasible:
+        fail(f"{where}: claims infeasible, but a grounding exists ({case.why})")
+    elif status in (GroundingStatus.ERROR, GroundingStatus.TIMEOUT):
+        fail(f"{where}: {status.value}: {result.reason}")
+
+
+def _plan(grounding: Grounding) -> Plan:
+    actions = [PlanAction.of(step) for step in grounding.steps]
+    return Plan(problem="", pipeline="check_grounder", status="solved", actions=actions)
+
+
+def solve_and_validate(
+    problem: Problem,
+    pipeline: str = "smp2",
+    registry: Registry | None = None,
+    timeout_s: float = 120.0,
+) -> Plan:
+    """Solve ``problem`` with ``pipeline`` (a built-in name, a pipeline file, or a
+    :class:`~tamp_core.pipeline.PipelineSpec`) and assert that the plan is solved and that the
+    independent validator accepts it; returns the plan."""
+    from tamp_core.loop import solve
+
+    plan = solve(problem, pipeline, registry, timeout_s=timeout_s)
+    assert plan.status == "solved", (
+        f"{problem.name} with {plan.pipeline}: {plan.status} ({plan.message})"
+    )
+    violations = validate(problem, plan)
+    assert not violations, f"{problem.name} with {plan.pipeline}: invalid plan: " + "; ".join(
+        map(str, violations)
+    )
+    return plan
+
+
+def registry_of(*components: type | str, core: bool = True) -> Registry:
+    """A registry with only these components (and tamp-core's own: feedback policies and
+    families, unless ``core=False``).
+
+    A class is registered as it is (its distribution is the installed one its module comes
+    from, or ``local``); a name (``smt``, ``tamp-sim-planar:planar``) is looked up among the
+    installed plugins, in whichever role has it.
+    """
+    from tamp_core import builtin
+    from tamp_core.plugins import ROLES, load_registry
+
+    registry = Registry()
+    if core:
+        for cls in builtin.tamp_components():
+            registry.add(cls, "tamp-core", _version("tamp-core"), "core")
+    installed = None
+    for component in components:
+        if isinstance(component, str):
+            installed = installed or load_registry()
+            entry = _find(installed, component, ROLES)
+            registry.add(entry.cls, entry.distribution, entry.version, entry.entry_point)
+        else:
+            dist = _distribution_of(component)
+            registry.add(component, dist, _version(dist) if dist != "local" else "0")
+    return registry
+
+
+def _find(installed: Registry, name: str, roles):
+    from tamp_core.errors import ComponentError
+
+    errors = []
+    for role in roles:
+        try:
+            return installed.entry(role, name, "registry_of", name)
+        except ComponentError as err:
+            errors.append(err)
+    raise LookupError(f"no installed component is named {name!r}")
+
+
+def _distribution_of(cls: type) -> str:
+    from importlib.metadata import packages_distributions
+
+    top = cls.__module__.split(".")[0]
+    names = packages_distributions().get(top)
+    return names[0] if names else "local"
+
+
+def _version(dist: str) -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version(dist)
+    except PackageNotFoundError:
+        return "0"
