@@ -4,7 +4,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-PYPROJECTS := pyproject.toml requirements.txt $(wildcard plugins/*/*/pyproject.toml)
+PYPROJECTS := pyproject.toml requirements.txt $(wildcard plugins/*/*/pyproject.toml examples/*/pyproject.toml)
 
 .PHONY: install demo test lint format clean render-setup
 

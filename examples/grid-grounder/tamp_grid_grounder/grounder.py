@@ -1,0 +1,109 @@
+"""The ``grid`` grounder: every step in order, each choice checked, buffers on a grid.
+
+It walks the skeleton step by step. A grasp or a release at the goal or on a support has its
+hand position fixed, so only the hand's turn is chosen (0 or a quarter turn); a buffer
+placement tries the points of a grid over the table, the most open first (farthest from every
+other object and every goal), each at both turns. Every candidate goes to the motion backend's ``check``; the first one
+it accepts is kept. When no candidate of a step is accepted, the skeleton is reported
+``failed`` at that step, and the feedback policy blocks that step's state-action pair.
+
+It is greedy: it never revisits an earlier step, so a buffer it chose can stand in the way of
+a later step. It proves nothing (it never says ``infeasible``): a finer grid might succeed.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterator
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from tamp_core import (
+    GroundedStep,
+    Grounder,
+    Grounding,
+    GroundingResult,
+    GroundingStatus,
+    Pose,
+    Skeleton,
+    SkeletonStep,
+    StepCheck,
+    World,
+    same_place,
+    support_in,
+)
+
+TURNS = (0.0, math.pi / 2)
+"""The hand's turns at a grasp or a release (the hand is symmetric under a half turn)."""
+
+
+class GridOptions(BaseModel):
+    """Options of the ``grid`` grounder; an unknown key is an error naming it."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    spacing: float = Field(default=0.04, gt=0, description="distance between grid points (m)")
+
+
+class GridGrounder(Grounder):
+    """Tries buffer positions on a grid, nearest first, checking every step."""
+
+    name = "grid"
+    Options = GridOptions
+
+    def ground(self, skeleton: Skeleton, check: StepCheck, deadline: float) -> GroundingResult:
+        world = World.initial(self.problem)
+        steps: list[GroundedStep] = []
+        for sk in skeleton.steps:
+            reason = "no candidate"
+            for step in self._candidates(world, sk):
+                if time.monotonic() > deadline:
+                    return GroundingResult(GroundingStatus.TIMEOUT, reason="deadline reached")
+                failure = check(world, step)
+                if failure is None:
+                    break
+                reason = failure.reason
+            else:
+                return GroundingResult(
+                    GroundingStatus.FAILED,
+                    failed_step=sk.step,
+                    reason=f"step {sk.step} ({sk.action.name}): {reason}",
+                )
+            world = world.apply(step)
+            steps.append(step)
+        return GroundingResult(GroundingStatus.GROUNDED, Grounding(tuple(steps)))
+
+    def _candidates(self, world: World, sk: SkeletonStep) -> Iterator[GroundedStep]:
+        """The steps to try for ``sk``, in order: its object pose is where the hand puts it."""
+        obj, kind, location = sk.role.object, sk.role.kind, sk.role.location
+        for hand in self._hand_poses(world, obj, kind, location):
+            pose = world.poses[obj] if kind == "grasp" else world.released_pose(obj, hand)
+            yield GroundedStep(sk.step, sk.action.name, obj, kind, location, hand, pose)
+
+    def _hand_poses(self, world: World, obj: str, kind: str, location: str) -> Iterator[Pose]:
+        if kind == "grasp":  # the hand goes where the object stands
+            x, y, _ = world.poses[obj]
+            yield from ((x, y, turn) for turn in TURNS)
+        elif location == "goal":  # the turns that put the object at its goal orientation
+            goal = self.problem.goal_of(obj)
+            for turn in TURNS:
+                hand = (goal[0], goal[1], turn)
+                if same_place(self.problem, obj, world.released_pose(obj, hand), goal):
+                    yield hand
+        elif (support := support_in(location)) is not None:  # stacking: centred on the support
+            x, y, _ = world.poses[support]
+            yield from ((x, y, turn) for turn in TURNS)
+        else:  # a buffer: grid points, the most open first
+            taken = [p[:2] for name, p in world.poses.items() if name != obj]
+            taken += [g.pose[:2] for g in self.problem.goals]
+            points = sorted(self._grid(), key=lambda p: -min(math.dist(p, q) for q in taken))
+            yield from ((x, y, turn) for x, y in points for turn in TURNS)
+
+    def _grid(self) -> list[tuple[float, float]]:
+        """Points of a square grid over the table, ``spacing`` apart, none on its edge."""
+        (cx, cy), (w, d) = self.problem.table.center, self.problem.table.size
+        step = self.options.spacing
+        nx, ny = int(w / step), int(d / step)
+        x0, y0 = cx - (nx - 1) * step / 2, cy - (ny - 1) * step / 2
+        return [(x0 + i * step, y0 + j * step) for i in range(nx) for j in range(ny)]
