@@ -143,11 +143,11 @@ def _load_with(monkeypatch, tmp_path, *dists: tuple[str, str, str]):
 def test_a_failed_third_party_import_is_named_when_its_component_is_asked_for(
     tmp_path, monkeypatch
 ):
-    reg = _load_with(monkeypatch, tmp_path, ("tamp-grid", "grid", "import numpyy\n"))
+    reg = _load_with(monkeypatch, tmp_path, ("tamp-lattice", "lattice", "import numpyy\n"))
     with pytest.raises(ComponentError) as err:
-        reg.get("grounder", "grid")
+        reg.get("grounder", "lattice")
     assert (
-        "plugins that failed to load, which may provide it: 'grid' of tamp-grid: "
+        "plugins that failed to load, which may provide it: 'lattice' of tamp-lattice: "
         "ModuleNotFoundError: No module named 'numpyy'"
     ) in str(err.value)
 
@@ -279,17 +279,17 @@ def test_a_shipped_name_stays_reserved_when_its_plugin_is_missing(tmp_path, monk
 
 
 def test_two_third_party_components_of_one_name_must_be_qualified(tmp_path, monkeypatch):
-    a = ("tamp-a", "a_grid", _grounder_plugin("grid"))
-    b = ("tamp-b", "b_grid", _grounder_plugin("grid"))
+    a = ("tamp-a", "a_mesh", _grounder_plugin("mesh"))
+    b = ("tamp-b", "b_mesh", _grounder_plugin("mesh"))
     reg = _load_with(monkeypatch, tmp_path, a, b)
     with pytest.raises(ComponentError) as err:
-        reg.get("grounder", "grid")
+        reg.get("grounder", "mesh")
     assert str(err.value).endswith(
-        "grounder 'grid' is provided by tamp-a and tamp-b: a pipeline must name one, "
-        "'tamp-a:grid' or 'tamp-b:grid'"
+        "grounder 'mesh' is provided by tamp-a and tamp-b: a pipeline must name one, "
+        "'tamp-a:mesh' or 'tamp-b:mesh'"
     )
-    assert reg.entry("grounder", "tamp-b:grid").cls.__module__ == "b_grid"
-    assert reg.entry("grounder", "Tamp_A:grid").cls.__module__ == "a_grid"
+    assert reg.entry("grounder", "tamp-b:mesh").cls.__module__ == "b_mesh"
+    assert reg.entry("grounder", "Tamp_A:mesh").cls.__module__ == "a_mesh"
 
 
 def test_one_distribution_naming_two_components_alike_is_broken(tmp_path, monkeypatch):
@@ -379,11 +379,15 @@ def test_tamp_plugins_verbose_shows_roles_options_and_defaults(capsys):
 
 
 def test_tamp_plugins_exits_non_zero_and_names_a_broken_plugin(tmp_path, monkeypatch, capsys):
-    fake_distribution(tmp_path, "tamp-grid", "grid_broken", "import numpyy\n", entry_point="grid")
+    fake_distribution(
+        tmp_path, "tamp-lattice", "lattice_broken", "import numpyy\n", entry_point="lattice"
+    )
     monkeypatch.syspath_prepend(str(tmp_path))
     code, out, err = _tamp(capsys, "plugins")
     assert code == 1
-    assert "broken:\n  'grid' (tamp-grid): ModuleNotFoundError: No module named 'numpyy'" in out
+    assert (
+        "broken:\n  'lattice' (tamp-lattice): ModuleNotFoundError: No module named 'numpyy'" in out
+    )
     assert "Traceback" not in out + err
     code, out, err = _tamp(capsys, "plugins", "--traceback")
     assert code == 1 and "Traceback (most recent call last)" in err and "numpyy" in err
