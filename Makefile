@@ -1,4 +1,5 @@
-# The two entry points of the README: `make demo` and `make test`. Each builds .venv on a fresh
+# The two entry points of the README: `make demo` and `make test` (ruff, the docs site's strict
+# build, and pytest over tests/ and examples/grid-grounder/tests). Each builds .venv on a fresh
 # machine (python3 >= 3.11 and pip are all it needs) and reinstalls when a pyproject changes.
 PYTHON ?= python3
 VENV := .venv
@@ -6,14 +7,29 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 PYPROJECTS := pyproject.toml requirements.txt $(wildcard plugins/*/*/pyproject.toml examples/*/pyproject.toml)
 
+# `make install` prints no warnings. Two kinds come from outside the project:
+# - pip's "WARNING: Location 'file:///.../simple/NAME/' is ignored: it is neither a file nor a
+#   directory.", once per package that a local file:// index of the machine's pip configuration
+#   (`pip config list -v`: global.extra-index-url in ~/.config/pip/pip.conf) does not hold. The
+#   index is partial by design and pip still finds every package in the other indexes, so
+#   exactly that message is dropped; everything else pip says, errors included, is shown, and
+#   pipefail keeps pip's exit status.
+# - setuptools' "Editable installation. Please be careful with folders in your working
+#   directory with the same name as your package", which it says of every editable install of
+#   a flat layout (ours: tamp_core/ at the root); PYTHONWARNINGS ignores that message only.
+SHELL := /bin/bash
+.SHELLFLAGS := -o pipefail -c
+PIP := PYTHONWARNINGS="ignore:Editable installation" $(BIN)/python -m pip
+QUIET_INDEXES := 2>&1 | sed "/^WARNING: Location 'file:.*' is ignored: it is neither a file nor a directory\.$$/d"
+
 .PHONY: install demo test lint format clean render-setup
 
 install: $(STAMP)
 
 $(STAMP): $(PYPROJECTS)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -r requirements.txt
+	$(PIP) install --quiet --upgrade pip $(QUIET_INDEXES)
+	$(PIP) install --quiet -r requirements.txt $(QUIET_INDEXES)
 	touch $@
 
 demo: $(STAMP)
@@ -24,6 +40,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/mkdocs build --strict --quiet
 	$(BIN)/python -m pytest -q
 
 format: $(STAMP)
@@ -41,4 +58,4 @@ render-setup:
 	$(BIN)/python -m tamp_sim_sapien.render --check
 
 clean:
-	rm -rf $(VENV) demo out .pytest_cache .ruff_cache
+	rm -rf $(VENV) demo out site .pytest_cache .ruff_cache

@@ -70,16 +70,23 @@ def _details(registry: Registry, e: Entry) -> list[str]:
 
 
 def _options(model: type[BaseModel]) -> list[str]:
-    fields = model.model_fields
-    if not fields:
+    rows = option_rows(model)
+    if not rows:
         return ["options: none"]
     out = ["options:"]
-    for name, info in fields.items():
-        line = f"  {name}: {_type(info.annotation)} = {_default(info)}"
-        if info.description:
-            line += f"  ({' '.join(info.description.split())})"
-        out.append(line)
+    for name, kind, default, description in rows:
+        line = f"  {name}: {kind} = {default}"
+        out.append(f"{line}  ({description})" if description else line)
     return out
+
+
+def option_rows(model: type[BaseModel]) -> list[tuple[str, str, str, str]]:
+    """Each option of an ``Options`` model: name, type, default (as Python writes it) and
+    description; what ``tamp plugins --verbose`` and the docs' option tables show."""
+    return [
+        (name, _type(info.annotation), _default(info), " ".join((info.description or "").split()))
+        for name, info in model.model_fields.items()
+    ]
 
 
 def _type(annotation: Any) -> str:

@@ -47,7 +47,7 @@ class GridOptions(BaseModel):
 
 
 class GridGrounder(Grounder):
-    """Tries buffer positions on a grid, nearest first, checking every step."""
+    """Tries buffer positions on a grid, the most open first, checking every step."""
 
     name = "grid"
     Options = GridOptions

@@ -1,0 +1,55 @@
+"""The docs say what the code does: the pipeline reference names every key, and the example
+code of "Write a motion backend" runs."""
+
+from __future__ import annotations
+
+import re
+import types
+from pathlib import Path
+
+from tamp_core.pipeline import BUILTIN, ComponentRef, PipelineSpec
+
+DOCS = Path(__file__).parents[1] / "docs"
+
+
+def _code_blocks(page: str, language: str = "python") -> list[str]:
+    text = (DOCS / page).read_text()
+    return re.findall(rf"^```{language}\n(.*?)^```", text, re.MULTILINE | re.DOTALL)
+
+
+def test_the_pipeline_reference_names_every_key():
+    text = (DOCS / "pipelines.md").read_text()
+    for key in [*PipelineSpec.model_fields, *ComponentRef.model_fields]:
+        assert f"| `{key}` |" in text, key
+    assert "<!-- tamp:pipelines -->" in text  # the built-in table comes from BUILTIN itself
+    assert BUILTIN
+
+
+def test_the_motion_backend_example_solves_and_validates(tamp_problem):
+    """The page's backend, and its test, as a reader would paste them."""
+    _, backend, test = _code_blocks("write-a-motion-backend.md")
+    module = types.ModuleType("margin_backend")
+    exec(compile(backend, "write-a-motion-backend.md", "exec"), module.__dict__)
+    scope = dict(module.__dict__)
+    exec(compile(test, "write-a-motion-backend.md", "exec"), scope)
+    scope["test_the_margin_backend_solves_op_problems"](tamp_problem)
+
+
+def test_the_motion_backend_example_enforces_its_margin():
+    """A grasp that every rule allows fails only once the margin reaches the table's edge."""
+    from tamp_core import GroundedStep, World
+    from tamp_core.testing import corpus
+
+    _, backend, _ = _code_blocks("write-a-motion-backend.md")
+    module = types.ModuleType("margin_backend")
+    exec(compile(backend, "write-a-motion-backend.md", "exec"), module.__dict__)
+    case = next(c for c in corpus() if c.name == "clear")
+    cls = module.MarginBackend
+    hand = (0.45, 0.0, 0.0)  # the centre of the table: 0.3 m from its edges
+    step = GroundedStep(0, "pick(target)", "target", "grasp", "start", hand, hand)
+    world = World.initial(case.problem)
+    for margin, fails in ((0.29, False), (0.31, True)):
+        backend_ = cls(case.problem, case.task, cls.Options(margin_m=margin), 0)
+        failure = backend_.check_step(world, step)
+        assert (failure is not None) == fails
+    assert "300 mm from the table's edge" in failure.reason
