@@ -13,9 +13,9 @@ import math
 from dataclasses import replace
 
 from tamp_core.domains import GroundedTask, ground, interpret, parse
-from tamp_core.grounding import GroundedStep, World, support_in
+from tamp_core.grounding import GroundedStep, World, same_place, support_in
 from tamp_core.model import TOLERANCE_M, Problem
-from tamp_core.model.geometry import quarter_turns, same_footprint
+from tamp_core.model.geometry import quarter_turns
 from tamp_core.plan import Plan, PlanAction
 from tamp_core.rules import Violation, check_step
 
@@ -47,7 +47,7 @@ def _final(problem: Problem, world: World, step: int) -> list[Violation]:
     out = []
     for goal in problem.goals:
         name = goal.bottom
-        if not _same_place(problem, name, world.poses[name], goal.pose):
+        if not same_place(problem, name, world.poses[name], goal.pose):
             out.append(
                 Violation(
                     "goal",
@@ -159,7 +159,7 @@ def _geometry(
                     f"hand at {_fmt(hand)} is not over {obj!r} at {_fmt(current)}",
                 )
             )
-        if not _same_place(problem, obj, action.object_pose, current):
+        if not same_place(problem, obj, action.object_pose, current):
             out.append(
                 Violation(
                     "grasp-pose",
@@ -170,7 +170,7 @@ def _geometry(
             )
     else:
         landed = world.released_pose(obj, hand)
-        if not _same_place(problem, obj, action.object_pose, landed):
+        if not same_place(problem, obj, action.object_pose, landed):
             out.append(
                 Violation(
                     "release-pose",
@@ -183,7 +183,7 @@ def _geometry(
         if (
             role.location == "goal"
             and goal is not None
-            and not _same_place(problem, obj, landed, goal)
+            and not same_place(problem, obj, landed, goal)
         ):
             out.append(
                 Violation(
@@ -208,17 +208,6 @@ def _replayed(world: World, action: PlanAction) -> GroundedStep:
     else:
         step = replace(step, object_pose=world.poses[step.object])
     return step
-
-
-def _same_place(problem: Problem, obj: str, a, b) -> bool:
-    o = problem.by_name[obj]
-    try:
-        return all(
-            same_footprint(p, q, tol=1e-5)
-            for (p, _), (q, _) in zip(o.footprint(a), o.footprint(b), strict=True)
-        )
-    except ValueError:  # a box turned by other than a quarter turn: never the same place
-        return False
 
 
 def _fmt(pose) -> str:

@@ -26,9 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from tamp_core.families.op import HAND, ROBOT, TABLE
-from tamp_core.grounding import GroundedStep, World, on_location, support_in
+from tamp_core.grounding import GroundedStep, World, on_location, same_place, support_in
 from tamp_core.model import Pose, Problem, Rect
-from tamp_core.model.geometry import intersects, outside_by, same_footprint
+from tamp_core.model.geometry import intersects, outside_by
 from tamp_core.model.problem import BoxShape, Hand, Object, Table, problem_from_dict
 from tamp_core.roles import Family
 from tamp_core.rules import blocking_primitive, check_world_step, in_tower_region
@@ -319,7 +319,7 @@ def _hands(problem: Problem, world: World, rng, obj: str, kind: str, location: s
         goal = problem.goal_of(obj)
         for th in turns:
             landed = world.released_pose(obj, (goal[0], goal[1], th))
-            if _same(problem, obj, landed, goal):
+            if same_place(problem, obj, landed, goal):
                 yield (goal[0], goal[1], th)
     elif support_in(location) is not None:
         x, y, _ = world.poses[support_in(location)]
@@ -328,10 +328,3 @@ def _hands(problem: Problem, world: World, rng, obj: str, kind: str, location: s
         for _ in range(BUFFER_DRAWS):
             x, y = _table_point(rng, 0.03)
             yield (x, y, turns[int(rng.integers(2))])
-
-
-def _same(problem: Problem, obj: str, a: Pose, b: Pose) -> bool:
-    o = problem.by_name[obj]
-    return all(
-        same_footprint(p, q) for (p, _), (q, _) in zip(o.footprint(a), o.footprint(b), strict=True)
-    )

@@ -34,10 +34,10 @@ from tamp_core.grounding import (
     GroundingResult,
     GroundingStatus,
     World,
+    same_place,
     support_in,
 )
 from tamp_core.model import Pose, Problem
-from tamp_core.model.geometry import same_footprint
 from tamp_core.roles import Grounder, StepCheck
 from tamp_core.rules import in_tower_region
 from tamp_core.skeleton import Skeleton, SkeletonStep
@@ -115,7 +115,9 @@ class SamplingGrounder(Grounder):
             fitting = tuple(
                 th
                 for th in ORIENTATIONS
-                if self._matches(obj, world.released_pose(obj, (goal[0], goal[1], th)), goal)
+                if same_place(
+                    self.problem, obj, world.released_pose(obj, (goal[0], goal[1], th)), goal
+                )
             )
             for theta in self._orientations(fitting):
                 hand = (goal[0], goal[1], theta)
@@ -138,13 +140,6 @@ class SamplingGrounder(Grounder):
     def _in_the_way(self, obj: str, pose: Pose) -> bool:
         """A buffer draw in a tower's goal region, when told to keep off towers."""
         return self.options.keep_off_towers and in_tower_region(self.problem, obj, pose) is not None
-
-    def _matches(self, obj: str, pose: Pose, goal: Pose) -> bool:
-        o = self.problem.by_name[obj]
-        return all(
-            same_footprint(a, b)
-            for (a, _), (b, _) in zip(o.footprint(pose), o.footprint(goal), strict=True)
-        )
 
     def _table_point(self, obj: str) -> tuple[float, float]:
         """A uniform point where the object's bounding disc fits on the table."""
