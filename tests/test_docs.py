@@ -53,3 +53,16 @@ def test_the_motion_backend_example_enforces_its_margin():
         failure = backend_.check_step(world, step)
         assert (failure is not None) == fails
     assert "300 mm from the table's edge" in failure.reason
+
+
+def test_every_included_snippet_names_a_file_that_exists():
+    """``--8<-- "path"`` lines (pymdownx.snippets) are exact, and their files are there: a
+    mangled line would show as text in place of the code it stands for."""
+    root = DOCS.parent
+    for page in sorted(DOCS.glob("*.md")):
+        for line in page.read_text().splitlines():
+            if "8<" not in line or "[start:" in line or "[end:" in line:
+                continue
+            match = re.fullmatch(r'--8<-- "([^":]+)(?::[a-z]+)?"', line)
+            assert match, f"{page.name}: {line!r}"
+            assert (root / match[1]).is_file(), f"{page.name}: {match[1]}"
