@@ -283,7 +283,7 @@ def _iterate(run: _Run, say: Progress) -> Plan:
             run.learn(skeleton, run.feedback("after_motion", skeleton, refined), False)
             continue
         plan = _validated(run, grounding, refined.trajectories, grounded_by)
-        say(f"{head}: solved (validated in {run.stats.validation_s:.2f} s)")
+        say(f"{head}: solved (validated in {plan.stats.validation_s:.2f} s)")
         return plan
 
 
