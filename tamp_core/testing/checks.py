@@ -103,8 +103,8 @@ def check_grounder(
     parsed = grounder.Options.model_validate(dict(options or {}))
     for case in chosen:
         _run_case(grounder, parsed, case, seed, timeout_s, report)
-    _run_case(grounder, parsed, next(c for c in chosen), seed, -1.0, report)
-    feasible = [o for o in report.outcomes if o.case.feasible and o.seconds >= 0]
+    _run_case(grounder, parsed, chosen[0], seed, -1.0, report)
+    feasible = [o for o in report.outcomes if o.case.feasible]
     if require_grounded and not any(o.status == "grounded" for o in feasible):
         report.failures.append("grounded none of the feasible skeletons")
     if report.failures:
@@ -214,14 +214,14 @@ def registry_of(*components: type | str, core: bool = True) -> Registry:
 
 
 def _find(installed: Registry, name: str, roles):
+    """The installed component ``name`` of whichever role has it."""
     from tamp_core.errors import ComponentError
 
-    errors = []
     for role in roles:
         try:
             return installed.entry(role, name, "registry_of", name)
-        except ComponentError as err:
-            errors.append(err)
+        except ComponentError:
+            continue
     raise LookupError(f"no installed component is named {name!r}")
 
 
