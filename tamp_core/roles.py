@@ -1,4 +1,4 @@
-"""The four roles of the TAMP loop (paper Fig. 3b) as interfaces a plugin implements.
+"""The roles of the TAMP loop (paper Fig. 3b), and problem families, as interfaces plugins implement.
 
 Each role is constructed once per solve with the problem, its grounded task and the options
 the pipeline gives (validated against the class's ``Options`` model), and then called by the
