@@ -428,9 +428,9 @@ def test_unknown_family(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> N
 
 @pytest.mark.parametrize("size", ["99", "2"])
 def test_size_out_of_range(capsys: pytest.CaptureFixture[str], tmp_path: Path, size: str) -> None:
-    """OP-X takes X in 3..12: other sizes are bad input naming --size and the range."""
+    """OP-X takes X in 3..15: other sizes are bad input naming --size and the range."""
     line = bad_input(capsys, "generate", "op", "--size", size, "--seed", "1", "-o", tmp_path / "x")
-    assert "--size: family 'op' takes sizes 3..12" in line
+    assert "--size: family 'op' takes sizes 3..15" in line
 
 
 def test_missing_seed_is_a_usage_error(tmp_path: Path) -> None:

@@ -19,6 +19,8 @@ SOURCE = "tamp bench"
 
 PAPER_SUITES = ("op-3", "op-4", "op-5", "op-6", "op-7", "op-8", "op-9", "chess", "tower")
 PAPER_METHODS = ("smp1", "smp2", "opt", "opt-iis")
+SCALE_SUITES = ("op-10", "op-11", "op-12")
+"""Past Table I: the clutter of 10-12 objects that real scenes have (OP-13 … OP-15 exist too)."""
 
 
 @dataclass(frozen=True)
@@ -50,6 +52,14 @@ PROFILES: dict[str, Profile] = {
         60.0,
         2,
         "every Table I cell, 3 trials, 60 s timeout, 2 runs at once: ~40 min on 2 cores",
+    ),
+    "scale": Profile(
+        SCALE_SUITES,
+        ("opt-iis",),
+        10,
+        1000.0,
+        1,
+        "past the paper's sizes: OPT-IIS on OP-10 … OP-12, 10 trials, 1000 s, one at a time",
     ),
 }
 """Why quick is 3 × 60 s, 2 at once: about 16 of the 36 cells are expected to time out in every

@@ -79,7 +79,7 @@ ORIENTATIONS = (0.0, math.pi / 2)
 
 class OpFamily(Family):
     name = "op"
-    sizes = range(3, 13)
+    sizes = range(3, 16)
     default_size = 3
 
     shapes = SHAPES

@@ -99,7 +99,7 @@ def test_bad_protocol_values_name_their_flag(given, flag):
     [
         ("nope", "unknown family 'nope'"),
         ("op", "needs a size, e.g. op-3"),
-        ("op-99", "takes sizes 3..12"),
+        ("op-99", "takes sizes 3..15"),
         ("sizeless-test-3", "has no size"),
     ],
 )

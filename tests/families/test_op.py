@@ -16,7 +16,7 @@ from tamp_core.rules import check_step, hand_clearance
 from tamp_core.validate import validate
 
 QUARTERS = (0.0, math.pi / 2)
-sizes = st.integers(3, 12)
+sizes = st.integers(3, 15)
 seeds = st.integers(0, 10_000)
 
 
@@ -140,7 +140,7 @@ def explicit_plan(problem: Problem) -> Plan:
 
 
 @pytest.mark.parametrize("shape", ["box", "circle"])
-@pytest.mark.parametrize("size", [3, 5, 7, 9, 12])
+@pytest.mark.parametrize("size", [3, 5, 7, 9, 12, 15])
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_a_2x_plan_exists_and_validates(size, seed, shape):
     """The upper bound: an explicit 2X plan, checked by the independent validator."""
@@ -151,5 +151,5 @@ def test_a_2x_plan_exists_and_validates(size, seed, shape):
 
 
 def test_sizes_outside_the_family_are_refused():
-    with pytest.raises(ValueError, match="3..12"):
+    with pytest.raises(ValueError, match="3..15"):
         OpFamily().generate(2, 0)

@@ -179,7 +179,7 @@ class _Costs:
             if key not in (a, b) or a == b or skip in (a, b):
                 continue
             other = b if a == key else a
-            if owned and isinstance(other, int) and other < key:
+            if owned and _earlier_buffer(other, key):
                 continue
             box = boxes[other] if isinstance(other, int) else Box((other[0],) * 2, (other[1],) * 2)
             out.append((box.x, box.y))
@@ -257,6 +257,10 @@ def confine(costs: _Costs, key: int, boxes: dict[int, Box], budget: float) -> Bo
     )
 
 
+def _earlier_buffer(other: Anchor, key: int) -> bool:
+    return isinstance(other, int) and other < key
+
+
 def _least_costs(costs: _Costs, boxes: dict[int, Box]) -> dict[int, float]:
     return {k: least_cost(costs, k, costs.ends(k, boxes, owned=True), boxes) for k in costs.keys}
 
@@ -281,6 +285,22 @@ class Bounds:
 
     def __init__(self, path: Sequence[Anchor], table: Box, objective: str, free: Free | None):
         self.costs, self.table = _Costs(path, table, objective, free), table
+
+    def singles(self) -> list[tuple[int, tuple[int, ...], float]]:
+        """Per buffer, its own moves (indices among the counted moves; a move between two
+        buffers is the earlier one's) and the least they cost: valid inequalities anywhere
+        on the table."""
+        least = _least_costs(self.costs, {k: self.table for k in self.costs.keys})
+        out = []
+        for k in self.costs.keys:
+            own = tuple(
+                i
+                for i, (a, b) in enumerate(self.costs.counted)
+                if k in (a, b) and a != b and not _earlier_buffer(a if b == k else b, k)
+            )
+            if own:
+                out.append((k, own, least[k]))
+        return out
 
     def least_total(self) -> float:
         """A lower bound on the objective of every grounding of the path."""

@@ -11,6 +11,8 @@ out, which only enlarges the regions: the least costs stay lower bounds.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 
 from tamp_core.grounding import support_in
@@ -24,22 +26,40 @@ Fixed = tuple[float, float, int]
 """A position that no variable decides: x, y and the parity of the object's orientation."""
 
 
-def free_space(problem: Problem, skeleton: Skeleton) -> Free:
-    """Per buffer, its regions for each choice of its parity and of the hand's turn."""
+Turns = Mapping[int, tuple[int, ...]]
+"""The hand's turns (0, 1: quarter turns) that a step may take; a step absent may take both.
+Fixed poses alone often forbid one turn (a grasp in clutter): knowing it tightens the regions."""
+
+BOTH = (0, 1)
+
+
+def free_space(problem: Problem, skeleton: Skeleton, turns: Turns | None = None) -> Free:
+    """Per buffer, its regions for each choice of its parity and of the hand's turn that
+    ``turns`` allow (a rigid grasp ties the parity to the turns at the grasp and release)."""
+    turns = turns or {}
     still = _table_starts(problem)
+    grasped: dict[str, set[int]] = {}  # object -> the parities it may have while held
     free: Free = {}
     for i, sk in enumerate(skeleton.steps):
         obj = problem.by_name[sk.role.object]
+        here = turns.get(sk.step, BOTH)
+        if sk.role.kind == "grasp":
+            at = still.get(obj.name)
+            grasped[obj.name] = {0, 1} if at is None else {(at[2] + g) % 2 for g in here}
         if sk.role.kind == "release" and sk.role.location == "goal":
             gx, gy, gtheta = problem.goal_of(obj.name)
             still[obj.name] = (gx, gy, parity_of(gtheta))
             continue
         if sk.role.kind == "release" and support_in(sk.role.location) is None:
             later = skeleton.steps[i + 1 :]
+            held = grasped.get(obj.name, {0, 1})
+            combos = sorted({((h + b) % 2, b) for h in held for b in here})
             free[sk.step] = [
-                Region(_inside_table(problem, obj, p), _blocked(problem, obj, p, b, still, later))
-                for p in (0, 1)
-                for b in (0, 1)
+                Region(
+                    _inside_table(problem, obj, p),
+                    _blocked(problem, obj, p, b, still, later, turns),
+                )
+                for p, b in combos
             ]
         still[obj.name] = None  # held, in a buffer or on another object: not fixed
     return free
@@ -78,7 +98,7 @@ def _grown(fixed: Rect, mover: Rect) -> tuple[float, float, float, float]:
     return (cx - hx, cy - hy, cx + hx, cy + hy)
 
 
-def _blocked(problem, obj, parity: int, turn: int, still, later) -> np.ndarray:
+def _blocked(problem, obj, parity: int, turn: int, still, later, turns: Turns) -> np.ndarray:
     mine = _parts(obj, parity)
     level = problem.hand.grasp_level(obj)
     rects = []
@@ -89,7 +109,7 @@ def _blocked(problem, obj, parity: int, turn: int, still, later) -> np.ndarray:
             c = place_at(as_shape(part.primitive, "aabb"), *at)
             rects += [_grown(c, m) for m in mine]
             rects += [_grown(c, h) for h in _hand(problem, turn, level, part.height)]
-    rects += _later(problem, obj, mine, dict(still), later)
+    rects += _later(problem, obj, mine, dict(still), later, turns)
     return np.array(rects, dtype=float).reshape(-1, 4)
 
 
@@ -103,7 +123,9 @@ def _hand(problem: Problem, turn: int, level: float, height: float) -> list[Rect
     ]
 
 
-def _later(problem, obj, mine: list[Rect], still, later: tuple[SkeletonStep, ...]) -> list:
+def _later(
+    problem, obj, mine: list[Rect], still, later: tuple[SkeletonStep, ...], turns: Turns
+) -> list:
     """Blocks from the steps after the buffer's release, until it is picked again."""
     rects = []
     for sk in later:
@@ -122,24 +144,28 @@ def _later(problem, obj, mine: list[Rect], still, later: tuple[SkeletonStep, ...
                 rects += [_grown(c, m) for m in mine]
         if at is None:
             continue
-        rects += _hand_anyway(problem, obj, mine, other, at[:2])
+        rects += _hand_anyway(problem, obj, mine, other, at[:2], turns.get(sk.step, BOTH))
         if sk.role.kind == "grasp":
             still[other.name] = None
     return rects
 
 
-def _hand_anyway(problem, obj, mine: list[Rect], other, centre: tuple[float, float]) -> list:
+def _hand_anyway(
+    problem, obj, mine: list[Rect], other, centre: tuple[float, float], turns: tuple[int, ...]
+) -> list:
     """Positions where ``obj`` blocks the hand at ``centre`` (holding ``other``) whichever
-    way it turns: pairwise overlaps of the rectangles blocked at either turn."""
+    of ``turns`` it takes: with both, pairwise overlaps of the rectangles blocked at each."""
     level = problem.hand.grasp_level(other)
     per_turn = []
-    for turn in (0, 1):
+    for turn in turns:
         turned = []
         for part, m in zip(obj.parts, mine, strict=True):
             for h in _hand(problem, turn, level, part.height):
                 placed = Rect(centre[0] + h.cx, centre[1] + h.cy, h.w, h.d)
                 turned.append(_grown(placed, m))
         per_turn.append(turned)
+    if len(per_turn) == 1:
+        return per_turn[0]
     out = []
     for a in per_turn[0]:
         for b in per_turn[1]:

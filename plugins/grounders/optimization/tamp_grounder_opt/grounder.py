@@ -33,6 +33,8 @@ from tamp_grounder_opt.iis import SEARCHES, IisTimeout, deletion_filter
 from tamp_grounder_opt.model import GroundingModel, Group, ModelBuilder, Shape, path_cost
 from tamp_grounder_opt.relax import (
     NO_BUFFER,
+    SAFETY,
+    Cut,
     Screening,
     add_cuts,
     cuts_of,
@@ -49,9 +51,10 @@ GUESS_GROWTH = 1.4
 since a guess far above the optimum gives wide bounds, and an infeasible guess is cheap."""
 GUESSES = 10
 """How many guesses before the whole table (the last is about 0.8 above the least cost)."""
-PROOF_TRY_S = 1.0
-"""How long a proof is tried without the relaxations' cuts: enough for most programs up to
-OP-7, for which the relaxations would cost more than they save."""
+PROOF_TRY_NODES = 1000
+"""How many branch-and-bound nodes a proof is tried for before the relaxations over pairs of
+buffers are computed: enough for most programs up to OP-9, for which those would cost more
+than they save."""
 
 
 class OptOptions(BaseModel):
@@ -125,7 +128,7 @@ class _OptimizationGrounder(Grounder):
                 optimal = outcome.status == "optimal"
                 return self._grounding(skeleton, gm, outcome.objective, optimal)
             # infeasible over the whole table: a relaxation over a buffer or two may say why
-            screening = cuts_of(whole, lambda m: self._run(m, deadline))
+            screening = cuts_of(whole, lambda m: self._run(m, deadline), deadline)
             if screening.infeasible is None and screening.stopped is None:
                 screening = Screening(infeasible=tuple(whole.groups))
         if screening.stopped is not None:
@@ -137,13 +140,19 @@ class _OptimizationGrounder(Grounder):
         status = GroundingStatus.TIMEOUT if outcome.status == "timeout" else GroundingStatus.ERROR
         return GroundingResult(status, reason=outcome.reason)
 
-    def _run(self, gm: GroundingModel, deadline: float, cutoff: float | None = None) -> Outcome:
+    def _run(
+        self,
+        gm: GroundingModel,
+        deadline: float,
+        cutoff: float | None = None,
+        nodes: int | None = None,
+    ) -> Outcome:
         """One solve of ``gm`` as its groups are set, by a solver kept for this model (a
         persistent interface then updates, instead of rebuilding, between solves)."""
         if gm.solver is None:
             gm.solver = make_solver(self.options.solver)
         left = deadline - time.monotonic()
-        return run(gm.solver, self.options.solver, gm.model, left, cutoff=cutoff)
+        return run(gm.solver, self.options.solver, gm.model, left, cutoff=cutoff, nodes=nodes)
 
     def _solve_confined(self, skeleton: Skeleton, whole: GroundingModel, deadline: float):
         """Solve within the bounds a guessed cost implies, so the program stays small, and
@@ -160,8 +169,9 @@ class _OptimizationGrounder(Grounder):
             self.builder.hand_path(skeleton),
             self.builder.table_box(),
             objective,
-            self._free_space(skeleton),
+            self._free_space(skeleton, whole.turns()),
         )
+        singles = [Cut(frozenset([k]), moves, _safe(least)) for k, moves, least in bounds.singles()]
         least = bounds.least_total()
         slack = GUESS_SLACK * least + GUESS_MIN[objective]
         for _ in range(GUESSES):
@@ -170,47 +180,43 @@ class _OptimizationGrounder(Grounder):
             boxes = bounds.implied(guess)
             if boxes is None:
                 continue  # nothing costs that little
-            gm, outcome = self._solve_within(skeleton, boxes, deadline)
+            gm, outcome = self._solve_within(skeleton, boxes, singles, deadline)
             if outcome.status == "infeasible":
                 continue  # no grounding costs at most the guess
             if outcome.status != "optimal" or outcome.objective <= guess:
                 return gm, outcome  # anything cheaper would lie within the bounds
-            return self._prove(skeleton, bounds, gm, outcome, deadline)
+            return self._prove(skeleton, bounds, singles, gm, outcome, deadline)
         return whole, self._solve_lazily(whole, deadline)
 
-    def _prove(self, skeleton, bounds: Bounds, found: GroundingModel, incumbent, deadline):
+    def _prove(self, skeleton, bounds: Bounds, singles, found, incumbent: Outcome, deadline):
         """Prove ``incumbent`` (``found``'s solution, dearer than the guess it was found
         under) optimal, or find a better grounding.
 
         Every grounding as cheap lies within the bounds its cost implies, so the program
-        within them, with everything dearer cut off, decides. It is first given a short try;
-        if that is not enough, the relaxations over single buffers and pairs (:mod:`relax`)
-        bound it tightly: their cuts join the program, and the lower bounds they prove on the
-        other buffers' costs shrink each buffer's bounds before the program is built again.
+        within them, with everything dearer cut off, decides. It is first given a short try
+        (a number of nodes, not a time, so that every run ends the same); if that is not
+        enough, the relaxations over pairs of buffers (:mod:`relax`) bound it tightly: their
+        cuts join the program, and the lower bounds they prove on the other buffers' costs
+        shrink each buffer's bounds before the program is built again.
         """
         cost = incumbent.objective
         boxes = bounds.implied(cost)
         if boxes is None:
             return found, incumbent
-        gm = self.builder.build(skeleton, boxes)
-        if gm.constant_conflicts or gm.empty:
-            return found, incumbent  # it holds the incumbent: numerics
-        quick = min(deadline, time.monotonic() + PROOF_TRY_S)
-        outcome = self._solve_lazily(gm, quick, cutoff=cost)
+        gm, outcome = self._solve_within(
+            skeleton, boxes, singles, deadline, cutoff=cost, nodes=PROOF_TRY_NODES
+        )
         if outcome.status in ("optimal", "infeasible") or time.monotonic() >= deadline:
             return self._proven(found, incumbent, gm, outcome)
-        screening = cuts_of(gm, lambda m: self._run(m, deadline))
+        screening = cuts_of(gm, lambda m: self._run(m, deadline), deadline)
         if screening.stopped is not None:
             return found, replace(incumbent, status="feasible", reason=screening.stopped.reason)
         if screening.infeasible is not None:
             return found, incumbent  # it holds the incumbent: numerics
-        others = others_bounds(gm, screening.cuts)
-        tighter = bounds.implied(cost, others=others) or boxes
-        gm = self.builder.build(skeleton, tighter)
-        if gm.constant_conflicts or gm.empty:
-            return found, incumbent  # it holds the incumbent: numerics
-        add_cuts(gm, screening.cuts)  # proven within wider bounds: valid within these
-        return self._proven(found, incumbent, gm, self._solve_lazily(gm, deadline, cutoff=cost))
+        cuts = [*singles, *screening.cuts]  # proven within wider bounds: valid within these
+        tighter = bounds.implied(cost, others=others_bounds(gm, cuts)) or boxes
+        gm, outcome = self._solve_within(skeleton, tighter, cuts, deadline, cutoff=cost)
+        return self._proven(found, incumbent, gm, outcome)
 
     @staticmethod
     def _proven(found: GroundingModel, incumbent: Outcome, gm: GroundingModel, outcome: Outcome):
@@ -224,17 +230,31 @@ class _OptimizationGrounder(Grounder):
             return gm, outcome  # better, not proven: the solver's time ran out
         return found, replace(incumbent, status="feasible", reason=outcome.reason)
 
-    def _free_space(self, skeleton: Skeleton):
-        return free_space(self.problem, skeleton) if self.shape == "aabb" else {}
+    def _free_space(self, skeleton: Skeleton, turns=None):
+        return free_space(self.problem, skeleton, turns) if self.shape == "aabb" else {}
 
-    def _solve_within(self, skeleton: Skeleton, boxes, deadline: float):
+    def _solve_within(
+        self,
+        skeleton: Skeleton,
+        boxes,
+        cuts,
+        deadline: float,
+        cutoff: float | None = None,
+        nodes: int | None = None,
+    ):
+        """The program within ``boxes``, carrying ``cuts``, and its outcome."""
         gm = self.builder.build(skeleton, boxes)
         if gm.constant_conflicts or gm.empty:
             return gm, Outcome("infeasible")
-        return gm, self._solve_lazily(gm, deadline)
+        add_cuts(gm, cuts)
+        return gm, self._solve_lazily(gm, deadline, cutoff, nodes)
 
     def _solve_lazily(
-        self, gm: GroundingModel, deadline: float, cutoff: float | None = None
+        self,
+        gm: GroundingModel,
+        deadline: float,
+        cutoff: float | None = None,
+        nodes: int | None = None,
     ) -> Outcome:
         """Solve with the pairwise groups over buffer positions off, switching on those the
         solution violates, until it violates none.
@@ -248,7 +268,7 @@ class _OptimizationGrounder(Grounder):
             for group in gm.lazy:
                 gm.groups[group].deactivate()
         while True:
-            outcome = self._run(gm, deadline, cutoff)
+            outcome = self._run(gm, deadline, cutoff, nodes)
             if outcome.status not in ("optimal", "feasible"):
                 return outcome
             violated = gm.violated()
@@ -327,6 +347,11 @@ class _OptimizationGrounder(Grounder):
             reason=f"proven infeasible: {why}",
             iis_s=iis_s,
         )
+
+
+def _safe(bound: float) -> float:
+    """A lower bound lowered by what a solver's tolerances could make of it."""
+    return max(0.0, bound - SAFETY * (1 + abs(bound)))
 
 
 def scip_iis_groups(gm: GroundingModel, solver) -> list[Group]:

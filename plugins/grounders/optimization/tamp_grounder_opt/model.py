@@ -165,6 +165,16 @@ class GroundingModel:
     forbids: dict[tuple[int, int], Group] = field(default_factory=dict)
     """(binary's id, value) -> a group that forbids that value of that binary by itself."""
 
+    def turns(self) -> dict[int, tuple[int, ...]]:
+        """Per step, the hand's turns that no group over fixed poses forbids by itself."""
+        out = {}
+        for t in self.hand:
+            b = self.model.b[t]
+            allowed = tuple(v for v in (0, 1) if (id(b), v) not in self.forbids)
+            if len(allowed) < 2:
+                out[t] = allowed
+        return out
+
     def unary_conflict(self) -> list[Group] | None:
         """Two groups that forbid both values of one binary: an IIS found without a solve."""
         for (key, value), group in self.forbids.items():

@@ -21,20 +21,21 @@ the gap is closed before any branching (docs/design-notes.md).
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pyomo.environ as pyo
+from pyomo.core.expr.visitor import identify_variables
 
-from tamp_core.model.geometry import intersects
-from tamp_grounder_opt.model import MARGIN_M, GroundingModel, Group, Placed, place_at
+from tamp_grounder_opt.model import GroundingModel, Group
 from tamp_grounder_opt.solve import Outcome
 
 Solve = Callable[[GroundingModel], Outcome]
 """Solves the model as its groups and weights are set (the grounder's solver and deadline)."""
 
-SAFETY = 1e-7
+SAFETY = 1e-9
 """Taken off every bound: a solver's optimum may exceed the true one by its tolerances."""
 
 
@@ -84,27 +85,113 @@ def screen(gm: GroundingModel, solve: Solve, sets: Sequence[frozenset[int]]) -> 
     return Screening(cuts=tuple(cuts))
 
 
-def cuts_of(gm: GroundingModel, solve: Solve) -> Screening:
-    """The relaxations over no buffer, each buffer, and the pairs that clash: the pairs that
-    a move joins, or that a group joins and whose cheapest single places violate it (for the
-    others the pair adds little to what the singles prove)."""
+def coupled(gm: GroundingModel) -> list[frozenset[int]]:
+    """No buffer, each buffer, and each pair that a group or a move joins: the relaxations
+    whose cuts :func:`cuts_of` computes (a pair that nothing joins adds nothing)."""
+    pairs = {bs for bs in gm.buffers.values() if len(bs) == 2}
+    pairs |= {m.buffers for m in gm.moves if len(m.buffers) == 2}
     singles = [frozenset([k]) for k in buffers_of(gm)]
-    cuts: list[Cut] = []
-    places: dict[int, dict[int, float]] = {}
+    return [NO_BUFFER, *singles, *sorted(pairs, key=sorted)]
+
+
+def cuts_of(gm: GroundingModel, solve: Solve, deadline: float) -> Screening:
+    """The cuts of the relaxations of :func:`coupled` (or the first infeasible one).
+
+    A linear program is compiled once into arrays and each relaxation, a subset of its rows,
+    goes to HiGHS directly: switching groups through the persistent interface costs more
+    than solving these small programs. Other programs switch groups on the Pyomo model.
+    """
     try:
-        for s in [NO_BUFFER, *singles]:
-            found = _solve_relaxation(gm, solve, s, cuts)
-            if found is not None:
-                return found
-            if s:
-                places[next(iter(s))] = _values(gm)
-        for s in _clashing_pairs(gm, places):
-            found = _solve_relaxation(gm, solve, s, cuts)
-            if found is not None:
-                return found
-    finally:
-        _relax(gm, None)
+        arrays = Rows(gm)
+    except ValueError:  # not linear: the circle model's quadratic rows
+        return screen(gm, solve, coupled(gm))
+    cuts: list[Cut] = []
+    for s in coupled(gm):
+        moves = tuple(i for i, m in enumerate(gm.moves) if m.buffers <= s)
+        outcome = arrays.solve(s, moves, deadline)
+        if outcome.status == "infeasible":
+            return Screening(infeasible=tuple(g for g in gm.groups if gm.buffers[g] <= s))
+        if outcome.status != "optimal":
+            return Screening(stopped=outcome)
+        if moves:
+            bound = outcome.objective - SAFETY * (1 + abs(outcome.objective))
+            cuts.append(Cut(s, moves, max(0.0, bound)))
     return Screening(cuts=tuple(cuts))
+
+
+class Rows:
+    """A linear grounding program as arrays, each row tagged with the buffers of its group,
+    so that the relaxation over any set of buffers is a choice of rows."""
+
+    def __init__(self, gm: GroundingModel) -> None:
+        from pyomo.repn.plugins.standard_form import (
+            LinearStandardFormCompiler,
+            StandardFormFormat,
+        )
+
+        _relax(gm, None)
+        info = LinearStandardFormCompiler().write(
+            gm.model, format=StandardFormFormat.MIXED_STANDARD_FORM
+        )
+        self.A = info.A.tocsr()
+        self.rhs = np.asarray(info.rhs, dtype=float)
+        self.sense = np.array([int(kind) for _, kind in info.rows])  # -1 >=, 0 ==, 1 <=
+        owner = {id(block): group for group, block in gm.groups.items()}
+        self.buffers = [
+            gm.buffers[owner[id(con.parent_block())]]
+            if id(con.parent_block()) in owner
+            else NO_BUFFER
+            for con, _ in info.rows
+        ]
+        columns = list(info.columns)
+        self.lower = np.array([-np.inf if v.lb is None else v.lb for v in columns])
+        self.upper = np.array([np.inf if v.ub is None else v.ub for v in columns])
+        self.integer = np.array([v.is_integer() for v in columns], dtype=np.int32)
+        index = {id(v): j for j, v in enumerate(columns)}
+        self.cost_columns = [
+            [index[id(v)] for v in identify_variables(cost) if id(v) in index] for cost in gm.costs
+        ]
+
+    def solve(self, s: frozenset[int], moves: tuple[int, ...], deadline: float) -> Outcome:
+        """The relaxation over ``s`` counting ``moves``, solved to gap 0 by HiGHS."""
+        import highspy
+
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return Outcome("timeout", reason="no time left")
+        keep = np.array([b <= s for b in self.buffers], dtype=bool)
+        rows = self.A[keep]
+        rhs, sense = self.rhs[keep], self.sense[keep]
+        lp = highspy.HighsLp()
+        n = self.A.shape[1]
+        lp.num_col_, lp.num_row_ = n, int(keep.sum())
+        cost = np.zeros(n)
+        for i in moves:
+            cost[self.cost_columns[i]] = 1.0
+        lp.col_cost_ = cost
+        lp.col_lower_, lp.col_upper_ = self.lower, self.upper
+        lp.row_lower_ = np.where(sense <= 0, rhs, -highspy.kHighsInf)
+        lp.row_upper_ = np.where(sense >= 0, rhs, highspy.kHighsInf)
+        csc = rows.tocsc()
+        lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+        lp.a_matrix_.start_, lp.a_matrix_.index_ = csc.indptr, csc.indices
+        lp.a_matrix_.value_ = csc.data
+        lp.integrality_ = [highspy.HighsVarType(int(k)) for k in self.integer]
+        h = highspy.Highs()
+        h.setOptionValue("output_flag", False)
+        h.setOptionValue("mip_rel_gap", 0.0)
+        h.setOptionValue("time_limit", left)
+        h.passModel(lp)
+        h.run()
+        status = h.getModelStatus()
+        if status == highspy.HighsModelStatus.kOptimal:
+            value = h.getInfo().objective_function_value
+            return Outcome("optimal", value, value)
+        if status == highspy.HighsModelStatus.kInfeasible:
+            return Outcome("infeasible")
+        if status == highspy.HighsModelStatus.kTimeLimit:
+            return Outcome("timeout", reason="time limit reached in a relaxation")
+        return Outcome("error", reason=f"highs: {h.modelStatusToString(status)} in a relaxation")
 
 
 def _solve_relaxation(gm, solve: Solve, s: frozenset[int], cuts: list[Cut]) -> Screening | None:
@@ -131,41 +218,6 @@ def _relax(gm: GroundingModel, s: frozenset[int] | None) -> tuple[int, ...]:
     return counted
 
 
-def _values(gm: GroundingModel) -> dict[int, float]:
-    """The values the last solve left, by variable id."""
-    return {id(v): v.value for v in gm.model.component_data_objects(pyo.Var) if v.value is not None}
-
-
-def _clashing_pairs(
-    gm: GroundingModel, places: dict[int, dict[int, float]]
-) -> list[frozenset[int]]:
-    pairs = {m.buffers for m in gm.moves if len(m.buffers) == 2}
-    for group, bs in gm.buffers.items():
-        if len(bs) == 2 and bs not in pairs and _clash(gm.lazy.get(group, ()), places):
-            pairs.add(bs)
-    return sorted(pairs, key=sorted)
-
-
-def _clash(pairs: Iterable[tuple[Placed, Placed]], places: dict[int, dict[int, float]]) -> bool:
-    """Whether some pair of primitives overlaps when each stands where its own buffer's
-    single relaxation put it (with that relaxation's turns)."""
-    for a, b in pairs:
-        shapes = [_at(p, places.get(p.base.buffer, {})) for p in (a, b)]
-        if None in shapes or intersects(*shapes, tol=-MARGIN_M / 2):
-            return True
-    return False
-
-
-def _at(p: Placed, values: dict[int, float]):
-    def num(v) -> float | None:
-        return float(v) if isinstance(v, int | float) else values.get(id(v))
-
-    x, y, turn = num(p.base.x), num(p.base.y), num(p.turn)
-    if x is None or y is None or turn is None:
-        return None
-    return place_at(p.local, x, y, round(turn))
-
-
 def lower_bound(n_moves: int, cuts: Iterable[Cut]) -> float:
     """The least total cost of the moves that the cuts allow: an LP over one cost per move."""
     import highspy  # a dependency of the distribution; imported late, as in solve.py
@@ -187,7 +239,8 @@ def lower_bound(n_moves: int, cuts: Iterable[Cut]) -> float:
 
 def add_cuts(gm: GroundingModel, cuts: Iterable[Cut]) -> None:
     """Give ``gm`` the cuts as constraints on its move costs (valid: see :class:`Cut`)."""
-    gm.model.cuts = pyo.ConstraintList()
+    if gm.model.component("cuts") is None:
+        gm.model.cuts = pyo.ConstraintList()
     for c in cuts:
         gm.model.cuts.add(sum(gm.costs[i] for i in c.moves) >= c.bound)
 
