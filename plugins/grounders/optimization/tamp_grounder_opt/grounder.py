@@ -13,6 +13,7 @@ import time
 from dataclasses import replace
 from typing import ClassVar, Literal
 
+import pyomo.environ as pyo
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from tamp_core.domains import GroundedTask
@@ -38,6 +39,7 @@ from tamp_grounder_opt.relax import (
     Screening,
     add_cuts,
     cuts_of,
+    lower_bound,
     others_bounds,
     screen,
 )
@@ -51,6 +53,11 @@ GUESS_GROWTH = 1.4
 since a guess far above the optimum gives wide bounds, and an infeasible guess is cheap."""
 GUESSES = 10
 """How many guesses before the whole table (the last is about 0.8 above the least cost)."""
+BUDGET_SLACK = 1e-9
+"""Added to a budget, so that a grounding that costs exactly that much is not cut off."""
+RUNG_SLACK = 0.005
+"""After the pairs' relaxations, the first guess: this fraction above the least cost they
+prove (which is close: the guesses then grow as before)."""
 PROOF_TRY_NODES = 1000
 """How many branch-and-bound nodes a proof is tried for before the relaxations over pairs of
 buffers are computed: enough for most programs up to OP-9, for which those would cost more
@@ -140,23 +147,22 @@ class _OptimizationGrounder(Grounder):
         status = GroundingStatus.TIMEOUT if outcome.status == "timeout" else GroundingStatus.ERROR
         return GroundingResult(status, reason=outcome.reason)
 
-    def _run(
-        self,
-        gm: GroundingModel,
-        deadline: float,
-        cutoff: float | None = None,
-        nodes: int | None = None,
-    ) -> Outcome:
+    def _run(self, gm: GroundingModel, deadline: float, nodes: int | None = None) -> Outcome:
         """One solve of ``gm`` as its groups are set, by a solver kept for this model (a
         persistent interface then updates, instead of rebuilding, between solves)."""
         if gm.solver is None:
             gm.solver = make_solver(self.options.solver)
         left = deadline - time.monotonic()
-        return run(gm.solver, self.options.solver, gm.model, left, cutoff=cutoff, nodes=nodes)
+        return run(gm.solver, self.options.solver, gm.model, left, nodes=nodes)
 
     def _solve_confined(self, skeleton: Skeleton, whole: GroundingModel, deadline: float):
-        """Solve within the bounds a guessed cost implies, so the program stays small, and
-        prove the result optimal for the whole table (see :mod:`bounds`).
+        """Solve within the bounds guessed costs imply, so the programs stay small, and prove
+        the result optimal for the whole table (see :mod:`bounds`).
+
+        The guesses climb from the least cost; the program within each guess's bounds is
+        solved: infeasible, nothing costs that little; an optimum no dearer than the guess is
+        the optimum (anything cheaper would lie within the bounds); a dearer one is the first
+        grounding found, which :meth:`_prove` proves optimal or improves on.
 
         Returns the model holding the solution and its outcome. An infeasible outcome comes
         only from the model over the whole table (``whole``), so its IIS is one of the real
@@ -171,7 +177,7 @@ class _OptimizationGrounder(Grounder):
             objective,
             self._free_space(skeleton, whole.turns()),
         )
-        singles = [Cut(frozenset([k]), moves, _safe(least)) for k, moves, least in bounds.singles()]
+        cuts = [Cut(frozenset([k]), moves, _safe(least)) for k, moves, least in bounds.singles()]
         least = bounds.least_total()
         slack = GUESS_SLACK * least + GUESS_MIN[objective]
         for _ in range(GUESSES):
@@ -180,43 +186,53 @@ class _OptimizationGrounder(Grounder):
             boxes = bounds.implied(guess)
             if boxes is None:
                 continue  # nothing costs that little
-            gm, outcome = self._solve_within(skeleton, boxes, singles, deadline)
+            gm, outcome = self._solve_within(skeleton, boxes, cuts, deadline)
             if outcome.status == "infeasible":
                 continue  # no grounding costs at most the guess
             if outcome.status != "optimal" or outcome.objective <= guess:
                 return gm, outcome  # anything cheaper would lie within the bounds
-            return self._prove(skeleton, bounds, singles, gm, outcome, deadline)
+            return self._prove(skeleton, bounds, cuts, (gm, outcome), deadline)
         return whole, self._solve_lazily(whole, deadline)
 
-    def _prove(self, skeleton, bounds: Bounds, singles, found, incumbent: Outcome, deadline):
-        """Prove ``incumbent`` (``found``'s solution, dearer than the guess it was found
-        under) optimal, or find a better grounding.
+    def _prove(self, skeleton, bounds: Bounds, cuts, found, deadline):
+        """Prove the grounding ``found`` (a model and its outcome) optimal, or find a better
+        one: every grounding as cheap lies within the bounds its cost implies.
 
-        Every grounding as cheap lies within the bounds its cost implies, so the program
-        within them, with everything dearer cut off, decides. It is first given a short try
-        (a number of nodes, not a time, so that every run ends the same); if that is not
-        enough, the relaxations over pairs of buffers (:mod:`relax`) bound it tightly: their
-        cuts join the program, and the lower bounds they prove on the other buffers' costs
-        shrink each buffer's bounds before the program is built again.
+        The program within them is first given a short try (a number of nodes, not a time,
+        so that every run ends the same). If that is not enough, the relaxations over pairs
+        of buffers are solved within those bounds (:mod:`relax`): their cuts join every
+        program from then on, their lower bounds on the other buffers' costs shrink each
+        buffer's bounds, and the least cost they prove starts new guesses, now with the rule
+        "costs at most the guess" in each program, up to the found cost.
         """
-        cost = incumbent.objective
+        cost = found[1].objective
         boxes = bounds.implied(cost)
         if boxes is None:
-            return found, incumbent
-        gm, outcome = self._solve_within(
-            skeleton, boxes, singles, deadline, cutoff=cost, nodes=PROOF_TRY_NODES
-        )
+            return found
+        gm, outcome = self._solve_within(skeleton, boxes, cuts, deadline, nodes=PROOF_TRY_NODES)
         if outcome.status in ("optimal", "infeasible") or time.monotonic() >= deadline:
-            return self._proven(found, incumbent, gm, outcome)
+            return self._proven(*found, gm, outcome)
         screening = cuts_of(gm, lambda m: self._run(m, deadline), deadline)
-        if screening.stopped is not None:
-            return found, replace(incumbent, status="feasible", reason=screening.stopped.reason)
-        if screening.infeasible is not None:
-            return found, incumbent  # it holds the incumbent: numerics
-        cuts = [*singles, *screening.cuts]  # proven within wider bounds: valid within these
-        tighter = bounds.implied(cost, others=others_bounds(gm, cuts)) or boxes
-        gm, outcome = self._solve_within(skeleton, tighter, cuts, deadline, cutoff=cost)
-        return self._proven(found, incumbent, gm, outcome)
+        if screening.stopped is not None or screening.infeasible is not None:
+            reason = screening.stopped.reason if screening.stopped else "numerics"
+            return found[0], replace(found[1], status="feasible", reason=reason)
+        cuts = [*cuts, *screening.cuts]
+        others = others_bounds(gm, cuts)
+        least = lower_bound(len(gm.moves), cuts)
+        slack = RUNG_SLACK * least + GUESS_MIN[self.options.objective]
+        while least + slack < cost:
+            guess = least + slack
+            slack *= GUESS_GROWTH
+            tight = bounds.implied(guess, others=others)
+            if tight is None:
+                continue
+            gm, outcome = self._solve_within(skeleton, tight, cuts, deadline, budget=guess)
+            if outcome.status == "infeasible":
+                continue  # nothing costs at most the guess
+            return self._proven(*found, gm, outcome)
+        tight = bounds.implied(cost, others=others) or boxes
+        gm, outcome = self._solve_within(skeleton, tight, cuts, deadline)
+        return self._proven(*found, gm, outcome)
 
     @staticmethod
     def _proven(found: GroundingModel, incumbent: Outcome, gm: GroundingModel, outcome: Outcome):
@@ -239,22 +255,22 @@ class _OptimizationGrounder(Grounder):
         boxes,
         cuts,
         deadline: float,
-        cutoff: float | None = None,
+        budget: float | None = None,
         nodes: int | None = None,
     ):
-        """The program within ``boxes``, carrying ``cuts``, and its outcome."""
+        """The program within ``boxes``, carrying ``cuts`` and, with ``budget``, the row
+        "costs at most the budget" (infeasible then means: nothing is that cheap here)."""
         gm = self.builder.build(skeleton, boxes)
         if gm.constant_conflicts or gm.empty:
             return gm, Outcome("infeasible")
         add_cuts(gm, cuts)
-        return gm, self._solve_lazily(gm, deadline, cutoff, nodes)
+        if budget is not None:
+            limit = budget + BUDGET_SLACK * (1 + abs(budget))
+            gm.model.budget = pyo.Constraint(expr=sum(gm.costs) <= limit)
+        return gm, self._solve_lazily(gm, deadline, nodes)
 
     def _solve_lazily(
-        self,
-        gm: GroundingModel,
-        deadline: float,
-        cutoff: float | None = None,
-        nodes: int | None = None,
+        self, gm: GroundingModel, deadline: float, nodes: int | None = None
     ) -> Outcome:
         """Solve with the pairwise groups over buffer positions off, switching on those the
         solution violates, until it violates none.
@@ -268,7 +284,7 @@ class _OptimizationGrounder(Grounder):
             for group in gm.lazy:
                 gm.groups[group].deactivate()
         while True:
-            outcome = self._run(gm, deadline, cutoff, nodes)
+            outcome = self._run(gm, deadline, nodes)
             if outcome.status not in ("optimal", "feasible"):
                 return outcome
             violated = gm.violated()

@@ -21,8 +21,6 @@ PROOF_GAP = 1e-7
 """The gap between incumbent and bound (relative, and absolute below 1) called a proof: the
 solvers' own tolerances (1e-7 … 1e-6) make a smaller one meaningless; it is 0.1 µm on a path
 of a metre, far below the validator's 1e-6 m."""
-CUTOFF_SLACK = 1e-9
-"""Added to a cutoff, so that the grounding known to reach it is not cut off by rounding."""
 
 Status = Literal["optimal", "feasible", "infeasible", "timeout", "error"]
 
@@ -44,15 +42,13 @@ def make_solver(name: str):
     return solver
 
 
-def _options(name: str, gap: float, cutoff: float | None, nodes: int | None) -> dict:
+def _options(name: str, gap: float, nodes: int | None) -> dict:
     if name == "scip":
         # SCIP's default feasibility tolerance applies to squared distances; see STACK.md
         limit = {} if nodes is None else {"limits/totalnodes": nodes}
         return {"numerics/feastol": 1e-9, "limits/gap": gap, **limit}
     # HiGHS also stops at an absolute gap of 1e-6 by default: a proof is asked to close it
     options: dict = {"mip_rel_gap": gap, "mip_abs_gap": PROOF_GAP if gap == 0 else 1e-6}
-    if cutoff is not None:
-        options["objective_bound"] = cutoff + CUTOFF_SLACK * (1 + abs(cutoff))
     if nodes is not None:
         options["mip_max_nodes"] = nodes
     return options
@@ -71,16 +67,13 @@ def run(
     model,
     time_limit: float,
     gap: float = 0.0,
-    cutoff: float | None = None,
     nodes: int | None = None,
 ) -> Outcome:
     """Solve ``model`` within ``time_limit`` seconds, to a relative ``gap`` (0: proven
     optimal); load the solution when there is one. Only gap 0 can report ``optimal``.
 
-    ``cutoff``: a cost that some grounding is known to reach, so that the solver may prune
-    everything dearer (HiGHS; other solvers ignore it); ``infeasible`` then means that
-    nothing is cheaper than it. ``nodes``: a limit on branch-and-bound nodes, a measure of
-    effort that, unlike time, gives the same outcome on every run."""
+    ``nodes``: a limit on branch-and-bound nodes, a measure of effort that, unlike time,
+    gives the same outcome on every run."""
     if time_limit <= 0:
         return Outcome("timeout", reason="no time left")
     if _unconstrained(model):
@@ -94,15 +87,13 @@ def run(
             time_limit=time_limit,
             load_solutions=False,
             raise_exception_on_nonoptimal_result=False,
-            solver_options=_options(name, gap, cutoff, nodes),
+            solver_options=_options(name, gap, nodes),
         )
     except Exception as err:  # noqa: BLE001 - e.g. HiGHS refusing a MIQP: a reported outcome
         return Outcome("error", reason=f"{name}: {type(err).__name__}: {err}")
     tc = res.termination_condition
     if tc in (TerminationCondition.provenInfeasible, TerminationCondition.infeasibleOrUnbounded):
         return Outcome("infeasible")
-    if tc == TerminationCondition.objectiveLimit and cutoff is not None:
-        return Outcome("infeasible", reason="nothing is cheaper than the cutoff")
     has_solution = res.solution_status in (SolutionStatus.optimal, SolutionStatus.feasible)
     if has_solution:
         res.solution_loader.load_vars()
