@@ -41,7 +41,10 @@ def _options(name: str, gap: float) -> dict:
     if name == "scip":
         # SCIP's default feasibility tolerance applies to squared distances; see STACK.md
         return {"numerics/feastol": 1e-9, "limits/gap": gap}
-    return {"mip_rel_gap": gap}
+    # no HiGHS log at all: Pyomo captures the solver's output during a solve, but not when it
+    # hands HiGHS an objective between solves (an IIS check deactivates it), and then HiGHS
+    # prints "Hessian has dimension ... but no nonzeros" on stdout; the option persists
+    return {"mip_rel_gap": gap, "output_flag": False}
 
 
 def _unconstrained(model) -> bool:
