@@ -161,8 +161,9 @@ def _iterate(run: _Run, say: Progress) -> Plan:
             say(f"{head}: motion failed at step {motion.failed_step}: {motion.reason}")
             run.learn(skeleton, run.parts.feedback.after_motion(skeleton, motion), False)
             continue
-        say(f"{head}: solved")
-        return _finish(run, "solved", "", result.grounding, motion.trajectories)
+        say(f"{head}: solved" + (f" ({result.reason})" if result.reason else ""))
+        # a solved plan's message says why its objective is not proven optimal, if it is not
+        return _finish(run, "solved", result.reason, result.grounding, motion.trajectories)
 
 
 def _no_skeleton_left(run: _Run, horizon: int) -> Plan:

@@ -10,6 +10,7 @@ under the validator's rules before it is returned.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -45,7 +46,15 @@ GUESSES = 10
 class OptOptions(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    solver: Literal["highs", "scip"] = "scip"
+    solver: Literal["highs", "scip", "cpsat", "gurobi"] = Field(
+        default="scip",
+        description="highs, scip, gurobi (optional, through Pyomo) or cpsat (OR-Tools CP-SAT "
+        "on an integer lattice of lattice_m metres; AABB model with objective l1 only)",
+    )
+    lattice_m: float = Field(
+        default=1e-5, gt=0, description="cpsat: the lattice step in metres (see cpsat.py)"
+    )
+    workers: int = Field(default=2, ge=1, description="cpsat: parallel search workers")
     objective: Literal["squared", "l1"] = Field(
         default="squared",
         description="sum of squared hand moves between steps (the paper's), or their L1 length",
@@ -70,10 +79,11 @@ class OptOptions(BaseModel):
 
     @model_validator(mode="after")
     def _linear_for_highs(self) -> OptOptions:
-        if self.solver == "highs" and self.objective == "squared":
+        if self.solver in ("highs", "cpsat") and self.objective == "squared":
+            name = {"highs": "HiGHS", "cpsat": "CP-SAT"}[self.solver]
             raise ValueError(
-                "HiGHS cannot solve mixed-integer programs with a quadratic objective: "
-                "use objective: l1 with highs, or solver: scip"
+                f"{name} cannot solve mixed-integer programs with a quadratic objective: "
+                f"use objective: l1 with {self.solver}, or solver: scip"
             )
         return self
 
@@ -87,13 +97,16 @@ class _OptimizationGrounder(Grounder):
         self.options: OptOptions = options
         if options.iis == "scip" and options.solver != "scip":
             raise OptionError("iis", "iis: scip needs solver: scip")
-        if self.shape == "circle" and options.solver == "highs":
-            raise OptionError("solver", "the circle model is a non-convex MIQCP: it needs scip")
+        if self.shape == "circle" and options.solver in ("highs", "cpsat"):
+            raise OptionError(
+                "solver", "the circle model is a non-convex MIQCP: it needs scip (or gurobi)"
+            )
         self.builder = ModelBuilder(problem, self.shape, options.objective)
 
     def ground(self, skeleton: Skeleton, check: StepCheck, deadline: float) -> GroundingResult:
+        options = self.options
         try:
-            solver = make_solver(self.options.solver)
+            solver = make_solver(self.options.solver, options.lattice_m, options.workers)
         except ValueError as err:
             return GroundingResult(GroundingStatus.ERROR, reason=str(err))
         gm, outcome = self._solve_confined(skeleton, solver, deadline)
@@ -106,7 +119,9 @@ class _OptimizationGrounder(Grounder):
             return GroundingResult(GroundingStatus.TIMEOUT, reason=outcome.reason)
         if outcome.status == "error":
             return GroundingResult(GroundingStatus.ERROR, reason=outcome.reason)
-        return self._grounding(skeleton, gm, outcome.objective, outcome.status == "optimal")
+        result = self._grounding(skeleton, gm, outcome.objective, outcome.status == "optimal")
+        # why a grounding is not proven optimal (a time limit; optimal on a lattice only)
+        return replace(result, reason=outcome.reason) if result.grounding else result
 
     def _solve_confined(self, skeleton: Skeleton, solver, deadline: float):
         """Solve within the bounds a guessed cost implies, so the program stays small, and

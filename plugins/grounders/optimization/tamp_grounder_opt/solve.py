@@ -1,4 +1,5 @@
-"""Solving a grounding model with HiGHS or SCIP, and reading back the proven status.
+"""Solving a grounding model with HiGHS, SCIP, Gurobi or CP-SAT, and reading back the proven
+status.
 
 A grounding is called optimal only when the solver says it converged with a gap of zero; a
 time limit, a solver that is missing, or a solver that cannot handle the model are outcomes
@@ -15,7 +16,17 @@ from pyomo.contrib.solver.common.factory import SolverFactory
 from pyomo.contrib.solver.common.results import SolutionStatus, TerminationCondition
 from pyomo.core.expr.visitor import identify_variables
 
-SOLVERS = {"highs": "highs", "scip": "scip_persistent"}
+SOLVERS = {"highs": "highs", "scip": "scip_persistent", "gurobi": "gurobi_persistent"}
+"""Solvers driven through Pyomo's persistent interfaces; ``cpsat`` is ours (:mod:`cpsat`)."""
+INSTALL = {
+    "highs": "pip install highspy",
+    "scip": "pip install pyscipopt",
+    "gurobi": "pip install 'tamp-grounder-opt[gurobi]', which brings gurobipy and its "
+    "size-limited licence",
+    "cpsat": "pip install ortools",
+}
+GUROBI_LIMIT = 2000
+"""Variables and rows that gurobipy's pip licence allows (each)."""
 
 Status = Literal["optimal", "feasible", "infeasible", "timeout", "error"]
 
@@ -28,12 +39,22 @@ class Outcome:
     reason: str = ""
 
 
-def make_solver(name: str):
-    """A persistent solver interface, or ValueError saying why there is none."""
-    factory_name = SOLVERS[name]
-    solver = SolverFactory(factory_name)
-    if solver is None or not solver.available():
-        raise ValueError(f"solver {name!r} is not available (pip install highspy / pyscipopt)")
+def make_solver(name: str, lattice_m: float = 1e-5, workers: int = 2):
+    """A persistent solver interface (for ``cpsat``: a translation to a lattice of
+    ``lattice_m`` metres, solved with ``workers`` workers), or ValueError saying why there is
+    none."""
+    if name == "cpsat":
+        try:
+            from tamp_grounder_opt.cpsat import CpSatSolver
+        except ImportError as err:
+            raise ValueError(f"solver 'cpsat' is not available ({INSTALL[name]}): {err}") from None
+        return CpSatSolver(lattice_m, workers)
+    solver = SolverFactory(SOLVERS[name])
+    available = solver.available() if solver is not None else None
+    if not available:
+        if name == "gurobi" and available is not None and available.name == "BadLicense":
+            raise ValueError("solver 'gurobi' is not available: gurobipy found no valid licence")
+        raise ValueError(f"solver {name!r} is not available ({INSTALL[name]})")
     return solver
 
 
@@ -41,6 +62,8 @@ def _options(name: str, gap: float) -> dict:
     if name == "scip":
         # SCIP's default feasibility tolerance applies to squared distances; see STACK.md
         return {"numerics/feastol": 1e-9, "limits/gap": gap}
+    if name == "gurobi":
+        return {"MIPGap": gap}
     # no HiGHS log at all: Pyomo captures the solver's output during a solve, but not when it
     # hands HiGHS an objective between solves (an IIS check deactivates it), and then HiGHS
     # prints "Hessian has dimension ... but no nonzeros" on stdout; the option persists
@@ -64,6 +87,8 @@ def run(solver, name: str, model, time_limit: float, gap: float = 0.0) -> Outcom
         # the variables keep their initial values
         value = float(pyo.value(model.objective))
         return Outcome("optimal", value, value)
+    if name == "cpsat":
+        return solver.solve(model, time_limit, gap)
     try:
         res = solver.solve(
             model,
@@ -73,6 +98,8 @@ def run(solver, name: str, model, time_limit: float, gap: float = 0.0) -> Outcom
             solver_options=_options(name, gap),
         )
     except Exception as err:  # noqa: BLE001 - e.g. HiGHS refusing a MIQP: a reported outcome
+        if "size-limited" in str(err):
+            return Outcome("error", reason=_size_limited(model))
         return Outcome("error", reason=f"{name}: {type(err).__name__}: {err}")
     tc = res.termination_condition
     if tc in (TerminationCondition.provenInfeasible, TerminationCondition.infeasibleOrUnbounded):
@@ -90,3 +117,13 @@ def run(solver, name: str, model, time_limit: float, gap: float = 0.0) -> Outcom
             return Outcome("feasible", res.incumbent_objective, res.objective_bound, "time limit")
         return Outcome("timeout", reason="time limit reached inside the solver")
     return Outcome("error", reason=f"{name}: termination {tc.name}")
+
+
+def _size_limited(model) -> str:
+    from tamp_grounder_opt.program import from_pyomo
+
+    rows, columns = from_pyomo(model).shape
+    return (
+        f"gurobi: its size-limited licence refuses this program ({columns} variables, {rows} "
+        f"rows; it allows {GUROBI_LIMIT} of each): use a full licence or another solver"
+    )

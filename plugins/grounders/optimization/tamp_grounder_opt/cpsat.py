@@ -1,0 +1,111 @@
+"""``solver: cpsat``: a grounding program solved by OR-Tools CP-SAT on an integer lattice.
+
+The Pyomo model the grounder built (its active constraints and blocks, as any solver sees them)
+is read as arrays (:mod:`tamp_grounder_opt.program`), put on the lattice of ``lattice_m``
+metres with big-M rows turned into indicator rows (:mod:`tamp_grounder_opt.lattice`), solved by
+CP-SAT with ``workers`` parallel workers, and the solution is written back into the Pyomo
+variables, so the grounder reads it as it reads HiGHS's.
+
+What is reported, and why it is honest:
+
+- every point CP-SAT returns satisfies the continuous rows (rows are faithful or rounded
+  conservatively, see :mod:`lattice`); the grounder still replays it under the validator's rules;
+- ``optimal`` only when CP-SAT proves the lattice optimum (gap 0) *and* the program is
+  :attr:`~tamp_grounder_opt.lattice.Lattice.exact`, whose proof (the lattice optimum equals
+  the continuous one) is in :mod:`lattice`; otherwise a proven lattice optimum is ``feasible``
+  with the reason "optimal on the ... m lattice";
+- ``infeasible`` only for an exact program; a lattice program of data off the lattice may be
+  infeasible when the continuous one is not, which is reported as an ``error`` saying so.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from ortools.sat.python import cp_model
+
+from tamp_grounder_opt.lattice import Lattice, LatticeError, translate
+from tamp_grounder_opt.program import LinearProgram, from_pyomo
+from tamp_grounder_opt.solve import Outcome
+
+LATTICE_M = 1e-5
+WORKERS = 2
+
+
+class CpSatSolver:
+    """A CP-SAT solve per call: CP-SAT has no persistent model to update, and translating a
+    grounding program takes milliseconds next to solving it."""
+
+    def __init__(self, lattice_m: float = LATTICE_M, workers: int = WORKERS) -> None:
+        self.lattice_m, self.workers = lattice_m, workers
+
+    def solve(self, model, time_limit: float, gap: float = 0.0) -> Outcome:
+        try:
+            lp = from_pyomo(model)
+            lat = translate(lp, self.lattice_m)
+        except (LatticeError, ValueError) as err:
+            return Outcome("error", reason=f"cpsat: {err}")
+        outcome, z = solve_lattice(lp, lat, time_limit, self.workers, gap)
+        if z is not None:
+            for var, value in zip(lp.columns, lat.values(z), strict=True):
+                var.set_value(round(value) if var.is_integer() else value, skip_validation=True)
+        return outcome
+
+
+def build(lat: Lattice) -> tuple[cp_model.CpModel, list]:
+    cp = cp_model.CpModel()
+    z = [
+        cp.new_int_var(int(a), int(b), f"z{j}")
+        for j, (a, b) in enumerate(zip(lat.lo, lat.hi, strict=True))
+    ]
+    for row in lat.rows:
+        expr = cp_model.LinearExpr.weighted_sum([z[c] for c in row.cols], row.coefs)
+        ct = cp.add(expr >= row.lo)
+        if row.literal is not None:
+            col, value = row.literal
+            ct.only_enforce_if(z[col] if value == 1 else ~z[col])
+    if lat.objective:
+        cols = list(lat.objective)
+        cp.minimize(
+            cp_model.LinearExpr.weighted_sum([z[c] for c in cols], list(lat.objective.values()))
+        )
+    return cp, z
+
+
+def solve_lattice(
+    lp: LinearProgram, lat: Lattice, time_limit: float, workers: int, gap: float = 0.0
+) -> tuple[Outcome, np.ndarray | None]:
+    """Solve the lattice program; the outcome in the continuous program's terms, and the
+    lattice point found (None without one)."""
+    if time_limit <= 0:
+        return Outcome("timeout", reason="no time left"), None
+    cp, z = build(lat)
+    solver = cp_model.CpSolver()
+    solver.parameters.max_time_in_seconds = float(time_limit)
+    solver.parameters.num_workers = int(workers)
+    if gap > 0:
+        solver.parameters.relative_gap_limit = float(gap)
+    status = solver.solve(cp)
+    where = f"the {lat.step:g} m lattice"
+    if status == cp_model.MODEL_INVALID:
+        return Outcome("error", reason=f"cpsat: invalid model: {cp.validate()}"), None
+    if status == cp_model.INFEASIBLE:
+        if lat.exact:
+            return Outcome("infeasible"), None
+        return Outcome(
+            "error",
+            reason=f"cpsat: infeasible on {where}, which proves nothing here ("
+            f"{lat.why_not_exact()}): choose a finer lattice_m or another solver",
+        ), None
+    if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+        return Outcome("timeout", reason="time limit reached inside the solver"), None
+    values = np.array([solver.value(v) for v in z], dtype=np.int64)
+    objective = lp.objective(lat.values(values)) if lp.has_objective else 0.0
+    bound = lat.objective_scale * solver.best_objective_bound + lat.offset
+    if status == cp_model.OPTIMAL and gap == 0.0 and lat.exact:
+        return Outcome("optimal", objective, objective), values
+    if status == cp_model.OPTIMAL and gap == 0.0:
+        return Outcome(
+            "feasible", objective, None, f"optimal on {where} only ({lat.why_not_exact()})"
+        ), values
+    reason = "time limit" if status == cp_model.FEASIBLE else f"relative gap {gap:g}"
+    return Outcome("feasible", objective, bound if lat.exact else None, reason), values

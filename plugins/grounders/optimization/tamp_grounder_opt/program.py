@@ -1,0 +1,153 @@
+"""A linear mixed-integer program as arrays: from a Pyomo model or from an MPS file.
+
+Solvers that are not driven through Pyomo (CP-SAT on a lattice, :mod:`tamp_grounder_opt.cpsat`)
+and the comparison of solvers on exported programs (:mod:`tamp_grounder_opt.compare`) read the
+same form, so a program solved inside the grounder and the same program read back from its
+MPS file go through exactly the same translation.
+
+Rows are ``row_lo <= A x <= row_hi`` (an infinite side is absent), the objective is
+``c x + offset``, minimised. Only the active constraints and objective of a Pyomo model (in
+active blocks) are taken, as a solver would see them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pyomo.environ as pyo
+from pyomo.repn.plugins.standard_form import (
+    BoundType,
+    LinearStandardFormCompiler,
+    StandardFormFormat,
+)
+from scipy import sparse
+
+VALID_SUFFIX = "valid_inequalities"
+"""The name of a model's Suffix marking constraint components that are *valid inequalities*:
+cuts that every feasible point satisfies anyway, not rules of the program (see
+:func:`mark_valid`)."""
+
+
+@dataclass
+class LinearProgram:
+    A: sparse.csr_array
+    row_lo: np.ndarray
+    row_hi: np.ndarray
+    col_lo: np.ndarray
+    col_hi: np.ndarray
+    integer: np.ndarray  # bool per column
+    c: np.ndarray
+    offset: float = 0.0
+    has_objective: bool = True
+    names: list[str] = field(default_factory=list)
+    valid: np.ndarray | None = None
+    """Per row, whether it is a marked valid inequality (None: no row is)."""
+    columns: list = field(default_factory=list)
+    """The Pyomo variables of the columns, when read from a model (to write values back)."""
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.A.shape
+
+    def binaries(self) -> np.ndarray:
+        return self.integer & (self.col_lo >= 0) & (self.col_hi <= 1)
+
+    def is_valid(self, row: int) -> bool:
+        return self.valid is not None and bool(self.valid[row])
+
+    def objective(self, x: np.ndarray) -> float:
+        return float(self.c @ x + self.offset)
+
+
+def mark_valid(component) -> None:
+    """Mark a constraint component of a model as valid inequalities (cuts implied by the rules,
+    such as a lower bound on the cost that a relaxation proves). A translation may then leave
+    them out of its argument that a program's optimum is exact; they stay in the program."""
+    model = component.model()
+    suffix = model.component(VALID_SUFFIX)
+    if suffix is None:
+        suffix = pyo.Suffix(direction=pyo.Suffix.LOCAL)
+        model.add_component(VALID_SUFFIX, suffix)
+    suffix[component] = True
+
+
+def from_pyomo(model) -> LinearProgram:
+    """The active linear program of ``model`` (raises ValueError if it is not linear)."""
+    info = LinearStandardFormCompiler().write(model, format=StandardFormFormat.MIXED_STANDARD_FORM)
+    A = sparse.csr_array(info.A)
+    m, n = A.shape
+    rhs = np.asarray(info.rhs, dtype=float)
+    row_lo, row_hi = np.full(m, -np.inf), np.full(m, np.inf)
+    kinds = np.array([bt for _, bt in info.rows], dtype=int).reshape(-1)
+    lower = (kinds == BoundType.LOWER) | (kinds == BoundType.EQUALITY)
+    upper = (kinds == BoundType.UPPER) | (kinds == BoundType.EQUALITY)
+    row_lo[lower], row_hi[upper] = rhs[lower], rhs[upper]
+    cols = list(info.columns)
+    col_lo = np.array([-np.inf if v.lb is None else v.lb for v in cols], dtype=float)
+    col_hi = np.array([np.inf if v.ub is None else v.ub for v in cols], dtype=float)
+    integer = np.array([v.is_integer() or v.is_binary() for v in cols], dtype=bool)
+    has_objective = info.c.shape[0] > 0
+    c = info.c.toarray()[0] if has_objective else np.zeros(n)
+    offset = float(info.c_offset[0]) if has_objective else 0.0
+    marked = model.component(VALID_SUFFIX)
+    valid = None
+    if marked is not None:
+        valid = np.array(
+            [bool(marked.get(con) or marked.get(con.parent_component())) for con, _ in info.rows],
+            dtype=bool,
+        )
+    return LinearProgram(
+        A,
+        row_lo,
+        row_hi,
+        col_lo,
+        col_hi,
+        integer,
+        c,
+        offset,
+        has_objective,
+        [v.name for v in cols],
+        valid,
+        cols,
+    )
+
+
+def from_file(path: Path) -> LinearProgram:
+    """A program from an MPS (or LP) file, read by HiGHS."""
+    import highspy
+
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    status = h.readModel(str(path))
+    if status == highspy.HighsStatus.kError:
+        raise ValueError(f"{path}: HiGHS cannot read this program")
+    lp = h.getLp()
+    n, m = lp.num_col_, lp.num_row_
+    a = lp.a_matrix_
+    A = sparse.csc_array(
+        (np.asarray(a.value_), np.asarray(a.index_), np.asarray(a.start_)), shape=(m, n)
+    ).tocsr()
+    kinds = list(lp.integrality_) if len(lp.integrality_) else []
+    integer = np.array([k == highspy.HighsVarType.kInteger for k in kinds] or [False] * n)
+    sign = -1.0 if lp.sense_ == highspy.ObjSense.kMaximize else 1.0
+    inf = highspy.kHighsInf
+
+    def finite(v) -> np.ndarray:
+        v = np.array(v, dtype=float)
+        v[v >= inf], v[v <= -inf] = np.inf, -np.inf
+        return v
+
+    return LinearProgram(
+        A,
+        finite(lp.row_lower_),
+        finite(lp.row_upper_),
+        finite(lp.col_lower_),
+        finite(lp.col_upper_),
+        integer,
+        sign * np.asarray(lp.col_cost_, dtype=float),
+        sign * float(lp.offset_),
+        bool(np.any(np.asarray(lp.col_cost_) != 0)),
+        list(lp.col_names_) if len(lp.col_names_) else [f"c{j}" for j in range(n)],
+    )
