@@ -58,6 +58,13 @@ def _parser() -> argparse.ArgumentParser:
         "--execute", action="store_true", help="replay the plan in the motion backend's physics"
     )
     s.add_argument("-v", "--verbose", action="store_true", help="print every skeleton tried")
+    s.add_argument(
+        "--export-programs",
+        type=Path,
+        metavar="DIR",
+        help="write every grounding program solved to DIR (MPS, LP, index.csv): the "
+        "grounder's export_programs option",
+    )
     s.set_defaults(run=cmd_solve)
 
     s = sub.add_parser("validate", help="check a plan against its problem")
@@ -127,7 +134,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
 def cmd_solve(args: argparse.Namespace) -> int:
     from tamp_core.loop import solve
     from tamp_core.model import load_problem
-    from tamp_core.pipeline import load_pipeline
+    from tamp_core.pipeline import load_pipeline, with_grounder_option
     from tamp_core.plan import save_plan
     from tamp_core.plugins import load_registry
 
@@ -136,6 +143,11 @@ def cmd_solve(args: argparse.Namespace) -> int:
     problem = load_problem(args.problem)
     spec, label = load_pipeline(args.pipeline)
     registry = load_registry()
+    if args.export_programs is not None:
+        folder = str(args.export_programs)
+        spec = with_grounder_option(
+            spec, registry, problem, "export_programs", folder, "--export-programs"
+        )
     with _progress(args.verbose) as say:
         plan = solve(problem, spec, registry, label, args.timeout, say, source=args.pipeline)
     args.out.mkdir(parents=True, exist_ok=True)

@@ -98,6 +98,25 @@ def resolve_grounder(ref: ComponentRef, problem: Problem) -> ComponentRef:
     return ComponentRef(name=name, options={**AUTO_MODELS[name], **ref.options})
 
 
+def with_grounder_option(
+    spec: PipelineSpec, registry: Registry, problem: Problem, option: str, value: Any, flag: str
+) -> PipelineSpec:
+    """``spec`` with ``option`` set on its grounder (as resolved for ``problem``); an input error
+    naming the command-line ``flag`` when that grounder has no such option."""
+    ref = resolve_grounder(spec.grounder, problem)
+    cls = registry.get("grounder", ref.name, "pipeline", "grounder.name")
+    if option not in cls.Options.model_fields:
+        raise InputError(
+            "tamp solve",
+            flag,
+            f"grounder {ref.name!r} has no option {option!r} (the optimization grounders do: "
+            "opt, aabb-mip, circle-miqcp)",
+        )
+    options = {**spec.grounder.options, option: value}
+    grounder = ComponentRef(name=spec.grounder.name, options=options)
+    return spec.model_copy(update={"grounder": grounder})
+
+
 def load_pipeline(name_or_file: str) -> tuple[PipelineSpec, str]:
     """A built-in pipeline by name, or a pipeline YAML file; returns it and its label."""
     if name_or_file in BUILTIN:

@@ -28,6 +28,7 @@ from tamp_core.roles import Grounder, OptionError, StepCheck
 from tamp_core.rules import check_world_step
 from tamp_core.skeleton import Skeleton
 from tamp_grounder_opt.bounds import Bounds
+from tamp_grounder_opt.export import ProgramExport
 from tamp_grounder_opt.freespace import free_space
 from tamp_grounder_opt.iis import SEARCHES, IisTimeout, deletion_filter
 from tamp_grounder_opt.model import GroundingModel, Group, ModelBuilder, Shape, path_cost
@@ -55,6 +56,11 @@ class OptOptions(BaseModel):
         default=1e-5, gt=0, description="cpsat: the lattice step in metres (see cpsat.py)"
     )
     workers: int = Field(default=2, ge=1, description="cpsat: parallel search workers")
+    export_programs: str | None = Field(
+        default=None,
+        description="a folder: every program solved is written there as MPS and LP, with an "
+        "index.csv (tamp solve --export-programs DIR sets it; see export.py)",
+    )
     objective: Literal["squared", "l1"] = Field(
         default="squared",
         description="sum of squared hand moves between steps (the paper's), or their L1 length",
@@ -102,9 +108,12 @@ class _OptimizationGrounder(Grounder):
                 "solver", "the circle model is a non-convex MIQCP: it needs scip (or gurobi)"
             )
         self.builder = ModelBuilder(problem, self.shape, options.objective)
+        self.export = ProgramExport(options.export_programs) if options.export_programs else None
 
     def ground(self, skeleton: Skeleton, check: StepCheck, deadline: float) -> GroundingResult:
         options = self.options
+        if self.export is not None:
+            self.export.start(len(skeleton))
         try:
             solver = make_solver(self.options.solver, options.lattice_m, options.workers)
         except ValueError as err:
@@ -147,7 +156,7 @@ class _OptimizationGrounder(Grounder):
             boxes = bounds.implied(guess)
             if boxes is None:
                 continue  # nothing costs that little
-            gm, outcome = self._solve_within(skeleton, boxes, solver, deadline)
+            gm, outcome = self._solve_within(skeleton, boxes, solver, deadline, "guess")
             if gm.constant_conflicts:
                 return gm, outcome  # they involve fixed poses only: no bounds change them
             if outcome.status == "infeasible":
@@ -156,7 +165,7 @@ class _OptimizationGrounder(Grounder):
                 return gm, outcome  # anything cheaper would lie within the bounds
             boxes = bounds.implied(outcome.objective)
             if boxes is not None:
-                gm, outcome = self._solve_within(skeleton, boxes, solver, deadline)
+                gm, outcome = self._solve_within(skeleton, boxes, solver, deadline, "proof")
                 if outcome.status != "infeasible":  # it holds the solution found: numerics
                     return gm, outcome
             break
@@ -165,13 +174,13 @@ class _OptimizationGrounder(Grounder):
     def _free_space(self, skeleton: Skeleton):
         return free_space(self.problem, skeleton) if self.shape == "aabb" else {}
 
-    def _solve_within(self, skeleton: Skeleton, boxes, solver, deadline: float):
+    def _solve_within(self, skeleton: Skeleton, boxes, solver, deadline: float, kind="table"):
         gm = self.builder.build(skeleton, boxes)
         if gm.constant_conflicts or gm.empty:
             return gm, Outcome("infeasible")
-        return gm, self._solve_lazily(gm, solver, deadline)
+        return gm, self._solve_lazily(gm, solver, deadline, kind)
 
-    def _solve_lazily(self, gm: GroundingModel, solver, deadline: float) -> Outcome:
+    def _solve_lazily(self, gm: GroundingModel, solver, deadline: float, kind: str) -> Outcome:
         """Solve with the pairwise groups over buffer positions off, switching on those the
         solution violates, until it violates none.
 
@@ -184,7 +193,7 @@ class _OptimizationGrounder(Grounder):
             for group in gm.lazy:
                 gm.groups[group].deactivate()
         while True:
-            outcome = run(solver, self.options.solver, gm.model, deadline - time.monotonic())
+            outcome = self._run(kind, solver, gm.model, deadline)
             if outcome.status not in ("optimal", "feasible"):
                 return outcome
             violated = gm.violated()
@@ -192,6 +201,12 @@ class _OptimizationGrounder(Grounder):
                 return outcome
             for group in violated:
                 gm.groups[group].activate()
+
+    def _run(self, kind: str, solver, model, deadline: float) -> Outcome:
+        """One solve; with ``export_programs``, the program is written first (:mod:`export`)."""
+        if self.export is not None:
+            return self.export.run(kind, solver, self.options.solver, model, deadline)
+        return run(solver, self.options.solver, model, deadline - time.monotonic())
 
     def _grounding(self, skeleton, gm: GroundingModel, objective, optimal) -> GroundingResult:
         world = World.initial(self.problem)
@@ -230,7 +245,7 @@ class _OptimizationGrounder(Grounder):
             on = set(active)
             for g, block in gm.groups.items():
                 block.activate() if g in on else block.deactivate()
-            outcome = run(solver, self.options.solver, gm.model, deadline - time.monotonic())
+            outcome = self._run("iis", solver, gm.model, deadline)
             if outcome.status in ("timeout", "error"):
                 raise IisTimeout(outcome.reason)
             return outcome.status != "infeasible"

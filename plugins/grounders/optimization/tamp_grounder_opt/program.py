@@ -46,6 +46,7 @@ class LinearProgram:
     """Per row, whether it is a marked valid inequality (None: no row is)."""
     columns: list = field(default_factory=list)
     """The Pyomo variables of the columns, when read from a model (to write values back)."""
+    row_names: list[str] = field(default_factory=list)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -111,15 +112,74 @@ def from_pyomo(model) -> LinearProgram:
         [v.name for v in cols],
         valid,
         cols,
+        _unique([con.name for con, _ in info.rows]),
     )
+
+
+_LEGAL = str.maketrans({"[": "(", "]": ")", ",": "_", " ": "_", "'": "", '"': ""})
+"""Pyomo's names made legal in LP files too (HiGHS replaces a name with brackets by c0, c1 ...)."""
+
+
+def _unique(names: list[str]) -> list[str]:
+    """Legal names, made unique (a ranged constraint is two rows)."""
+    seen: dict[str, int] = {}
+    out = []
+    for name in names:
+        name = name.translate(_LEGAL)
+        seen[name] = seen.get(name, 0) + 1
+        out.append(name if seen[name] == 1 else f"{name}#{seen[name]}")
+    return out
+
+
+def write(lp: LinearProgram, path: Path) -> None:
+    """Write ``lp`` as MPS or LP (by the file's suffix), through HiGHS's writer: the file holds
+    exactly the program a solver got (a program without objective gets a zero one)."""
+    import highspy
+
+    from tamp_grounder_opt.solve import quiet_highs
+
+    h = quiet_highs()
+    m, n = lp.shape
+    inf = highspy.kHighsInf
+
+    def bounded(v: np.ndarray) -> np.ndarray:
+        return np.clip(v, -inf, inf)
+
+    h.addVars(n, bounded(lp.col_lo), bounded(lp.col_hi))
+    if n:
+        h.changeColsCost(n, np.arange(n, dtype=np.int32), lp.c.astype(float))
+        kinds = [
+            highspy.HighsVarType.kInteger if i else highspy.HighsVarType.kContinuous
+            for i in lp.integer
+        ]
+        h.changeColsIntegrality(n, np.arange(n, dtype=np.int32), np.array(kinds))
+    csr = lp.A
+    for i in range(m):
+        a, b = csr.indptr[i], csr.indptr[i + 1]
+        h.addRow(
+            bounded(lp.row_lo[i : i + 1])[0],
+            bounded(lp.row_hi[i : i + 1])[0],
+            b - a,
+            csr.indices[a:b].astype(np.int32),
+            csr.data[a:b],
+        )
+    h.changeObjectiveOffset(lp.offset)
+    for j, name in enumerate(_unique(lp.names)):
+        h.passColName(j, name)
+    for i, name in enumerate(lp.row_names):
+        h.passRowName(i, name)
+    status = h.writeModel(str(path))
+    if status == highspy.HighsStatus.kError:
+        raise OSError(f"HiGHS could not write {path}")
 
 
 def from_file(path: Path) -> LinearProgram:
     """A program from an MPS (or LP) file, read by HiGHS."""
     import highspy
 
-    h = highspy.Highs()
-    h.setOptionValue("output_flag", False)
+    from tamp_grounder_opt.solve import quiet_highs
+
+    h = quiet_highs()
     status = h.readModel(str(path))
     if status == highspy.HighsStatus.kError:
         raise ValueError(f"{path}: HiGHS cannot read this program")

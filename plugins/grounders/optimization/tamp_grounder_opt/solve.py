@@ -39,6 +39,19 @@ class Outcome:
     reason: str = ""
 
 
+def quiet_highs():
+    """A ``highspy.Highs`` that logs nothing. Its constructor prints HiGHS's banner on stdout
+    before any option can be set (enabling its callbacks logs the header), so it is built with
+    the file descriptors captured, as Pyomo builds its own; then its log is switched off."""
+    import highspy
+    from pyomo.common.tee import capture_output
+
+    with capture_output(capture_fd=True):
+        h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    return h
+
+
 def make_solver(name: str, lattice_m: float = 1e-5, workers: int = 2):
     """A persistent solver interface (for ``cpsat``: a translation to a lattice of
     ``lattice_m`` metres, solved with ``workers`` workers), or ValueError saying why there is

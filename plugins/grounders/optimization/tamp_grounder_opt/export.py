@@ -1,0 +1,108 @@
+"""Every grounding program the grounder solves, written to a folder (option ``export_programs``,
+``tamp solve --export-programs DIR``), so that any solver can be compared on exactly these
+programs (:mod:`tamp_grounder_opt.compare`).
+
+A linear program (the AABB model with the L1 objective) is written through HiGHS from the same
+arrays CP-SAT's translation reads (:mod:`program`); a quadratic one (the circle model, or the
+squared objective) as LP only, by Pyomo's writer (with a zero objective for an IIS check).
+
+Each program is written, just before it is solved, as MPS and LP, named
+``s{skeleton}-n{solve}-a{actions}-{kind}-{sense}``: the skeleton's number in this run, the
+solve's number within the skeleton, the skeleton's length, which solve it is, and ``min`` (an
+objective) or ``feas`` (none: an IIS check). ``kind`` is ``guess`` (within the bounds a guessed
+cost implies), ``proof`` (within the bounds the found cost implies), ``table`` (over the whole
+table) or ``iis`` (a check of the IIS search); a lazy solve's rounds each add a program of the
+same kind. ``index.csv`` gets one row per program once it is solved, so a run stopped by its
+timeout still leaves a valid index.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from pathlib import Path
+
+import pyomo.environ as pyo
+from pyomo.common.errors import InvalidExpressionError
+from pyomo.core.expr.visitor import identify_variables
+
+from tamp_grounder_opt.program import from_pyomo, write
+from tamp_grounder_opt.solve import Outcome, run
+
+INDEX = "index.csv"
+FIELDS = [
+    "file",
+    "skeleton",
+    "actions",
+    "kind",
+    "sense",
+    "variables",
+    "rows",
+    "binaries",
+    "solver",
+    "status",
+    "objective",
+    "solve_s",
+]
+
+
+class ProgramExport:
+    def __init__(self, folder: str | Path) -> None:
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.index = self.folder / INDEX
+        with self.index.open("w", newline="") as f:
+            csv.writer(f).writerow(FIELDS)
+        self.skeleton, self.actions, self.solves = 0, 0, 0
+
+    def start(self, actions: int) -> None:
+        """A new skeleton of ``actions`` actions."""
+        self.skeleton += 1
+        self.actions, self.solves = actions, 0
+
+    def run(self, kind: str, solver, name: str, model, deadline: float) -> Outcome:
+        """Write the program, then solve it as :func:`solve.run` does until ``deadline`` (the
+        writing is not counted in the solve time it records)."""
+        self.solves += 1
+        stem = f"s{self.skeleton:03d}-n{self.solves:03d}-a{self.actions}-{kind}"
+        file, sense, size = _write(model, self.folder, stem)
+        started = time.monotonic()
+        outcome = run(solver, name, model, deadline - started)
+        seconds = time.monotonic() - started
+        objective = "" if outcome.objective is None else repr(outcome.objective)
+        with self.index.open("a", newline="") as f:
+            csv.writer(f).writerow(
+                [file, self.skeleton, self.actions, kind, sense, *size]
+                + [name, outcome.status, objective, f"{seconds:.4f}"]
+            )
+        return outcome
+
+
+Size = tuple[int, int, int]
+
+
+def _write(model, folder: Path, stem: str) -> tuple[str, str, Size]:
+    """Write ``model``'s active program; its file, its sense and (variables, rows, binaries)."""
+    try:
+        lp = from_pyomo(model)
+    except InvalidExpressionError:  # quadratic: Pyomo's LP writer
+        return _write_quadratic(model, folder, stem)
+    sense = "min" if lp.has_objective else "feas"
+    for suffix in (".mps", ".lp"):
+        write(lp, folder / f"{stem}-{sense}{suffix}")
+    rows, columns = lp.shape
+    return f"{stem}-{sense}.mps", sense, (columns, rows, int(lp.binaries().sum()))
+
+
+def _write_quadratic(model, folder: Path, stem: str) -> tuple[str, str, Size]:
+    active = next(model.component_data_objects(pyo.Objective, active=True), None)
+    sense = "min" if active is not None else "feas"
+    stem += f"-{sense}"
+    copy = model.clone()
+    if active is None:
+        copy.add_component("zero_objective", pyo.Objective(expr=0.0))
+    copy.write(str(folder / f"{stem}.lp"), io_options={"symbolic_solver_labels": True})
+    cons = list(model.component_data_objects(pyo.Constraint, active=True))
+    used = {id(v): v for c in cons for v in identify_variables(c.body)}
+    binaries = sum(v.is_binary() for v in used.values())
+    return f"{stem}.lp", sense, (len(used), len(cons), binaries)
