@@ -1,0 +1,217 @@
+"""Solve exported grounding programs with every solver here and print one table.
+
+    python -m tamp_grounder_opt.compare DIR [--final] [--solvers highs,scip,cpsat,gurobi]
+                                            [--time-limit S] [--workers 1,2] [FILE ...]
+
+``DIR`` is a folder written by ``tamp solve --export-programs DIR``. Without ``FILE`` names,
+the minimisation programs of its index are taken; ``--final`` keeps those of the last skeleton
+(the one the plan grounds). Each solver gets one thread and a relative gap of 0: HiGHS and
+SCIP read the MPS file themselves, Gurobi too (when gurobipy and a licence are here), and CP-SAT
+solves the file's program through the grounder's own lattice translation (``--lattice-m``), once
+per ``--workers`` value. Times are wall-clock seconds of the solve alone (for CP-SAT: the
+translation and the solve), not counting reading the file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from tamp_grounder_opt.cpsat import LATTICE_M, solve_lattice
+from tamp_grounder_opt.export import INDEX
+from tamp_grounder_opt.lattice import LatticeError, translate
+from tamp_grounder_opt.program import from_file
+from tamp_grounder_opt.solve import GUROBI_LIMIT, quiet_highs
+
+
+@dataclass(frozen=True)
+class Result:
+    status: str  # optimal | feasible | infeasible | timeout | error | skipped
+    objective: float | None = None
+    seconds: float | None = None
+    nodes: int | None = None
+    note: str = ""
+
+    def cell(self) -> str:
+        if self.status in ("error", "skipped"):
+            return f"{self.status}: {self.note}" if self.note else self.status
+        text = f"{self.seconds:.2f} s"
+        if self.nodes is not None:
+            text += f", {self.nodes:,} nodes"
+        if self.status != "optimal":
+            text += f" ({self.status}" + (f", {self.objective:.6g})" if self.objective else ")")
+        return text
+
+
+def highs(path: Path, limit: float) -> Result:
+    import highspy
+
+    # HiGHS sizes one scheduler per process at its first run: restart it with one thread
+    highspy.Highs.resetGlobalScheduler(True)
+    h = quiet_highs()
+    h.readModel(str(path))
+    for option, value in (("threads", 1), ("mip_rel_gap", 0.0), ("time_limit", limit)):
+        h.setOptionValue(option, value)
+    started = time.monotonic()
+    h.run()
+    seconds = time.monotonic() - started
+    status = h.modelStatusToString(h.getModelStatus()).lower()
+    info = h.getInfo()
+    state = "optimal" if status == "optimal" else ("infeasible" if "infeasible" in status else "")
+    if not state:
+        state = "feasible" if info.primal_solution_status == 2 else "timeout"
+    objective = info.objective_function_value if state in ("optimal", "feasible") else None
+    return Result(state, objective, seconds, int(info.mip_node_count))
+
+
+def scip(path: Path, limit: float) -> Result:
+    import pyscipopt
+
+    m = pyscipopt.Model()
+    m.hideOutput()
+    m.readProblem(str(path))
+    m.setParam("limits/time", limit)
+    m.setParam("limits/gap", 0.0)
+    m.setParam("numerics/feastol", 1e-9)  # as the grounder sets it (solve.py)
+    started = time.monotonic()
+    m.optimize()
+    seconds = time.monotonic() - started
+    status = m.getStatus()
+    state = {"optimal": "optimal", "infeasible": "infeasible"}.get(status, "")
+    if not state:
+        state = "feasible" if m.getNSols() else "timeout"
+    objective = m.getObjVal() if state in ("optimal", "feasible") else None
+    return Result(state, objective, seconds, int(m.getNNodes()))
+
+
+def gurobi(path: Path, limit: float) -> Result:
+    try:
+        import gurobipy
+    except ImportError:
+        return Result("skipped", note="no gurobipy")
+    try:
+        env = gurobipy.Env(empty=True)
+        env.setParam("OutputFlag", 0)
+        env.start()
+        m = gurobipy.read(str(path), env)
+    except gurobipy.GurobiError as err:
+        return Result("error", note=f"licence: {err}")
+    for param, value in (("Threads", 1), ("MIPGap", 0.0), ("TimeLimit", limit)):
+        m.setParam(param, value)
+    started = time.monotonic()
+    try:
+        m.optimize()
+    except gurobipy.GurobiError as err:
+        if "size-limited" in str(err):
+            return Result("skipped", note=f"over the pip licence's {GUROBI_LIMIT:,}")
+        return Result("error", note=str(err))
+    seconds = time.monotonic() - started
+    code = m.Status
+    grb = gurobipy.GRB
+    state = {grb.OPTIMAL: "optimal", grb.INFEASIBLE: "infeasible"}.get(code, "")
+    if not state:
+        state = "feasible" if m.SolCount else "timeout"
+    objective = m.ObjVal if state in ("optimal", "feasible") else None
+    return Result(state, objective, seconds, int(m.NodeCount))
+
+
+def cpsat(workers: int, lattice_m: float) -> Callable[[Path, float], Result]:
+    def solve(path: Path, limit: float) -> Result:
+        lp = from_file(path)
+        started = time.monotonic()
+        try:
+            lat = translate(lp, lattice_m)
+        except LatticeError as err:
+            return Result("error", note=str(err))
+        outcome, _ = solve_lattice(lp, lat, limit, workers)
+        seconds = time.monotonic() - started
+        note = "" if lat.exact else "off the lattice"
+        return Result(outcome.status, outcome.objective, seconds, None, note)
+
+    return solve
+
+
+SOLVERS = {"highs": highs, "scip": scip, "gurobi": gurobi}
+
+
+def programs(folder: Path, final: bool) -> list[Path]:
+    """The minimisation programs of ``folder``'s index (of its last skeleton, with ``final``)."""
+    with (folder / INDEX).open() as f:
+        rows = [r for r in csv.DictReader(f) if r["sense"] == "min" and r["file"].endswith(".mps")]
+    if final and rows:
+        last = rows[-1]["skeleton"]
+        rows = [r for r in rows if r["skeleton"] == last]
+    return [folder / r["file"] for r in rows]
+
+
+def compare(
+    files: list[Path], solvers: list[str], limit: float, workers: list[int], lattice_m: float
+) -> list[str]:
+    """A Markdown table: a row per program, a column per solver."""
+    columns: list[tuple[str, Callable[[Path, float], Result]]] = []
+    for name in solvers:
+        if name == "cpsat":
+            columns += [
+                (f"CP-SAT, {w} worker{'s' if w > 1 else ''}", cpsat(w, lattice_m)) for w in workers
+            ]
+        else:
+            label = {"highs": "HiGHS, 1 thread", "scip": "SCIP", "gurobi": "Gurobi, 1 thread"}
+            columns.append((label[name], SOLVERS[name]))
+    lines = [
+        "| program | variables / rows / binaries | optimum | "
+        + " | ".join(c for c, _ in columns)
+        + " |",
+        "|---" * (3 + len(columns)) + "|",
+    ]
+    for path in files:
+        lp = from_file(path)
+        rows, cols = lp.shape
+        results = [solve(path, limit) for _, solve in columns]
+        proven = [r.objective for r in results if r.status == "optimal" and not r.note]
+        optimum = f"{min(proven):.6f}" if proven else "?"
+        lines.append(
+            f"| {path.name} | {cols} / {rows} / {int(lp.binaries().sum())} | {optimum} | "
+            + " | ".join(r.cell() + _disagree(r, proven) for r in results)
+            + " |"
+        )
+        print(lines[-1], file=sys.stderr, flush=True)
+    return lines
+
+
+def _disagree(r: Result, proven: list[float]) -> str:
+    if r.status == "optimal" and proven and abs(r.objective - min(proven)) > 1e-6:
+        return f" (optimum {r.objective:.6f}!)"
+    return ""
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m tamp_grounder_opt.compare", description=__doc__)
+    p.add_argument("folder", type=Path)
+    p.add_argument("files", nargs="*", help="program files in the folder (default: its index)")
+    p.add_argument("--final", action="store_true", help="only the last skeleton's programs")
+    p.add_argument("--solvers", default="highs,scip,cpsat,gurobi")
+    p.add_argument("--time-limit", type=float, default=600.0)
+    p.add_argument("--workers", default="1,2", help="CP-SAT workers, one column each")
+    p.add_argument("--lattice-m", type=float, default=LATTICE_M)
+    args = p.parse_args(argv)
+    if not (args.folder / INDEX).exists():
+        print(f"compare: error: {args.folder}: no {INDEX} (not an export folder)", file=sys.stderr)
+        return 2
+    solvers = args.solvers.split(",")
+    unknown = [s for s in solvers if s not in (*SOLVERS, "cpsat")]
+    if unknown:
+        print(f"compare: error: --solvers: unknown {', '.join(unknown)}", file=sys.stderr)
+        return 2
+    files = [args.folder / f for f in args.files] or programs(args.folder, args.final)
+    workers = [int(w) for w in args.workers.split(",")]
+    print("\n".join(compare(files, solvers, args.time_limit, workers, args.lattice_m)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

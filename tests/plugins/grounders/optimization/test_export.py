@@ -1,0 +1,117 @@
+"""``--export-programs``: every program solved, on disk, the same program when read back."""
+
+from __future__ import annotations
+
+import csv
+import re
+import time
+
+import pyomo.environ as pyo
+import pytest
+from tamp_grounder_opt import compare
+from tamp_grounder_opt.export import INDEX, ProgramExport
+from tamp_grounder_opt.grounder import AabbMipGrounder, OptOptions
+from tamp_grounder_opt.program import from_file
+from tamp_grounder_opt.solve import make_solver
+
+from tamp_core.cli import main
+from tamp_core.domains import ground
+from tamp_core.grounding import GroundingStatus
+from tamp_core.skeleton import Skeleton
+from tests.plugins.grounders.optimization.test_grounder import TOY_PLAN, cramped
+
+NAME = re.compile(r"s(\d{3})-n(\d{3})-a(\d+)-(guess|proof|table|iis)-(min|feas)\.mps")
+
+
+def _index(folder):
+    with (folder / INDEX).open() as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    out = tmp_path_factory.mktemp("solve")
+    problem = out / "op.yaml"
+    assert main(["generate", "op", "--size", "5", "--seed", "2", "-o", str(problem)]) == 0
+    args = ["solve", str(problem), "--pipeline", "opt-iis", "--out", str(out)]
+    assert main([*args, "--export-programs", str(out / "programs")]) == 0
+    return out
+
+
+def test_every_program_solved_is_written_and_indexed(exported):
+    import json
+
+    folder = exported / "programs"
+    rows = _index(folder)
+    assert rows and sorted(folder.glob("*.mps")) == sorted(folder / r["file"] for r in rows)
+    assert all((folder / r["file"]).with_suffix(".lp").exists() for r in rows)
+    for r in rows:
+        skeleton, solve, actions, kind, sense = NAME.fullmatch(r["file"]).groups()
+        assert (int(skeleton), int(actions), kind, sense) == (
+            int(r["skeleton"]),
+            int(r["actions"]),
+            r["kind"],
+            r["sense"],
+        )
+        lp = from_file(folder / r["file"])
+        assert lp.shape == (int(r["rows"]), int(r["variables"]))
+        assert int(lp.binaries().sum()) == int(r["binaries"])
+    plan = json.loads((exported / "plan.json").read_text())
+    last = [r for r in rows if r["skeleton"] == rows[-1]["skeleton"]]
+    assert int(last[0]["actions"]) == len(plan["actions"]) and last[-1]["status"] == "optimal"
+
+
+def test_the_files_are_the_programs_solved(exported):
+    """Re-solved from its file, the final program has the optimum the grounder found."""
+    folder = exported / "programs"
+    final = compare.programs(folder, final=True)
+    rows = {r["file"]: r for r in _index(folder)}
+    for path in final:
+        assert compare.highs(path, 60).objective == pytest.approx(
+            float(rows[path.name]["objective"]), abs=1e-7
+        )
+
+
+def test_compare_prints_one_row_per_program(exported, capsys):
+    folder = exported / "programs"
+    assert compare.main([str(folder), "--final", "--solvers", "highs,scip,cpsat"]) == 0
+    table = capsys.readouterr().out.splitlines()
+    assert table[0].startswith("| program |") and "CP-SAT, 2 workers" in table[0]
+    assert len(table) == 2 + len(compare.programs(folder, final=True))
+    assert "!" not in "\n".join(table) and "error" not in "\n".join(table)
+
+
+def test_iis_checks_are_exported_as_feasibility_programs(tmp_path):
+    problem = cramped()
+    options = OptOptions(solver="highs", objective="l1", export_programs=str(tmp_path))
+    g = AabbMipGrounder(problem, ground(problem), options, 0)
+    result = g.ground(Skeleton.from_actions(g.task, TOY_PLAN), None, time.monotonic() + 1e9)
+    assert result.status == GroundingStatus.INFEASIBLE
+    checks = [r for r in _index(tmp_path) if r["kind"] == "iis"]
+    assert checks and all(r["sense"] == "feas" for r in checks)
+    assert {r["status"] for r in checks} == {"optimal", "infeasible"}
+
+
+def test_a_quadratic_program_is_written_as_lp(tmp_path):
+    m = pyo.ConcreteModel()
+    m.x = pyo.Var(bounds=(0, 1))
+    m.c = pyo.Constraint(expr=m.x**2 >= 0.25)
+    m.objective = pyo.Objective(expr=m.x**2)
+    export = ProgramExport(tmp_path)
+    export.start(2)
+    assert export.run("table", make_solver("scip"), "scip", m, time.monotonic() + 60).status
+    (row,) = _index(tmp_path)
+    assert row["file"] == "s001-n001-a2-table-min.lp" and (tmp_path / row["file"]).exists()
+    assert (row["variables"], row["rows"]) == ("1", "1")
+
+
+def test_export_programs_needs_an_optimization_grounder(tmp_path, capsys):
+    problem = tmp_path / "op.yaml"
+    assert main(["generate", "op", "--seed", "0", "-o", str(problem)]) == 0
+    args = ["solve", str(problem), "--pipeline", "smp2", "--out", str(tmp_path)]
+    assert main([*args, "--export-programs", str(tmp_path / "p")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (
+        "tamp: error: tamp solve: --export-programs: grounder 'sampling' has no option "
+        "'export_programs' (the optimization grounders do: opt, aabb-mip, circle-miqcp)"
+    )
