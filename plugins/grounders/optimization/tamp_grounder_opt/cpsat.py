@@ -32,16 +32,18 @@ WORKERS = 2
 
 
 class CpSatSolver:
-    """A CP-SAT solve per call: CP-SAT has no persistent model to update, and translating a
-    grounding program takes milliseconds next to solving it."""
+    """A CP-SAT model built per call (CP-SAT has no persistent model to update); the rows
+    translated are kept, so the many solves of one program with groups switched on and off
+    (lazy rounds, IIS checks) translate each row once."""
 
     def __init__(self, lattice_m: float = LATTICE_M, workers: int = WORKERS) -> None:
         self.lattice_m, self.workers = lattice_m, workers
+        self.rows: dict = {}
 
     def solve(self, model, time_limit: float, gap: float = 0.0) -> Outcome:
         try:
             lp = from_pyomo(model)
-            lat = translate(lp, self.lattice_m)
+            lat = translate(lp, self.lattice_m, self.rows)
         except (LatticeError, ValueError) as err:
             return Outcome("error", reason=f"cpsat: {err}")
         outcome, z = solve_lattice(lp, lat, time_limit, self.workers, gap)

@@ -147,7 +147,13 @@ def _ceil(v: float) -> int:
     return int(math.ceil(v - NOISE - REL_NOISE * abs(v)))
 
 
-def translate(lp: LinearProgram, step: float) -> Lattice:
+Cache = dict
+"""Rows already translated, by their content (a grounding program is solved many times with
+groups switched on and off: lazy rounds, IIS checks); give :func:`translate` the same dict."""
+CACHE_ROWS = 200_000
+
+
+def translate(lp: LinearProgram, step: float, cache: Cache | None = None) -> Lattice:
     """``lp`` on the lattice of ``step`` (see the module docstring); raises LatticeError."""
     if not step > 0:
         raise LatticeError(f"the lattice step must be positive (got {step})")
@@ -174,9 +180,19 @@ def translate(lp: LinearProgram, step: float) -> Lattice:
             if not np.isfinite(rhs):
                 continue
             a, r = sign * vals, float(rhs)
-            row, exact_form, cols_s, a_s, r_s = _best_form(
-                i, cols, a, r, col_lo, col_hi, binary, cont, unit, zmax, lat
-            )
+            key = (step, r, cols.tobytes(), a.tobytes(), col_lo[cols].tobytes())
+            key += (col_hi[cols].tobytes(), binary[cols].tobytes(), cont[cols].tobytes())
+            form = None if cache is None else cache.get(key)
+            if form is None:
+                form = _best_form(cols, a, r, col_lo, col_hi, binary, cont, unit, zmax, step)
+                if cache is not None:
+                    if len(cache) > CACHE_ROWS:
+                        cache.clear()
+                    cache[key] = form
+            row, exact_form, cols_s, a_s, r_s, faithful = form
+            if not faithful:
+                lat.unfaithful.append(f"row {i} rounded conservatively")
+            lat.indicators += row is not None and row.literal is not None
             if row is None:
                 continue
             lat.rows.append(row)
@@ -273,12 +289,12 @@ def _min_activity(a: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
         return float(np.sum(np.minimum(a * lo, a * hi)))
 
 
-def _best_form(i, cols, a, r, col_lo, col_hi, binary, cont, unit, zmax, lat: Lattice):
+def _best_form(cols, a, r, col_lo, col_hi, binary, cont, unit, zmax, step: float):
     """The integer row of ``a·x >= r`` (program units), as an indicator row when a binary
     allows: the first such binary whose row is faithful and a difference constraint, else
     the first faithful one, else the row as it is. Returns the row, whether it is a
-    difference constraint, and the columns, coefficients (lattice units) and right-hand side
-    of the row as enforced."""
+    difference constraint, the columns, coefficients (lattice units) and right-hand side of
+    the row as enforced, and whether the integer row is faithful."""
     forms = []
     if cont[cols].any() and binary[cols].any():
         for k, value in _indicators(cols, a, r, col_lo, col_hi, binary):
@@ -288,19 +304,15 @@ def _best_form(i, cols, a, r, col_lo, col_hi, binary, cont, unit, zmax, lat: Lat
     best = None
     for literal, cols_s, a_s, r_s in forms:
         a_z = a_s * unit[cols_s]
-        trial = Lattice(lat.step, unit, lat.lo, lat.hi, [], {}, 1.0, 0.0)
-        row, difference = _integer_row(i, cols_s, a_z, r_s, cont, zmax, trial)
-        candidate = (not trial.unfaithful, difference)
+        row, difference, faithful = _integer_row(cols_s, a_z, r_s, cont, zmax)
+        if row is not None:
+            row.literal = literal
+        candidate = (faithful, difference)
         if best is None or candidate > best[0]:
-            best = (candidate, row, difference, literal, cols_s, a_z, r_s, trial.unfaithful)
+            best = (candidate, (row, difference, cols_s, a_z, r_s, faithful))
         if candidate == (True, True):
             break
-    _, row, difference, literal, cols_s, a_z, r_s, unfaithful = best
-    lat.unfaithful += unfaithful
-    lat.indicators += literal is not None
-    if row is not None:
-        row.literal = literal
-    return row, difference, cols_s, a_z, r_s
+    return best[1]
 
 
 def _indicators(cols, a, r, col_lo, col_hi, binary) -> list[tuple[int, int]]:
@@ -320,11 +332,12 @@ def _indicators(cols, a, r, col_lo, col_hi, binary) -> list[tuple[int, int]]:
     return [(k, v) for _, k, v in sorted(found, reverse=True)]
 
 
-def _integer_row(i, cols, a, r, cont, zmax, lat: Lattice) -> tuple[IntRow | None, bool]:
-    """The integer row of ``Σ a z >= r`` (lattice units), and whether it is a difference
-    constraint with integer data (condition 1 of the module docstring)."""
+def _integer_row(cols, a, r, cont, zmax) -> tuple[IntRow | None, bool, bool]:
+    """The integer row of ``Σ a z >= r`` (lattice units), whether it is a difference
+    constraint with integer data (condition 1 of the module docstring), and whether it is
+    faithful (else rounded conservatively)."""
     if len(cols) == 0:
-        return (IntRow([], [], 1) if r > TOL * (1 + abs(r)) else None), True
+        return (IntRow([], [], 1) if r > TOL * (1 + abs(r)) else None), True, True
     on_cont = cont[cols]
     alpha = float(np.min(np.abs(a[on_cont]))) if on_cont.any() else float(np.min(np.abs(a)))
     for k in range(1, MULTIPLIERS + 1):
@@ -334,17 +347,16 @@ def _integer_row(i, cols, a, r, cont, zmax, lat: Lattice) -> tuple[IntRow | None
             coefs = [int(v) for v in np.round(q)]
             row = IntRow([int(c) for c in cols], coefs, _ceil(rhs))
             if not on_cont.any():
-                return row, True  # over integers alone: the same set in both programs
+                return row, True, True  # over integers alone: the same set in both programs
             qc = sorted(np.round(q[on_cont]).astype(int).tolist())
             difference = qc in ([1], [-1], [-1, 1]) and k == 1 and bool(_near_int(rhs))
-            return row, difference
+            return row, difference, True
     mu = PRECISION / alpha
     q = a * mu
     coefs = np.round(q)
     slack = float(np.sum(np.abs(q - coefs) * zmax[cols]))
-    lat.unfaithful.append(f"row {i} rounded conservatively")
     rhs = int(math.ceil(r * mu + slack))
-    return IntRow([int(c) for c in cols], [int(v) for v in coefs], rhs), False
+    return IntRow([int(c) for c in cols], [int(v) for v in coefs], rhs), False, False
 
 
 def _epigraph_exact(j, rows, lower_z, cont) -> str:
