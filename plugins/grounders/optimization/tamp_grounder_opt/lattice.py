@@ -30,8 +30,8 @@ argument that holds for any box containing the implied one; so widening keeps ev
 confinement exact. A variable without an upper bound is allowed when it is an *epigraph*
 variable ``t``: minimised (objective coefficient >= 0) and met only in rows ``t >= l(x)`` with
 no other epigraph variable (the L1 objective's ``u >= ±(x' - x)``). It gets the upper bound
-``max l`` over the box: any feasible point can lower ``t`` to it, and an optimum has
-``t = max_r l_r(x)`` anyway.
+``max l`` over the widened box (rounded up to the lattice), which binds nowhere: any feasible
+point can lower ``t`` to it, and an optimum has ``t = max_r l_r(x)`` anyway.
 
 **When the lattice optimum is the continuous one** (:attr:`Lattice.exact`). Suppose every row is
 faithful and, in lattice units, the objective has integer coefficients, and
@@ -163,10 +163,15 @@ def translate(lp: LinearProgram, step: float, cache: Cache | None = None) -> Lat
     csc = lp.A.tocsc()
     epigraph = _epigraph_columns(lp, csc)
     col_lo, col_hi = lp.col_lo.copy(), lp.col_hi.copy()
+    others = np.ones(n, dtype=bool)
+    others[list(epigraph)] = False
+    lo, hi, widened = _lattice_bounds(lp, col_lo, col_hi, cont, unit, others)
+    wide_lo, wide_hi = lo * unit, hi * unit  # the widened bounds, in the program's units
     for j in epigraph:
-        if not np.isfinite(col_hi[j]):
-            col_hi[j] = _epigraph_bound(lp, csc, j, col_lo, col_hi, epigraph)
-    lo, hi, widened = _lattice_bounds(lp, col_lo, col_hi, cont, unit)
+        # over the widened box, so that the bound never binds there either
+        col_hi[j] = _epigraph_bound(lp, csc, j, wide_lo, wide_hi)
+    epi_lo, epi_hi, _ = _lattice_bounds(lp, col_lo, col_hi, cont, unit, ~others)
+    lo[~others], hi[~others] = epi_lo[~others], epi_hi[~others]
     lat = Lattice(step, unit, lo, hi, [], {}, 1.0, lp.offset, widened=widened)
     zmax = np.maximum(np.abs(lo), np.abs(hi)).astype(float)
     binary = lp.binaries()
@@ -212,26 +217,24 @@ def translate(lp: LinearProgram, step: float, cache: Cache | None = None) -> Lat
 
 
 def _epigraph_columns(lp: LinearProgram, csc) -> set[int]:
-    """Continuous columns, minimised, met only in rows that bound them from below, none of
-    those rows holding another such column (rows marked valid are not counted)."""
+    """Continuous columns without upper bound, minimised, met only in rows that bound them
+    from below, none of those rows holding another such column (rows marked valid are not
+    counted)."""
     m, n = lp.shape
     candidates = set()
     for j in range(n):
-        if lp.integer[j] or lp.c[j] < 0:
+        if lp.integer[j] or lp.c[j] < 0 or np.isfinite(lp.col_hi[j]):
             continue
         rows = csc.indices[csc.indptr[j] : csc.indptr[j + 1]]
         vals = csc.data[csc.indptr[j] : csc.indptr[j + 1]]
-        ok = False
         for i, a in zip(rows, vals, strict=True):
             if a == 0 or lp.is_valid(i):
                 continue
             lo_f, hi_f = np.isfinite(lp.row_lo[i]), np.isfinite(lp.row_hi[i])
             if not ((lo_f and not hi_f and a > 0) or (hi_f and not lo_f and a < 0)):
                 break
-            ok = True
         else:
-            if ok:
-                candidates.add(j)
+            candidates.add(j)
     csr = lp.A
     out = set(candidates)
     for i in range(m):
@@ -243,9 +246,9 @@ def _epigraph_columns(lp: LinearProgram, csc) -> set[int]:
     return out
 
 
-def _epigraph_bound(lp, csc, j, col_lo, col_hi, epigraph) -> float:
+def _epigraph_bound(lp, csc, j, col_lo, col_hi) -> float:
     """The largest lower bound that ``j``'s rows give it over the other columns' bounds."""
-    best = col_lo[j] if np.isfinite(col_lo[j]) else -np.inf
+    best = lp.col_lo[j] if np.isfinite(lp.col_lo[j]) else -np.inf
     for i in csc.indices[csc.indptr[j] : csc.indptr[j + 1]]:
         if lp.is_valid(i):
             continue
@@ -263,11 +266,13 @@ def _epigraph_bound(lp, csc, j, col_lo, col_hi, epigraph) -> float:
     return best
 
 
-def _lattice_bounds(lp, col_lo, col_hi, cont, unit):
+def _lattice_bounds(lp, col_lo, col_hi, cont, unit, which):
+    """Integer bounds of the columns ``which`` (a mask; the others 0), and how many were
+    widened."""
     n = len(col_lo)
     lo, hi = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
     widened = 0
-    for j in range(n):
+    for j in np.flatnonzero(which):
         if not (np.isfinite(col_lo[j]) and np.isfinite(col_hi[j])):
             name = lp.names[j] if lp.names else str(j)
             raise LatticeError(
