@@ -115,7 +115,7 @@ class _OptimizationGrounder(Grounder):
         if self.export is not None:
             self.export.start(len(skeleton))
         try:
-            solver = make_solver(self.options.solver, options.lattice_m, options.workers)
+            solver = make_solver(options.solver, options.lattice_m, options.workers)
         except ValueError as err:
             return GroundingResult(GroundingStatus.ERROR, reason=str(err))
         gm, outcome = self._solve_confined(skeleton, solver, deadline)
