@@ -36,6 +36,7 @@ class Result:
     seconds: float | None = None
     nodes: int | None = None
     note: str = ""
+    bound: float | None = None
 
     def cell(self) -> str:
         if self.status in ("error", "skipped"):
@@ -44,7 +45,9 @@ class Result:
         if self.nodes is not None:
             text += f", {self.nodes:,} nodes"
         if self.status != "optimal":
-            text += f" ({self.status}" + (f", {self.objective:.6g})" if self.objective else ")")
+            found = f", {self.objective:.6g}" if self.objective is not None else ""
+            bound = f", bound {self.bound:.4g}" if self.bound is not None else ""
+            text += f" ({self.status}{found}{bound})"
         return text
 
 
@@ -66,7 +69,7 @@ def highs(path: Path, limit: float) -> Result:
     if not state:
         state = "feasible" if info.primal_solution_status == 2 else "timeout"
     objective = info.objective_function_value if state in ("optimal", "feasible") else None
-    return Result(state, objective, seconds, int(info.mip_node_count))
+    return Result(state, objective, seconds, int(info.mip_node_count), bound=info.mip_dual_bound)
 
 
 def scip(path: Path, limit: float) -> Result:
@@ -86,7 +89,7 @@ def scip(path: Path, limit: float) -> Result:
     if not state:
         state = "feasible" if m.getNSols() else "timeout"
     objective = m.getObjVal() if state in ("optimal", "feasible") else None
-    return Result(state, objective, seconds, int(m.getNNodes()))
+    return Result(state, objective, seconds, int(m.getNNodes()), bound=m.getDualbound())
 
 
 def gurobi(path: Path, limit: float) -> Result:
@@ -117,7 +120,7 @@ def gurobi(path: Path, limit: float) -> Result:
     if not state:
         state = "feasible" if m.SolCount else "timeout"
     objective = m.ObjVal if state in ("optimal", "feasible") else None
-    return Result(state, objective, seconds, int(m.NodeCount))
+    return Result(state, objective, seconds, int(m.NodeCount), bound=m.ObjBound)
 
 
 def cpsat(workers: int, lattice_m: float) -> Callable[[Path, float], Result]:
@@ -131,7 +134,7 @@ def cpsat(workers: int, lattice_m: float) -> Callable[[Path, float], Result]:
         outcome, _ = solve_lattice(lp, lat, limit, workers)
         seconds = time.monotonic() - started
         note = "" if lat.exact else "off the lattice"
-        return Result(outcome.status, outcome.objective, seconds, None, note)
+        return Result(outcome.status, outcome.objective, seconds, None, note, outcome.bound)
 
     return solve
 
