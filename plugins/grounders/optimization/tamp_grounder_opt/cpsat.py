@@ -20,12 +20,14 @@ What is reported, and why it is honest:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from ortools.sat.python import cp_model
 
-from tamp_grounder_opt.lattice import Lattice, LatticeError, translate
+from tamp_grounder_opt.lattice import IntRow, Lattice, LatticeError, translate
 from tamp_grounder_opt.program import LinearProgram, from_pyomo
-from tamp_grounder_opt.solve import Outcome
+from tamp_grounder_opt.solve import CUTOFF_SLACK, Outcome
 
 LATTICE_M = 1e-5
 WORKERS = 2
@@ -40,17 +42,32 @@ class CpSatSolver:
         self.lattice_m, self.workers = lattice_m, workers
         self.rows: dict = {}
 
-    def solve(self, model, time_limit: float, gap: float = 0.0) -> Outcome:
+    def solve(
+        self, model, time_limit: float, gap: float = 0.0, cutoff: float | None = None
+    ) -> Outcome:
+        """As :func:`solve.run`; a ``cutoff`` (a cost some grounding reaches) becomes the row
+        "objective at most the cutoff", which keeps an exact program exact: if the continuous
+        program has a point that cheap, its optimum is one, and that lies on the lattice."""
         try:
             lp = from_pyomo(model)
             lat = translate(lp, self.lattice_m, self.rows)
         except (LatticeError, ValueError) as err:
             return Outcome("error", reason=f"cpsat: {err}")
+        if cutoff is not None and lat.objective:
+            lat.rows.append(_at_most(lat, cutoff + CUTOFF_SLACK * (1 + abs(cutoff))))
         outcome, z = solve_lattice(lp, lat, time_limit, self.workers, gap)
         if z is not None:
             for var, value in zip(lp.columns, lat.values(z), strict=True):
                 var.set_value(round(value) if var.is_integer() else value, skip_validation=True)
         return outcome
+
+
+def _at_most(lat: Lattice, cost: float) -> IntRow:
+    """The row ``objective <= cost`` on the lattice (rounded down: the objective there is an
+    integer times ``objective_scale``)."""
+    cols = list(lat.objective)
+    limit = math.floor((cost - lat.offset) / lat.objective_scale + 1e-6)
+    return IntRow(cols, [-lat.objective[c] for c in cols], -limit)
 
 
 def build(lat: Lattice) -> tuple[cp_model.CpModel, list]:

@@ -10,9 +10,10 @@ Each program is written, just before it is solved, as MPS and LP, named
 ``s{skeleton}-n{solve}-a{actions}-{kind}-{sense}``: the skeleton's number in this run, the
 solve's number within the skeleton, the skeleton's length, which solve it is, and ``min`` (an
 objective) or ``feas`` (none: an IIS check). ``kind`` is ``guess`` (within the bounds a guessed
-cost implies), ``proof`` (within the bounds the found cost implies), ``table`` (over the whole
-table) or ``iis`` (a check of the IIS search); a lazy solve's rounds each add a program of the
-same kind. ``index.csv`` gets one row per program once it is solved, so a run stopped by its
+cost implies), ``proof`` (within the bounds the found cost implies, the found cost given to the
+solver as a cutoff), ``table`` (over the whole table), ``relax`` (a relaxation over a buffer or
+two, :mod:`relax`) or ``iis`` (a check of the IIS search); a lazy solve's rounds each add a
+program of the same kind. ``index.csv`` gets one row per program once it is solved, so a run stopped by its
 timeout still leaves a valid index.
 """
 
@@ -60,14 +61,17 @@ class ProgramExport:
         self.skeleton += 1
         self.actions, self.solves = actions, 0
 
-    def run(self, kind: str, solver, name: str, model, deadline: float) -> Outcome:
+    def run(
+        self, kind: str, solver, name: str, model, deadline: float, cutoff: float | None = None
+    ) -> Outcome:
         """Write the program, then solve it as :func:`solve.run` does until ``deadline`` (the
-        writing is not counted in the solve time it records)."""
+        writing is not counted in the solve time it records). A ``cutoff`` given to the solver
+        is not part of the file."""
         self.solves += 1
         stem = f"s{self.skeleton:03d}-n{self.solves:03d}-a{self.actions}-{kind}"
         file, sense, size = _write(model, self.folder, stem)
         started = time.monotonic()
-        outcome = run(solver, name, model, deadline - started)
+        outcome = run(solver, name, model, deadline - started, cutoff=cutoff)
         seconds = time.monotonic() - started
         objective = "" if outcome.objective is None else repr(outcome.objective)
         with self.index.open("a", newline="") as f:

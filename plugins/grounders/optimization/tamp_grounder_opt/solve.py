@@ -28,6 +28,9 @@ INSTALL = {
 GUROBI_LIMIT = 2000
 """Variables and rows that gurobipy's pip licence allows (each)."""
 
+CUTOFF_SLACK = 1e-9
+"""Added to a cutoff, so that the grounding known to reach it is not cut off by rounding."""
+
 Status = Literal["optimal", "feasible", "infeasible", "timeout", "error"]
 
 
@@ -71,16 +74,17 @@ def make_solver(name: str, lattice_m: float = 1e-5, workers: int = 2):
     return solver
 
 
-def _options(name: str, gap: float) -> dict:
+def _options(name: str, gap: float, cutoff: float | None) -> dict:
     if name == "scip":
         # SCIP's default feasibility tolerance applies to squared distances; see STACK.md
         return {"numerics/feastol": 1e-9, "limits/gap": gap}
+    bound = {} if cutoff is None else {"objective_bound": cutoff + CUTOFF_SLACK * (1 + abs(cutoff))}
     if name == "gurobi":
-        return {"MIPGap": gap}
+        return {"MIPGap": gap}  # no Cutoff: Pyomo reports Gurobi's CUTOFF status as an error
     # no HiGHS log at all: Pyomo captures the solver's output during a solve, but not when it
     # hands HiGHS an objective between solves (an IIS check deactivates it), and then HiGHS
     # prints "Hessian has dimension ... but no nonzeros" on stdout; the option persists
-    return {"mip_rel_gap": gap, "output_flag": False}
+    return {"mip_rel_gap": gap, "output_flag": False, **bound}
 
 
 def _unconstrained(model) -> bool:
@@ -90,9 +94,15 @@ def _unconstrained(model) -> bool:
     return next(identify_variables(model.objective.expr), None) is None
 
 
-def run(solver, name: str, model, time_limit: float, gap: float = 0.0) -> Outcome:
+def run(
+    solver, name: str, model, time_limit: float, gap: float = 0.0, cutoff: float | None = None
+) -> Outcome:
     """Solve ``model`` within ``time_limit`` seconds, to a relative ``gap`` (0: proven
-    optimal); load the solution when there is one. Only gap 0 can report ``optimal``."""
+    optimal); load the solution when there is one. Only gap 0 can report ``optimal``.
+
+    ``cutoff``: a cost that some grounding is known to reach, so that the solver may prune
+    everything dearer (HiGHS and CP-SAT; other solvers ignore it); ``infeasible`` then means that
+    nothing is cheaper than it."""
     if time_limit <= 0:
         return Outcome("timeout", reason="no time left")
     if _unconstrained(model):
@@ -101,14 +111,14 @@ def run(solver, name: str, model, time_limit: float, gap: float = 0.0) -> Outcom
         value = float(pyo.value(model.objective))
         return Outcome("optimal", value, value)
     if name == "cpsat":
-        return solver.solve(model, time_limit, gap)
+        return solver.solve(model, time_limit, gap, cutoff)
     try:
         res = solver.solve(
             model,
             time_limit=time_limit,
             load_solutions=False,
             raise_exception_on_nonoptimal_result=False,
-            solver_options=_options(name, gap),
+            solver_options=_options(name, gap, cutoff),
         )
     except Exception as err:  # noqa: BLE001 - e.g. HiGHS refusing a MIQP: a reported outcome
         if "size-limited" in str(err):
