@@ -113,6 +113,8 @@ def _solve_relaxation(gm, solve: Solve, s: frozenset[int], cuts: list[Cut]) -> S
     outcome = solve(gm)
     if outcome.status == "infeasible":
         return Screening(infeasible=tuple(g for g in gm.groups if gm.buffers[g] <= s))
+    if outcome.status == "feasible":
+        return None  # feasible, its optimum not proven (e.g. on a lattice only): no cut
     if outcome.status != "optimal":
         return Screening(stopped=outcome)
     if moves:
