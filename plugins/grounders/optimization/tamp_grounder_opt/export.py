@@ -62,16 +62,23 @@ class ProgramExport:
         self.actions, self.solves = actions, 0
 
     def run(
-        self, kind: str, solver, name: str, model, deadline: float, cutoff: float | None = None
+        self,
+        kind: str,
+        solver,
+        name: str,
+        model,
+        deadline: float,
+        cutoff: float | None = None,
+        nodes: int | None = None,
     ) -> Outcome:
         """Write the program, then solve it as :func:`solve.run` does until ``deadline`` (the
-        writing is not counted in the solve time it records). A ``cutoff`` given to the solver
-        is not part of the file."""
+        writing is not counted in the solve time it records). A ``cutoff`` or node limit given
+        to the solver is not part of the file."""
         self.solves += 1
         stem = f"s{self.skeleton:03d}-n{self.solves:03d}-a{self.actions}-{kind}"
         file, sense, size = _write(model, self.folder, stem)
         started = time.monotonic()
-        outcome = run(solver, name, model, deadline - started, cutoff=cutoff)
+        outcome = run(solver, name, model, deadline - started, cutoff=cutoff, nodes=nodes)
         seconds = time.monotonic() - started
         objective = "" if outcome.objective is None else repr(outcome.objective)
         with self.index.open("a", newline="") as f:

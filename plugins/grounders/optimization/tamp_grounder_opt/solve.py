@@ -28,6 +28,11 @@ INSTALL = {
 GUROBI_LIMIT = 2000
 """Variables and rows that gurobipy's pip licence allows (each)."""
 
+
+PROOF_GAP = 1e-7
+"""The gap between incumbent and bound (relative, and absolute below 1) called a proof: the
+solvers' own tolerances (1e-7 … 1e-6) make a smaller one meaningless; it is 0.1 µm on a path
+of a metre, far below the validator's 1e-6 m."""
 CUTOFF_SLACK = 1e-9
 """Added to a cutoff, so that the grounding known to reach it is not cut off by rounding."""
 
@@ -74,17 +79,25 @@ def make_solver(name: str, lattice_m: float = 1e-5, workers: int = 2):
     return solver
 
 
-def _options(name: str, gap: float, cutoff: float | None) -> dict:
+def _options(name: str, gap: float, cutoff: float | None, nodes: int | None) -> dict:
     if name == "scip":
         # SCIP's default feasibility tolerance applies to squared distances; see STACK.md
-        return {"numerics/feastol": 1e-9, "limits/gap": gap}
-    bound = {} if cutoff is None else {"objective_bound": cutoff + CUTOFF_SLACK * (1 + abs(cutoff))}
+        limit = {} if nodes is None else {"limits/totalnodes": nodes}
+        return {"numerics/feastol": 1e-9, "limits/gap": gap, **limit}
     if name == "gurobi":
-        return {"MIPGap": gap}  # no Cutoff: Pyomo reports Gurobi's CUTOFF status as an error
-    # no HiGHS log at all: Pyomo captures the solver's output during a solve, but not when it
+        # no Cutoff (the solvers but HiGHS ignore it) and no node limit (a try, not a proof)
+        return {"MIPGap": gap}
+    # HiGHS also stops at an absolute gap of 1e-6 by default: a proof is asked to close it.
+    # No HiGHS log at all: Pyomo captures the solver's output during a solve, but not when it
     # hands HiGHS an objective between solves (an IIS check deactivates it), and then HiGHS
     # prints "Hessian has dimension ... but no nonzeros" on stdout; the option persists
-    return {"mip_rel_gap": gap, "output_flag": False, **bound}
+    options: dict = {"mip_rel_gap": gap, "mip_abs_gap": PROOF_GAP if gap == 0 else 1e-6}
+    options["output_flag"] = False
+    if cutoff is not None:
+        options["objective_bound"] = cutoff + CUTOFF_SLACK * (1 + abs(cutoff))
+    if nodes is not None:
+        options["mip_max_nodes"] = nodes
+    return options
 
 
 def _unconstrained(model) -> bool:
@@ -95,14 +108,22 @@ def _unconstrained(model) -> bool:
 
 
 def run(
-    solver, name: str, model, time_limit: float, gap: float = 0.0, cutoff: float | None = None
+    solver,
+    name: str,
+    model,
+    time_limit: float,
+    gap: float = 0.0,
+    cutoff: float | None = None,
+    nodes: int | None = None,
 ) -> Outcome:
     """Solve ``model`` within ``time_limit`` seconds, to a relative ``gap`` (0: proven
     optimal); load the solution when there is one. Only gap 0 can report ``optimal``.
 
     ``cutoff``: a cost that some grounding is known to reach, so that the solver may prune
-    everything dearer (HiGHS and CP-SAT; other solvers ignore it); ``infeasible`` then means that
-    nothing is cheaper than it."""
+    everything dearer (HiGHS and CP-SAT; other solvers ignore it); ``infeasible`` then means
+    that nothing is cheaper than it. ``nodes``: a limit on branch-and-bound nodes, a measure of
+    effort that, unlike time, gives the same outcome on every run (HiGHS and SCIP; CP-SAT has
+    no nodes, Gurobi is not given it)."""
     if time_limit <= 0:
         return Outcome("timeout", reason="no time left")
     if _unconstrained(model):
@@ -118,7 +139,7 @@ def run(
             time_limit=time_limit,
             load_solutions=False,
             raise_exception_on_nonoptimal_result=False,
-            solver_options=_options(name, gap, cutoff),
+            solver_options=_options(name, gap, cutoff, nodes),
         )
     except Exception as err:  # noqa: BLE001 - e.g. HiGHS refusing a MIQP: a reported outcome
         if "size-limited" in str(err):
@@ -127,12 +148,14 @@ def run(
     tc = res.termination_condition
     if tc in (TerminationCondition.provenInfeasible, TerminationCondition.infeasibleOrUnbounded):
         return Outcome("infeasible")
+    if tc == TerminationCondition.objectiveLimit and cutoff is not None:
+        return Outcome("infeasible", reason="nothing is cheaper than the cutoff")
     has_solution = res.solution_status in (SolutionStatus.optimal, SolutionStatus.feasible)
     if has_solution:
         res.solution_loader.load_vars()
     if tc == TerminationCondition.convergenceCriteriaSatisfied and has_solution:
         inc, bound = res.incumbent_objective, res.objective_bound
-        proven = inc is None or bound is None or abs(inc - bound) <= 1e-9 * max(1.0, abs(inc))
+        proven = inc is None or bound is None or abs(inc - bound) <= PROOF_GAP * max(1.0, abs(inc))
         proven = proven and gap == 0.0
         return Outcome("optimal" if proven else "feasible", inc, bound)
     if tc in (TerminationCondition.maxTimeLimit, TerminationCondition.iterationLimit):
