@@ -12,11 +12,11 @@ active blocks) are taken, as a solver would see them.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pyomo.environ as pyo
 from pyomo.repn.plugins.standard_form import (
     BoundType,
     LinearStandardFormCompiler,
@@ -24,10 +24,12 @@ from pyomo.repn.plugins.standard_form import (
 )
 from scipy import sparse
 
-VALID_SUFFIX = "valid_inequalities"
-"""The name of a model's Suffix marking constraint components that are *valid inequalities*:
-cuts that every feasible point satisfies anyway, not rules of the program (see
-:func:`mark_valid`)."""
+VALID_PREFIX = "valid_"
+"""How a written file keeps the mark: a valid inequality's row name starts with it."""
+_VALID: weakref.WeakSet = weakref.WeakSet()
+"""Constraint components marked as *valid inequalities*: cuts that every feasible point
+satisfies anyway, not rules of the program (see :func:`mark_valid`). Kept beside the model,
+not in it: a Suffix on the model makes Pyomo's persistent interfaces warn on every solve."""
 
 
 @dataclass
@@ -66,12 +68,7 @@ def mark_valid(component) -> None:
     """Mark a constraint component of a model as valid inequalities (cuts implied by the rules,
     such as a lower bound on the cost that a relaxation proves). A translation may then leave
     them out of its argument that a program's optimum is exact; they stay in the program."""
-    model = component.model()
-    suffix = model.component(VALID_SUFFIX)
-    if suffix is None:
-        suffix = pyo.Suffix(direction=pyo.Suffix.LOCAL)
-        model.add_component(VALID_SUFFIX, suffix)
-    suffix[component] = True
+    _VALID.add(component)
 
 
 def from_pyomo(model) -> LinearProgram:
@@ -92,13 +89,7 @@ def from_pyomo(model) -> LinearProgram:
     has_objective = info.c.shape[0] > 0
     c = info.c.toarray()[0] if has_objective else np.zeros(n)
     offset = float(info.c_offset[0]) if has_objective else 0.0
-    marked = model.component(VALID_SUFFIX)
-    valid = None
-    if marked is not None:
-        valid = np.array(
-            [bool(marked.get(con) or marked.get(con.parent_component())) for con, _ in info.rows],
-            dtype=bool,
-        )
+    valid = np.array([con.parent_component() in _VALID for con, _ in info.rows], dtype=bool)
     return LinearProgram(
         A,
         row_lo,
@@ -167,14 +158,15 @@ def write(lp: LinearProgram, path: Path) -> None:
     for j, name in enumerate(_unique(lp.names)):
         h.passColName(j, name)
     for i, name in enumerate(lp.row_names):
-        h.passRowName(i, name)
+        h.passRowName(i, VALID_PREFIX + name if lp.is_valid(i) else name)
     status = h.writeModel(str(path))
     if status == highspy.HighsStatus.kError:
         raise OSError(f"HiGHS could not write {path}")
 
 
 def from_file(path: Path) -> LinearProgram:
-    """A program from an MPS (or LP) file, read by HiGHS."""
+    """A program from an MPS (or LP) file, read by HiGHS; rows named ``valid_...`` (as
+    :func:`write` names marked ones) are marked valid inequalities."""
     import highspy
 
     from tamp_grounder_opt.solve import quiet_highs
@@ -199,6 +191,8 @@ def from_file(path: Path) -> LinearProgram:
         v[v >= inf], v[v <= -inf] = np.inf, -np.inf
         return v
 
+    rows = list(lp.row_names_) if len(lp.row_names_) else []
+    valid = np.array([r.startswith(VALID_PREFIX) for r in rows], dtype=bool) if rows else None
     return LinearProgram(
         A,
         finite(lp.row_lower_),
@@ -210,4 +204,6 @@ def from_file(path: Path) -> LinearProgram:
         sign * float(lp.offset_),
         bool(np.any(np.asarray(lp.col_cost_) != 0)),
         list(lp.col_names_) if len(lp.col_names_) else [f"c{j}" for j in range(n)],
+        valid,
+        row_names=rows,
     )

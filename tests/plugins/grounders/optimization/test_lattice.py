@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from tamp_grounder_opt.cpsat import CpSatSolver
 from tamp_grounder_opt.lattice import LatticeError, translate
-from tamp_grounder_opt.program import from_file, from_pyomo, mark_valid
+from tamp_grounder_opt.program import from_file, from_pyomo, mark_valid, write
 from tamp_grounder_opt.solve import make_solver, run
 
 STEP = 1e-3
@@ -191,3 +191,17 @@ def test_an_mps_file_gives_the_same_lattice_program(tmp_path):
         b.objective.values()
     )
     assert np.array_equal(np.sort(a.lo), np.sort(b.lo))
+
+
+def test_a_written_file_keeps_the_valid_mark(tmp_path):
+    """Exported programs carry the grounder's cuts: their rows are written as ``valid_...``, so
+    the file read back is still exact on the lattice."""
+    m = tension_program((2, 0, 100, [(0, 1, 20)], [], [(0,), 0, 1, (100,)], 0.0))
+    m.cuts = pyo.ConstraintList()
+    m.cuts.add(m.u[0] + m.u[1] >= 20.5 * STEP)
+    mark_valid(m.cuts)
+    path = tmp_path / "p.mps"
+    write(from_pyomo(m), path)
+    back = from_file(path)
+    assert back.valid is not None and back.valid.sum() == 1
+    assert translate(back, STEP).exact

@@ -38,11 +38,13 @@ def _ground(problem, names, **options):
     return g.ground(Skeleton.from_actions(g.task, names), None, time.monotonic() + FAR)
 
 
+@pytest.mark.filterwarnings("error")
 @pytest.mark.parametrize("solver", SOLVERS)
 def test_solvers_print_nothing(solver, capfd):
     """A grounding and an IIS search (whose checks deactivate the objective, where HiGHS used
     to print "Hessian has dimension ... but no nonzeros") write nothing on the process's
-    stdout or stderr: solver output is not the user's."""
+    stdout or stderr, and warn of nothing (a warning is printed on stderr): solver output is
+    not the user's."""
     capfd.readouterr()
     assert _ground(toy(), TOY_PLAN, solver=solver).status == GroundingStatus.GROUNDED
     result = _ground(cramped(), TOY_PLAN, solver=solver)
