@@ -282,19 +282,23 @@ def _iterate(run: _Run, say: Progress) -> Plan:
             say(f"{head}: motion failed at step {refined.failed_step}: {refined.reason}")
             run.learn(skeleton, run.feedback("after_motion", skeleton, refined), False)
             continue
-        plan = _validated(run, grounding, refined.trajectories, grounded_by)
-        say(f"{head}: solved (validated in {plan.stats.validation_s:.2f} s)")
+        plan = _validated(run, grounding, refined.trajectories, grounded_by, result.reason)
+        note = f"; {result.reason}" if result.reason else ""
+        say(f"{head}: solved (validated in {plan.stats.validation_s:.2f} s{note})")
         return plan
 
 
-def _validated(run: _Run, grounding: Grounding, trajectories, grounded_by: str) -> Plan:
-    """The solved plan, once the independent validator accepts it.
+def _validated(
+    run: _Run, grounding: Grounding, trajectories, grounded_by: str, note: str = ""
+) -> Plan:
+    """The solved plan, once the independent validator accepts it; its message is ``note``,
+    the grounder's reason why its objective is not proven optimal, if it is not.
 
     A plan it rejects is the grounder's fault (it chose the poses) and the motion backend's (it
     accepted them): the error names both and the first violation.
     """
     run.clock.stop()
-    plan = _finish(run, "solved", "", grounding, trajectories)
+    plan = _finish(run, "solved", note, grounding, trajectories)
     started = time.monotonic()
     violations = validate(run.problem, plan, run.task)
     plan.stats.validation_s = round(time.monotonic() - started, 6)

@@ -29,6 +29,7 @@ from tamp_core.roles import Grounder, OptionError, StepCheck
 from tamp_core.rules import check_world_step
 from tamp_core.skeleton import Skeleton
 from tamp_grounder_opt.bounds import Bounds
+from tamp_grounder_opt.export import ProgramExport
 from tamp_grounder_opt.freespace import free_space
 from tamp_grounder_opt.iis import SEARCHES, IisTimeout, deletion_filter
 from tamp_grounder_opt.model import GroundingModel, Group, ModelBuilder, Shape, path_cost
@@ -67,7 +68,20 @@ than they save."""
 class OptOptions(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    solver: Literal["highs", "scip"] = "scip"
+    solver: Literal["highs", "scip", "cpsat", "gurobi"] = Field(
+        default="scip",
+        description="highs, scip, gurobi (optional, through Pyomo) or cpsat (OR-Tools CP-SAT "
+        "on an integer lattice of lattice_m metres; AABB model with objective l1 only)",
+    )
+    lattice_m: float = Field(
+        default=1e-5, gt=0, description="cpsat: the lattice step in metres (see cpsat.py)"
+    )
+    workers: int = Field(default=2, ge=1, description="cpsat: parallel search workers")
+    export_programs: str | None = Field(
+        default=None,
+        description="a folder: every program solved is written there as MPS and LP, with an "
+        "index.csv (tamp solve --export-programs DIR sets it; see export.py)",
+    )
     objective: Literal["squared", "l1"] = Field(
         default="squared",
         description="sum of squared hand moves between steps (the paper's), or their L1 length",
@@ -92,10 +106,11 @@ class OptOptions(BaseModel):
 
     @model_validator(mode="after")
     def _linear_for_highs(self) -> OptOptions:
-        if self.solver == "highs" and self.objective == "squared":
+        if self.solver in ("highs", "cpsat") and self.objective == "squared":
+            name = {"highs": "HiGHS", "cpsat": "CP-SAT"}[self.solver]
             raise ValueError(
-                "HiGHS cannot solve mixed-integer programs with a quadratic objective: "
-                "use objective: l1 with highs, or solver: scip"
+                f"{name} cannot solve mixed-integer programs with a quadratic objective: "
+                f"use objective: l1 with {self.solver}, or solver: scip"
             )
         return self
 
@@ -109,13 +124,18 @@ class _OptimizationGrounder(Grounder):
         self.options: OptOptions = options
         if options.iis == "scip" and options.solver != "scip":
             raise OptionError("iis", "iis: scip needs solver: scip")
-        if self.shape == "circle" and options.solver == "highs":
-            raise OptionError("solver", "the circle model is a non-convex MIQCP: it needs scip")
+        if self.shape == "circle" and options.solver in ("highs", "cpsat"):
+            raise OptionError(
+                "solver", "the circle model is a non-convex MIQCP: it needs scip (or gurobi)"
+            )
         self.builder = ModelBuilder(problem, self.shape, options.objective)
+        self.export = ProgramExport(options.export_programs) if options.export_programs else None
 
     def ground(self, skeleton: Skeleton, check: StepCheck, deadline: float) -> GroundingResult:
+        if self.export is not None:
+            self.export.start(len(skeleton))
         try:
-            make_solver(self.options.solver)
+            self._make_solver()
         except ValueError as err:
             return GroundingResult(GroundingStatus.ERROR, reason=str(err))
         whole = self.builder.build(skeleton)
@@ -126,16 +146,18 @@ class _OptimizationGrounder(Grounder):
         if pair is not None:
             return self._infeasible(pair, 0.0, "; ".join(_describe(g) for g in pair))
         # a conflict among binaries and fixed poses only is refuted by a tiny program
-        screening = screen(whole, lambda m: self._run(m, deadline), [NO_BUFFER])
+        screening = screen(whole, lambda m: self._run(m, deadline, kind="relax"), [NO_BUFFER])
         if screening.stopped is None and screening.infeasible is None:
             gm, outcome = self._solve_confined(skeleton, whole, deadline)
             if outcome.status != "infeasible":
                 if outcome.status in ("timeout", "error"):
                     return self._stopped(outcome)
                 optimal = outcome.status == "optimal"
-                return self._grounding(skeleton, gm, outcome.objective, optimal)
+                result = self._grounding(skeleton, gm, outcome.objective, optimal)
+                # why a grounding is not proven optimal (a time limit; optimal on a lattice only)
+                return replace(result, reason=outcome.reason) if result.grounding else result
             # infeasible over the whole table: a relaxation over a buffer or two may say why
-            screening = cuts_of(whole, lambda m: self._run(m, deadline), deadline)
+            screening = cuts_of(whole, lambda m: self._run(m, deadline, kind="relax"), deadline)
             if screening.infeasible is None and screening.stopped is None:
                 screening = Screening(infeasible=tuple(whole.groups))
         if screening.stopped is not None:
@@ -147,11 +169,21 @@ class _OptimizationGrounder(Grounder):
         status = GroundingStatus.TIMEOUT if outcome.status == "timeout" else GroundingStatus.ERROR
         return GroundingResult(status, reason=outcome.reason)
 
-    def _run(self, gm: GroundingModel, deadline: float, nodes: int | None = None) -> Outcome:
+    def _make_solver(self):
+        options = self.options
+        return make_solver(options.solver, options.lattice_m, options.workers)
+
+    def _run(
+        self, gm: GroundingModel, deadline: float, nodes: int | None = None, kind: str = "table"
+    ) -> Outcome:
         """One solve of ``gm`` as its groups are set, by a solver kept for this model (a
-        persistent interface then updates, instead of rebuilding, between solves)."""
+        persistent interface then updates, instead of rebuilding, between solves). With
+        ``export_programs``, the program is written first, named by ``kind`` (:mod:`export`)."""
         if gm.solver is None:
-            gm.solver = make_solver(self.options.solver)
+            gm.solver = self._make_solver()
+        if self.export is not None:
+            name = self.options.solver
+            return self.export.run(kind, gm.solver, name, gm.model, deadline, nodes)
         left = deadline - time.monotonic()
         return run(gm.solver, self.options.solver, gm.model, left, nodes=nodes)
 
@@ -212,7 +244,7 @@ class _OptimizationGrounder(Grounder):
         gm, outcome = self._solve_within(skeleton, boxes, cuts, deadline, nodes=PROOF_TRY_NODES)
         if outcome.status in ("optimal", "infeasible") or time.monotonic() >= deadline:
             return self._proven(*found, gm, outcome)
-        screening = cuts_of(gm, lambda m: self._run(m, deadline), deadline)
+        screening = cuts_of(gm, lambda m: self._run(m, deadline, kind="relax"), deadline)
         if screening.stopped is not None or screening.infeasible is not None:
             reason = screening.stopped.reason if screening.stopped else "numerics"
             return found[0], replace(found[1], status="feasible", reason=reason)
@@ -267,10 +299,11 @@ class _OptimizationGrounder(Grounder):
         if budget is not None:
             limit = budget + BUDGET_SLACK * (1 + abs(budget))
             gm.model.budget = pyo.Constraint(expr=sum(gm.costs) <= limit)
-        return gm, self._solve_lazily(gm, deadline, nodes)
+        kind = "guess" if budget is None else "proof"
+        return gm, self._solve_lazily(gm, deadline, nodes, kind)
 
     def _solve_lazily(
-        self, gm: GroundingModel, deadline: float, nodes: int | None = None
+        self, gm: GroundingModel, deadline: float, nodes: int | None = None, kind: str = "table"
     ) -> Outcome:
         """Solve with the pairwise groups over buffer positions off, switching on those the
         solution violates, until it violates none.
@@ -284,7 +317,7 @@ class _OptimizationGrounder(Grounder):
             for group in gm.lazy:
                 gm.groups[group].deactivate()
         while True:
-            outcome = self._run(gm, deadline, nodes)
+            outcome = self._run(gm, deadline, nodes, kind)
             if outcome.status not in ("optimal", "feasible"):
                 return outcome
             violated = gm.violated()
@@ -330,7 +363,7 @@ class _OptimizationGrounder(Grounder):
             on = set(active)
             for g, block in gm.groups.items():
                 block.activate() if g in on else block.deactivate()
-            outcome = self._run(gm, deadline)
+            outcome = self._run(gm, deadline, kind="iis")
             if outcome.status in ("timeout", "error"):
                 raise IisTimeout(outcome.reason)
             return outcome.status != "infeasible"
