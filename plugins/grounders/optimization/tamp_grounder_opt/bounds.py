@@ -64,6 +64,9 @@ class Region:
 
     box: Box
     blocked: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    parity: int | None = None
+    """The buffer's orientation parity and the releasing hand's turn this region is for."""
+    turn: int | None = None
 
 
 Free = dict[int, list[Region]]

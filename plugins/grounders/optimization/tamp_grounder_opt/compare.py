@@ -145,7 +145,11 @@ SOLVERS = {"highs": highs, "scip": scip, "gurobi": gurobi}
 def programs(folder: Path, final: bool) -> list[Path]:
     """The minimisation programs of ``folder``'s index (of its last skeleton, with ``final``)."""
     with (folder / INDEX).open() as f:
-        rows = [r for r in csv.DictReader(f) if r["sense"] == "min" and r["file"].endswith(".mps")]
+        rows = [
+            r
+            for r in csv.DictReader(f)
+            if r["sense"] == "min" and r["file"].endswith(".mps") and r["kind"] != "polish"
+        ]
     if final and rows:
         last = rows[-1]["skeleton"]
         rows = [r for r in rows if r["skeleton"] == last]

@@ -12,7 +12,8 @@ solve's number within the skeleton, the skeleton's length, which solve it is, an
 objective) or ``feas`` (none: an IIS check). ``kind`` is ``guess`` (within the bounds a guessed
 cost implies), ``proof`` (a guess after the relaxations over pairs, with the row "costs at
 most the guess"), ``table`` (over the whole table), ``relax`` (a relaxation over a buffer or
-two, :mod:`relax`) or ``iis`` (a check of the IIS search); a lazy solve's rounds each add a
+two, :mod:`relax`), ``iis`` (a check of the IIS search) or ``polish`` (the solution's binaries
+fixed, a linear program that returns its exact vertex); a lazy solve's rounds each add a
 program of the same kind. ``index.csv`` gets one row per program once it is solved, so a run stopped by its
 timeout still leaves a valid index.
 """

@@ -58,6 +58,8 @@ def free_space(problem: Problem, skeleton: Skeleton, turns: Turns | None = None)
                 Region(
                     _inside_table(problem, obj, p),
                     _blocked(problem, obj, p, b, still, later, turns),
+                    p,
+                    b,
                 )
                 for p, b in combos
             ]

@@ -39,6 +39,7 @@ from tamp_grounder_opt.relax import (
     Cut,
     Screening,
     add_cuts,
+    coupled,
     cuts_of,
     lower_bound,
     others_bounds,
@@ -61,8 +62,12 @@ RUNG_SLACK = 0.005
 prove (which is close: the guesses then grow as before)."""
 PROOF_TRY_NODES = 1000
 """How many branch-and-bound nodes a proof is tried for before the relaxations over pairs of
-buffers are computed: enough for most programs up to OP-9, for which those would cost more
-than they save."""
+buffers are computed, when those are few (``QUICK_PROOF_RELAXATIONS``): then they would
+cost about as much as the proof. Nodes, not seconds, so that every run ends the same."""
+QUICK_PROOF_RELAXATIONS = 22
+"""No more relaxations than this (one over no buffer, six single buffers, fifteen pairs: up to
+OP-7) and a proof is tried first; with more, the relaxations come first (measured on OP-7 and
+OP-9 final skeletons: docs/design-notes.md)."""
 
 
 class OptOptions(BaseModel):
@@ -153,6 +158,7 @@ class _OptimizationGrounder(Grounder):
                 if outcome.status in ("timeout", "error"):
                     return self._stopped(outcome)
                 optimal = outcome.status == "optimal"
+                self._polish(gm, deadline)
                 result = self._grounding(skeleton, gm, outcome.objective, optimal)
                 # why a grounding is not proven optimal (a time limit; optimal on a lattice only)
                 return replace(result, reason=outcome.reason) if result.grounding else result
@@ -163,6 +169,26 @@ class _OptimizationGrounder(Grounder):
         if screening.stopped is not None:
             return self._stopped(screening.stopped)
         return self._explain(whole, deadline, list(screening.infeasible))
+
+    def _polish(self, gm: GroundingModel, deadline: float) -> None:
+        """Solve once more with every binary fixed where the solution has it: a solver's
+        optimum may sit within its feasibility tolerance (1e-6) off the exact vertex, and the
+        program left over is a linear one whose vertex it then returns exactly. The values
+        are kept only when that solve is optimal (else the solution stands as it was)."""
+        binaries = [
+            v for v in gm.model.component_data_objects(pyo.Var) if v.is_binary() and not v.fixed
+        ]
+        values = {id(v): v.value for v in gm.model.component_data_objects(pyo.Var)}
+        for v in binaries:
+            v.fix(round(v.value or 0))
+        try:
+            if self._run(gm, deadline, kind="polish").status == "optimal":
+                return
+            for v in gm.model.component_data_objects(pyo.Var):
+                v.set_value(values[id(v)], skip_validation=True)
+        finally:
+            for v in binaries:
+                v.unfix()
 
     @staticmethod
     def _stopped(outcome: Outcome) -> GroundingResult:
@@ -241,9 +267,11 @@ class _OptimizationGrounder(Grounder):
         boxes = bounds.implied(cost)
         if boxes is None:
             return found
-        gm, outcome = self._solve_within(skeleton, boxes, cuts, deadline, nodes=PROOF_TRY_NODES)
-        if outcome.status in ("optimal", "infeasible") or time.monotonic() >= deadline:
-            return self._proven(*found, gm, outcome)
+        gm = self.builder.build(skeleton, boxes)
+        if len(coupled(gm)) <= QUICK_PROOF_RELAXATIONS:
+            outcome = self._solve_model(gm, cuts, deadline, nodes=PROOF_TRY_NODES)
+            if outcome.status in ("optimal", "infeasible") or time.monotonic() >= deadline:
+                return self._proven(*found, gm, outcome)
         screening = cuts_of(gm, lambda m: self._run(m, deadline, kind="relax"), deadline)
         if screening.stopped is not None or screening.infeasible is not None:
             reason = screening.stopped.reason if screening.stopped else "numerics"
@@ -290,17 +318,28 @@ class _OptimizationGrounder(Grounder):
         budget: float | None = None,
         nodes: int | None = None,
     ):
-        """The program within ``boxes``, carrying ``cuts`` and, with ``budget``, the row
-        "costs at most the budget" (infeasible then means: nothing is that cheap here)."""
+        """The program within ``boxes`` and its outcome (:meth:`_solve_model`)."""
         gm = self.builder.build(skeleton, boxes)
+        return gm, self._solve_model(gm, cuts, deadline, budget, nodes)
+
+    def _solve_model(
+        self,
+        gm: GroundingModel,
+        cuts,
+        deadline: float,
+        budget: float | None = None,
+        nodes: int | None = None,
+    ) -> Outcome:
+        """Solve ``gm`` carrying ``cuts`` and, with ``budget``, the row "costs at most the
+        budget" (infeasible then means: nothing is that cheap here)."""
         if gm.constant_conflicts or gm.empty:
-            return gm, Outcome("infeasible")
+            return Outcome("infeasible")
         add_cuts(gm, cuts)
         if budget is not None:
             limit = budget + BUDGET_SLACK * (1 + abs(budget))
             gm.model.budget = pyo.Constraint(expr=sum(gm.costs) <= limit)
         kind = "guess" if budget is None else "proof"
-        return gm, self._solve_lazily(gm, deadline, nodes, kind)
+        return self._solve_lazily(gm, deadline, nodes, kind)
 
     def _solve_lazily(
         self, gm: GroundingModel, deadline: float, nodes: int | None = None, kind: str = "table"

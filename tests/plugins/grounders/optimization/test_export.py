@@ -20,7 +20,7 @@ from tamp_core.grounding import GroundingStatus
 from tamp_core.skeleton import Skeleton
 from tests.plugins.grounders.optimization.test_grounder import TOY_PLAN, cramped
 
-NAME = re.compile(r"s(\d{3})-n(\d{3})-a(\d+)-(guess|proof|table|relax|iis)-(min|feas)\.mps")
+NAME = re.compile(r"s(\d{3})-n(\d{3})-a(\d+)-(guess|proof|table|relax|iis|polish)-(min|feas)\.mps")
 
 
 def _index(folder):
