@@ -57,6 +57,9 @@ GUESSES = 10
 """How many guesses before the whole table (the last is about 0.8 above the least cost)."""
 BUDGET_SLACK = 1e-9
 """Added to a budget, so that a grounding that costs exactly that much is not cut off."""
+RUNG_NODES = 2000
+"""A guess after the pairs' relaxations that this many nodes do not settle ends the guesses:
+near the optimum, showing that nothing costs at most a guess is as hard as the proof."""
 RUNG_SLACK = 0.005
 """After the pairs' relaxations, the first guess: this fraction above the least cost they
 prove (which is close: the guesses then grow as before)."""
@@ -261,7 +264,8 @@ class _OptimizationGrounder(Grounder):
         of buffers are solved within those bounds (:mod:`relax`): their cuts join every
         program from then on, their lower bounds on the other buffers' costs shrink each
         buffer's bounds, and the least cost they prove starts new guesses, now with the rule
-        "costs at most the guess" in each program, up to the found cost.
+        "costs at most the guess" in each program, up to the found cost or until a guess is
+        hard (``RUNG_NODES``); then the program within the found cost's bounds decides.
         """
         cost = found[1].objective
         boxes = bounds.implied(cost)
@@ -286,10 +290,14 @@ class _OptimizationGrounder(Grounder):
             tight = bounds.implied(guess, others=others)
             if tight is None:
                 continue
-            gm, outcome = self._solve_within(skeleton, tight, cuts, deadline, budget=guess)
+            gm, outcome = self._solve_within(
+                skeleton, tight, cuts, deadline, budget=guess, nodes=RUNG_NODES
+            )
             if outcome.status == "infeasible":
                 continue  # nothing costs at most the guess
-            return self._proven(*found, gm, outcome)
+            if outcome.status == "optimal" or time.monotonic() >= deadline:
+                return self._proven(*found, gm, outcome)
+            break  # a hard guess: as hard as the proof itself, which follows
         tight = bounds.implied(cost, others=others) or boxes
         gm, outcome = self._solve_within(skeleton, tight, cuts, deadline)
         return self._proven(*found, gm, outcome)
