@@ -136,7 +136,9 @@ def resolve(args: argparse.Namespace) -> BenchConfig:
     """The profile's values, overridden by every flag the user gave (``None`` = not given)."""
     name = args.profile or DEFAULT_PROFILE
     if name not in PROFILES:
-        raise InputError(SOURCE, "--profile", f"unknown profile {name!r}; known: quick, paper")
+        raise InputError(
+            SOURCE, "--profile", f"unknown profile {name!r}; known: {', '.join(PROFILES)}"
+        )
     base = PROFILES[name]
     suites = split_list(args.suite, "--suite") if args.suite is not None else base.suites
     methods = split_list(args.methods, "--methods") if args.methods is not None else base.methods
