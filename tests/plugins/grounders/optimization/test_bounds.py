@@ -77,7 +77,8 @@ def test_no_sampled_grounding_lies_outside_the_bounds_its_cost_implies(seed):
     problem, task, skeleton = _final(4, seed)
     builder = ModelBuilder(problem, "aabb", "l1")
     path, table = builder.hand_path(skeleton), builder.table_box()
-    free = free_space(problem, skeleton)
+    # with the hand's turns that fixed poses forbid: the bounds the grounder uses
+    free = free_space(problem, skeleton, builder.build(skeleton).turns())
     backend = PlanarBackend(problem, task, None, 0)
     checked = 0
     for s in range(60):
