@@ -1,4 +1,5 @@
-"""The ``sapien-ompl`` motion backend: a UR5 beside the table, OMPL in joint space.
+"""The ``sapien-ompl`` motion backend: an arm (a UR5 by default, or a Panda) beside the table,
+OMPL in joint space.
 
 ``check_step`` is what samplers call for every candidate grasp or release: IK for the pre-pose
 and the hand pose and a collision check of the straight descent between them (a few ms).
@@ -24,6 +25,7 @@ from tamp_core.roles import ExecutionReport, MotionBackend, MotionResult, StepFa
 from tamp_core.skeleton import Skeleton
 from tamp_sim_sapien.motions import Approach, Failure, Settings, StepMotions
 from tamp_sim_sapien.planning import PLANNERS
+from tamp_sim_sapien.robot import Arm, load_arm
 from tamp_sim_sapien.scene import ArmScene
 
 
@@ -31,6 +33,10 @@ class Options(BaseModel):
     """Options of ``sapien-ompl`` (pipeline ``motion: {name: sapien-ompl, options: {...}}``)."""
 
     model_config = ConfigDict(extra="forbid")
+    robot: str = Field(
+        "ur5",
+        description="the arm: ur5, panda, or a robot description YAML file (docs/motion.md)",
+    )
     planner: str = Field("RRTConnect", description="an OMPL geometric planner by class name")
     time_limit_s: float = Field(5.0, gt=0, description="per transit or transfer motion")
     resolution_rad: float = Field(
@@ -44,11 +50,21 @@ class Options(BaseModel):
         0.03, ge=0, le=0.3, description="how far a carried object clears the tallest other one"
     )
     flange_height_m: float = Field(
-        0.20, gt=0, le=0.4, description="gripper length: fingertips to the UR5 flange"
+        0.20, gt=0, le=0.4, description="gripper length: fingertips to the arm's flange"
     )
     table_height_m: float = Field(
         0.0, ge=-0.5, le=0.5, description="table top above the robot base's mounting plane"
     )
+
+    @field_validator("robot")
+    @classmethod
+    def _known_robot(cls, value: str) -> str:
+        load_arm(value)  # a ValueError says what is wrong with it
+        return value
+
+    @property
+    def arm(self) -> Arm:
+        return load_arm(self.robot)
 
     @field_validator("planner")
     @classmethod
@@ -69,7 +85,7 @@ class SapienOmplBackend(MotionBackend):
     def _motions(self) -> StepMotions:
         o = self.options
         assert isinstance(o, Options)
-        scene = ArmScene(self.problem, o.flange_height_m, o.table_height_m)
+        scene = ArmScene(self.problem, o.arm, o.flange_height_m, o.table_height_m)
         settings = Settings(
             o.planner,
             o.time_limit_s,
@@ -92,7 +108,8 @@ class SapienOmplBackend(MotionBackend):
         draw = animation if animate else start_goal
         if animate and plan is None:
             raise ValueError("an animation needs a plan")
-        return draw(problem, plan, output, options.flange_height_m, options.table_height_m)
+        o = options
+        return draw(problem, plan, output, o.arm, o.flange_height_m, o.table_height_m)
 
     @classmethod
     def execute(cls, problem: Problem, options: BaseModel, plan: Plan) -> ExecutionReport:
@@ -101,7 +118,9 @@ class SapienOmplBackend(MotionBackend):
 
         assert isinstance(options, Options)
         try:
-            run = replay(problem, plan, options.flange_height_m, options.table_height_m)
+            run = replay(
+                problem, plan, options.arm, options.flange_height_m, options.table_height_m
+            )
         except ValueError as err:
             return ExecutionReport(False, f"cannot execute: {err}")
         bad = [e.name for e in run.objects if not e.ok]
@@ -114,7 +133,7 @@ class SapienOmplBackend(MotionBackend):
         return ExecutionReport(run.ok, summary, tuple(str(e) for e in run.objects))
 
     def check_step(self, world: World, step: GroundedStep) -> StepFailure | None:
-        self.motions.enter(world)
+        self.motions.enter(world, step)
         result = self.motions.approach(step)
         if isinstance(result, Failure):
             return StepFailure(step.step, result.reason, result.objects)
@@ -140,7 +159,7 @@ class SapienOmplBackend(MotionBackend):
     ) -> tuple[Approach, np.ndarray] | _StepFailed:
         """The trajectory reaching ``step`` in ``world``, or (failed step, failure)."""
         m = self.motions
-        m.enter(world)
+        m.enter(world, step)
         prefix = [m.home[None, :]]
         start = m.home
         if previous is not None:

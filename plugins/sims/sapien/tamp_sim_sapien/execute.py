@@ -18,7 +18,7 @@ import numpy as np
 from tamp_core.grounding import World
 from tamp_core.model import Pose, Problem
 from tamp_core.plan import Plan
-from tamp_sim_sapien.robot import HAND_LINK, HOME
+from tamp_sim_sapien.robot import HAND_LINK, Arm
 from tamp_sim_sapien.scene import ArmScene
 from tamp_sim_sapien.sim import sapien
 
@@ -63,24 +63,29 @@ class Execution:
     simulated_s: float
 
 
-def expected_poses(problem: Problem, plan: Plan) -> tuple[dict[str, Pose], set[str]]:
-    """Where every object must end, and which objects the plan moves."""
+def expected_poses(
+    problem: Problem, plan: Plan
+) -> tuple[dict[str, Pose], dict[str, float], set[str]]:
+    """Where every object must end (pose and base height), and which objects the plan moves."""
     world = World.after(problem, (a.grounded() for a in plan.actions))
-    return world.poses, {a.object for a in plan.actions}
+    return world.poses, world.bases(problem), {a.object for a in plan.actions}
 
 
 class Replay:
     """One physics replay of a plan in a fresh scene."""
 
-    def __init__(self, problem: Problem, flange_height: float, table_height: float) -> None:
-        self.scene = ArmScene(problem, flange_height, table_height, physics=True)
+    def __init__(
+        self, problem: Problem, arm: Arm, flange_height: float, table_height: float
+    ) -> None:
+        self.scene = ArmScene(problem, arm, flange_height, table_height, physics=True)
         self.problem = problem
         self.robot = self.scene.robot
         self.hand = next(link for link in self.robot.get_links() if link.name == HAND_LINK)
         for joint in self.robot.get_active_joints():
             joint.set_drive_properties(*ARM_DRIVE, mode="acceleration")
-        self.robot.set_qpos(np.array(HOME))
-        self._drive(np.array(HOME), np.zeros(6))
+        home = np.array(arm.home)
+        self.robot.set_qpos(home)
+        self._drive(home, np.zeros_like(home))
         self.weld: sapien.physx.PhysxDriveComponent | None = None
         self.steps = 0
 
@@ -134,12 +139,14 @@ class Replay:
         return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
-def replay(problem: Problem, plan: Plan, flange_height: float, table_height: float) -> Execution:
+def replay(
+    problem: Problem, plan: Plan, arm: Arm, flange_height: float, table_height: float
+) -> Execution:
     """Run ``plan``'s trajectories in physics and measure every object's final pose error."""
     missing = [a.step for a in plan.actions if not a.trajectory]
     if missing:
         raise ValueError(f"actions {missing} have no joint trajectory to execute")
-    sim = Replay(problem, flange_height, table_height)
+    sim = Replay(problem, arm, flange_height, table_height)
     sim.settle()
     for action in plan.actions:
         sim.follow(np.array(action.trajectory, dtype=float))
@@ -149,18 +156,20 @@ def replay(problem: Problem, plan: Plan, flange_height: float, table_height: flo
         else:
             sim.release()
         sim.settle()
-    expected, moved = expected_poses(problem, plan)
+    expected, bases, moved = expected_poses(problem, plan)
     errors = tuple(
-        _error(sim, problem, name, expected[name], name in moved, table_height) for name in expected
+        _error(sim, problem, name, expected[name], name in moved, table_height + bases[name])
+        for name in expected
     )
     return Execution(all(e.ok for e in errors), errors, sim.steps * sim.scene.scene.timestep)
 
 
 def _error(
-    sim: Replay, problem: Problem, name: str, expected: Pose, moved: bool, table_height: float
+    sim: Replay, problem: Problem, name: str, expected: Pose, moved: bool, z: float
 ) -> ObjectError:
+    """How far ``name`` ended from ``expected`` with its bottom at height ``z``."""
     final = sim.final(name)
-    position = math.dist(final, (expected[0], expected[1], table_height))
+    position = math.dist(final, (expected[0], expected[1], z))
     yaw_error = None
     if problem.by_name[name].has_box:
         d = (sim.yaw(name) - expected[2]) % math.pi

@@ -1,10 +1,11 @@
-"""Inverse kinematics for top-down tool poses, within the UR5's joint limits.
+"""Inverse kinematics for top-down tool poses, within the arm's joint limits.
 
 SAPIEN's Pinocchio model solves closed-loop IK in ~0.1 ms but ignores joint limits and finds
-the solution nearest its seed. A UR5 has up to eight solutions per pose; the ones wanted here
-keep the elbow up and the shoulder on the side of the target, which a few seeds reach. A
-solution is wrapped by 2π into the limits, then accepted only if its forward kinematics hits
-the pose (the wrap is exact for revolute joints, the check guards the elbow's ±π).
+the solution nearest its seed. An arm has several solutions per pose (a UR5 up to eight, a
+Panda a family of them); the ones wanted here keep the elbow up and the shoulder on the side of
+the target, which a few seeds reach. A revolute joint's solution is moved by whole turns to the
+value within its limits nearest the seed (a turn is the same pose), then accepted only if its
+forward kinematics hits the pose.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from tamp_sim_sapien.robot import ELBOW_RANGE, HOME, JOINT_RANGE
+from tamp_sim_sapien.robot import Arm
 from tamp_sim_sapien.sim import sapien
 
 POSITION_TOL = 1e-4
@@ -26,33 +27,29 @@ def top_down(x: float, y: float, z: float, theta: float) -> sapien.Pose:
     return sapien.Pose([x, y, z], [math.cos(theta / 2), 0.0, 0.0, math.sin(theta / 2)])
 
 
-def seeds(base_yaw_to_target: float) -> list[np.ndarray]:
-    """Elbow-up seeds with the shoulder turned towards the target first, then HOME."""
-    home = np.array(HOME)
-    toward = home.copy()
-    toward[0] = base_yaw_to_target
-    flipped = toward.copy()
-    flipped[4] = -flipped[4]  # the other wrist configuration
-    return [toward, home, flipped]
+def seeds(arm: Arm, base_yaw_to_target: float) -> list[np.ndarray]:
+    """Home with the first joint (the base's vertical axis) turned towards the target, home,
+    then the description's other seeds, turned likewise."""
+    low, high = arm.chain.limits[0]
+    turn = min(max(base_yaw_to_target, low), high)
 
+    def toward(q: Sequence[float]) -> np.ndarray:
+        out = np.array(q, dtype=float)
+        out[0] = turn
+        return out
 
-def within_limits(q: np.ndarray) -> np.ndarray | None:
-    """``q`` wrapped by 2π into the joint limits, or None when some joint cannot be."""
-    out = np.array(q, dtype=float)
-    for i, value in enumerate(out):
-        low, high = ELBOW_RANGE if i == 2 else JOINT_RANGE
-        value = (value + math.pi) % (2 * math.pi) - math.pi  # nearest to 0
-        if not low - 1e-9 <= value <= high + 1e-9:
-            return None
-        out[i] = value
-    return out
+    return [toward(arm.home), np.array(arm.home), *(toward(s) for s in arm.ik_seeds)]
 
 
 class Kinematics:
-    """IK and FK of the tool link, in the robot base frame."""
+    """IK and FK of the tool link, in the world frame (the arm's root at ``base``)."""
 
-    def __init__(self, model, tcp_index: int, n_joints: int, base: sapien.Pose) -> None:
-        self.model, self.tcp_index, self.n, self.base = model, tcp_index, n_joints, base
+    def __init__(self, model, tcp_index: int, arm: Arm, base: sapien.Pose) -> None:
+        self.model, self.tcp_index, self.base = model, tcp_index, base
+        self.n = len(arm.chain.joints)
+        self.low = np.array([lo for lo, _ in arm.chain.limits])
+        self.high = np.array([hi for _, hi in arm.chain.limits])
+        self.revolute = np.array(arm.chain.revolute)
         self._base_inv = base.inv()
 
     def tool_pose(self, q: Sequence[float]) -> sapien.Pose:
@@ -60,20 +57,29 @@ class Kinematics:
         self.model.compute_forward_kinematics(np.asarray(q, dtype=float))
         return self.base * self.model.get_link_pose(self.tcp_index)
 
+    def within_limits(self, q: np.ndarray, near: np.ndarray) -> np.ndarray | None:
+        """``q`` with each revolute joint turned by whole turns to the value within its limits
+        nearest ``near``; None when some joint has no such value."""
+        turns = np.where(self.revolute, np.round((near - q) / (2 * math.pi)), 0.0)
+        out = q + 2 * math.pi * turns
+        for _ in range(2):  # the nearest value may lie a turn outside a limit
+            out = np.where(out > self.high + 1e-9, out - 2 * math.pi * self.revolute, out)
+            out = np.where(out < self.low - 1e-9, out + 2 * math.pi * self.revolute, out)
+        ok = np.all((out >= self.low - 1e-9) & (out <= self.high + 1e-9))
+        return out if ok else None
+
     def solve(self, target: sapien.Pose, near: Sequence[np.ndarray]) -> np.ndarray | None:
         """A configuration putting the tool at world pose ``target``, from the first seed that
         converges; None when none does (the pose is out of reach)."""
         local = self._base_inv * target
         for seed in near:
+            seed = np.asarray(seed, dtype=float)
             q, ok, _err = self.model.compute_inverse_kinematics(
-                self.tcp_index,
-                local,
-                initial_qpos=np.asarray(seed, dtype=float),
-                max_iterations=300,
+                self.tcp_index, local, initial_qpos=seed, max_iterations=300
             )
             if not ok:
                 continue
-            q = within_limits(np.asarray(q)[: self.n])
+            q = self.within_limits(np.asarray(q)[: self.n], seed)
             if q is not None and self._hits(q, target):
                 return q
         return None

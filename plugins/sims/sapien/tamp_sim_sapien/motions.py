@@ -2,7 +2,8 @@
 
 Every grasp or release is reached the same way: the tool comes to a pre-pose above the step's
 hand pose, at least ``approach`` metres up and high enough that the step's object, hanging from
-the fingers, clears every other object by ``clearance`` metres; then it moves straight down (a Cartesian line solved by IK at
+the fingers, clears the top of every other object (stacks included) by ``clearance`` metres;
+then it moves straight down (a Cartesian line solved by IK at
 1 cm intervals, each solution seeded by the one above so the arm never reconfigures on the
 way); after the step it goes straight back up along the same line. Between two pre-poses, OMPL
 plans a joint path with whatever the hand holds attached, unless the straight joint-space
@@ -19,10 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tamp_core.grounding import GroundedStep, World
+from tamp_core.grounding import GroundedStep, World, support_in
 from tamp_sim_sapien.ik import seeds, top_down
 from tamp_sim_sapien.planning import densify, plan_path
-from tamp_sim_sapien.robot import ELBOW_RANGE, HOME, JOINT_RANGE
 from tamp_sim_sapien.scene import ArmScene, Contact, yaw
 from tamp_sim_sapien.sim import sapien
 
@@ -32,7 +32,6 @@ DENSE_BOTTOM = 4
 """Waypoints at the bottom of a descent (3 cm) checked at the full joint resolution."""
 MAX_JUMP = 0.25
 """Radians a joint may turn between two IK solutions 1 cm apart; more is a reconfiguration."""
-BOUNDS = [JOINT_RANGE, JOINT_RANGE, ELBOW_RANGE, JOINT_RANGE, JOINT_RANGE, JOINT_RANGE]
 
 
 @dataclass(frozen=True)
@@ -80,17 +79,26 @@ class StepMotions:
 
     def __init__(self, scene: ArmScene, settings: Settings) -> None:
         self.scene, self.settings = scene, settings
-        self.home = np.array(HOME)
+        self.home = np.array(scene.arm.home)
+        self.bounds = list(scene.arm.chain.limits)
+        self.bases: dict[str, float] = {}
 
     # -- the world -------------------------------------------------------------------------
 
-    def enter(self, world: World) -> None:
-        """Put the scene in ``world``: objects at their poses, the held one on the tool."""
+    def enter(self, world: World, step: GroundedStep | None = None) -> None:
+        """Put the scene in ``world``: objects at their poses and heights, the held one on the
+        tool. The objects the last step lifted from or set down on, and those ``step`` will,
+        are resting: the hand and a carried object touch them as they touch the table."""
+        self.bases = world.bases(self.scene.problem)
         self.scene.hold(None)
-        self.scene.place(world.poses)
+        self.scene.place(world.poses, self.bases)
         if world.held is not None:
             name, _ = world.held
             self.scene.hold(name, self._held_offset(world, name))
+        steps = [*world.history[-1:], *([step] if step is not None else [])]
+        self.scene.resting = frozenset(
+            below for s in steps if (below := support_in(s.location)) is not None
+        )
 
     def _held_offset(self, world: World, name: str) -> sapien.Pose:
         """The held object's pose in the tool frame, from the step that grasped it."""
@@ -114,11 +122,15 @@ class StepMotions:
         x, y, theta = step.hand_pose
         problem = self.scene.problem
         level = problem.hand.grasp_level(problem.by_name[step.object])
-        z = self.scene.table_height + level
-        tallest = max((o.height for o in problem.objects if o.name != step.object), default=0.0)
-        high = max(self.settings.approach_m, tallest + self.settings.clearance_m)
-        base = self.scene.problem.robot.base
-        tries = seeds(math.atan2(y - base[1], x - base[0]) - base[2])
+        bottom = self._base_at(step)
+        z = self.scene.table_height + bottom + level
+        tallest = max(
+            (self.bases[o.name] + o.height for o in problem.objects if o.name != step.object),
+            default=0.0,
+        )
+        high = max(self.settings.approach_m, tallest + self.settings.clearance_m - bottom)
+        base = problem.robot.base
+        tries = seeds(self.scene.arm, math.atan2(y - base[1], x - base[0]) - base[2])
         if near is not None:
             tries.insert(0, near)
         first: Failure | None = None
@@ -132,6 +144,16 @@ class StepMotions:
                 first = first or result
         assert first is not None
         return first
+
+    def _base_at(self, step: GroundedStep) -> float:
+        """The height above the table of the step's object's bottom at the step: where it
+        stands (grasp), or the top of what it is set down on (release)."""
+        if step.kind == "grasp":
+            return self.bases[step.object]
+        below = support_in(step.location)
+        if below is None:
+            return 0.0
+        return self.bases[below] + self.scene.problem.by_name[below].height
 
     def _line(
         self,
@@ -204,7 +226,15 @@ class StepMotions:
             return Failure("the deadline passed before planning", timed_out=True)
         s = self.settings
         result = plan_path(
-            start, goal, BOUNDS, self.scene.free, limit, s.planner, s.resolution, s.simplify, s.seed
+            start,
+            goal,
+            self.bounds,
+            self.scene.free,
+            limit,
+            s.planner,
+            s.resolution,
+            s.simplify,
+            s.seed,
         )
         if result.path is None:
             timed_out = limit < s.time_limit_s

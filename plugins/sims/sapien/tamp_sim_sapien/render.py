@@ -26,8 +26,8 @@ from tamp_core.grounding import World
 from tamp_core.model import Pose, Problem
 from tamp_core.plan import Plan
 from tamp_core.roles import RenderUnavailable
-from tamp_sim_sapien.robot import HOME, TCP_LINK, robot_files
-from tamp_sim_sapien.scene import TABLE_THICKNESS, object_parts, yaw
+from tamp_sim_sapien.robot import TCP_LINK, Arm, load_arm, robot_files
+from tamp_sim_sapien.scene import TABLE_THICKNESS, load_robot, object_parts, place_robot, yaw
 from tamp_sim_sapien.sim import sapien
 
 HOW_TO_ENABLE = (
@@ -54,9 +54,11 @@ def render_system() -> None:
 
 
 class RenderScene:
-    """Table, objects and the UR5 with the problem's hand, with visuals, and one camera."""
+    """Table, objects and the arm with the problem's hand, with visuals, and one camera."""
 
-    def __init__(self, problem: Problem, flange_height: float, table_height: float) -> None:
+    def __init__(
+        self, problem: Problem, arm: Arm, flange_height: float, table_height: float
+    ) -> None:
         render_system()
         self.problem, self.table_height = problem, table_height
         self.scene = sapien.Scene()
@@ -68,14 +70,11 @@ class RenderScene:
         for i, obj in enumerate(problem.objects):
             colour = _GOAL_COLOUR if obj.name in goal_objects else _OTHER_COLOURS[i % 3]
             self.bodies[obj.name] = self._object(obj, colour)
-        files = robot_files(problem.hand, flange_height, visuals=True)
-        loader = self.scene.create_urdf_loader()
-        loader.fix_root_link = True
-        self.robot = loader.load(str(files.urdf), srdf_file=str(files.srdf))
-        bx, by, btheta = problem.robot.base
-        self.robot.set_root_pose(sapien.Pose([bx, by, 0.0], yaw(btheta)))
+        files = robot_files(arm, problem.hand, flange_height, visuals=True)
+        self.robot = load_robot(self.scene, files.urdf, files.srdf)
+        place_robot(self.robot, arm, problem)
         self.tcp = next(link for link in self.robot.get_links() if link.name == TCP_LINK)
-        self.robot.set_qpos(np.array(HOME))
+        self.robot.set_qpos(np.array(arm.home))
         t = problem.table
         cx, cy = t.center
         eye = np.array([cx + 0.75, cy - 0.75, table_height + 0.65])
@@ -154,11 +153,12 @@ def start_goal(
     problem: Problem,
     plan: Plan | None,
     output: Path,
+    arm: Arm,
     flange_height: float,
     table_height: float,
 ) -> Path:
     """A PNG of the start (left) and goal (right) scenes, as the paper's Table I thumbnails."""
-    scene = RenderScene(problem, flange_height, table_height)
+    scene = RenderScene(problem, arm, flange_height, table_height)
     start = World.initial(problem)
     scene.place(start.poses, start.bases(problem))
     left = _label(scene.picture(), f"{problem.name}: start")
@@ -173,16 +173,21 @@ def start_goal(
 
 
 def animation(
-    problem: Problem, plan: Plan, output: Path, flange_height: float, table_height: float
+    problem: Problem,
+    plan: Plan,
+    output: Path,
+    arm: Arm,
+    flange_height: float,
+    table_height: float,
 ) -> Path:
     """A GIF of the plan: ``FRAMES_PER_ACTION`` frames along each action's trajectory."""
-    scene = RenderScene(problem, flange_height, table_height)
+    scene = RenderScene(problem, arm, flange_height, table_height)
     world = World.initial(problem)
     scene.place(world.poses, world.bases(problem))
     frames = [_label(scene.picture(), f"{problem.name}: start")]
     held: tuple[str, sapien.Pose] | None = None
     for action in plan.actions:
-        trajectory = np.array(action.trajectory or [HOME], dtype=float)
+        trajectory = np.array(action.trajectory or [arm.home], dtype=float)
         picks = np.unique(np.linspace(0, len(trajectory) - 1, FRAMES_PER_ACTION).round())
         for i in picks.astype(int):
             scene.robot.set_qpos(trajectory[i])
@@ -215,7 +220,7 @@ def main(argv: list[str]) -> int:
 
     problem = load_registry().get("family", "op", "render", "family")().generate(3, 0)
     try:
-        scene = RenderScene(problem, 0.2, 0.0)
+        scene = RenderScene(problem, load_arm("ur5"), 0.2, 0.0)
     except RenderUnavailable as err:
         print(err, file=sys.stderr)
         return 2

@@ -1,10 +1,18 @@
-"""The arm: the UR5 of ``example-robot-data`` with a gripper built from the problem's hand.
+"""The arm: a robot description (URDF, base, flange, home) carrying a gripper built from the
+problem's hand.
 
-The problem describes the hand as planar primitives, each with the height of its lowest point
-above the fingertips (fingers 0, palm the finger length). The gripper here is exactly those
-primitives extruded upwards to the flange, so the 3D hand and the planar rules the grounders
-use agree on what a hand primitive touches. The fingers stay open (the grasp is a weld in
-physics), which is what a top-down parallel-jaw grasp needs for collision checking.
+An arm is data (:class:`Arm`, one small YAML file in ``arms/`` per shipped robot, or a file of the
+user's): a URDF, the link it stands on, the flange link the gripper is mounted on and the frame
+there (z out of the flange, x the direction the fingers close along), a home configuration and
+any more IK seeds. Everything else follows from the URDF: the joints (the moving joints from the
+base to the flange), their limits, the links.
+
+The gripper is the problem's hand: its planar primitives, each extruded from its ``bottom``
+(height above the fingertips) up to the flange, ``flange_height`` above the fingertips. So the
+3D hand is, by construction, exactly what the grounders' planar rules see (Assumption 1a); a
+robot's own gripper, everything the URDF hangs below the flange, is left out. The fingers stay
+open (the grasp is a weld in physics), which is what a top-down parallel-jaw grasp needs for
+collision checking.
 
 The tool frame (link ``tcp``) sits at the fingertips, z pointing up the arm and x along the
 closing direction, so a top-down grasp at hand pose ``(x, y, theta)`` is the tool pose
@@ -21,32 +29,67 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
 from tamp_core.model.problem import Hand
 
-ARM_JOINTS = (
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "elbow_joint",
-    "wrist_1_joint",
-    "wrist_2_joint",
-    "wrist_3_joint",
-)
-ARM_LINKS = (
-    "base_link",
-    "shoulder_link",
-    "upper_arm_link",
-    "forearm_link",
-    "wrist_1_link",
-    "wrist_2_link",
-    "wrist_3_link",
-)
 HAND_LINK = "hand"
 TCP_LINK = "tcp"
-HOME = (0.0, -1.9, 1.9, -1.571, -1.571, 0.0)
-"""Elbow up, tool pointing down above the table's near half: a configuration clear of the
-table and of every object of height below ~0.4 m, from which every transit starts."""
-JOINT_RANGE = (-2 * math.pi, 2 * math.pi)
-ELBOW_RANGE = (-math.pi, math.pi)
+MOUNT_LINK = "mount"
+ARMS_DIR = Path(__file__).parent / "arms"
+PACKAGE = "package://"
+MOVING = ("revolute", "continuous", "prismatic")
+
+
+class Arm(BaseModel):
+    """A robot description: what the backend needs to know about an arm beyond its URDF."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    name: str
+    urdf: str = Field(
+        description="the URDF: package://example-robot-data/..., or a path (relative to this file)"
+    )
+    srdf: str | None = Field(None, description="its SRDF, for the link pairs never checked")
+    base_link: str = Field(description="the link standing at the problem's robot.base")
+    flange_link: str = Field(description="the link the gripper is mounted on")
+    flange_rpy: tuple[float, float, float] = Field(
+        description="the mounting frame in flange_link (roll, pitch, yaw): z out of the flange, "
+        "x the fingers' closing direction"
+    )
+    home: tuple[float, ...] = Field(
+        description="joint positions, base to flange: clear of the table and of objects up to "
+        "~0.4 m, tool down; every trajectory starts here"
+    )
+    ik_seeds: tuple[tuple[float, ...], ...] = Field(
+        (), description="more configurations IK starts from after home (e.g. the other wrist)"
+    )
+    folder: Path = Field(Path("."), exclude=True, description="where relative paths start")
+
+    def path(self, ref: str) -> Path:
+        if ref.startswith(PACKAGE):
+            return share() / ref.removeprefix(PACKAGE)
+        path = Path(ref)
+        return path if path.is_absolute() else self.folder / path
+
+    @functools.cached_property
+    def chain(self) -> Chain:
+        return _chain(self)
+
+
+@dataclass(frozen=True)
+class Chain:
+    """What the URDF says about the arm between its base and its flange."""
+
+    joints: tuple[str, ...]
+    """The moving joints, base to flange (the joints IK and planning move)."""
+    limits: tuple[tuple[float, float], ...]
+    revolute: tuple[bool, ...]
+    beyond: frozenset[str]
+    """Links hanging below the flange: the robot's own gripper, replaced by the problem's."""
+    at_flange: frozenset[str]
+    """Links the mounted gripper touches by construction: those rigidly fixed to the flange and
+    the one before the last joint (the gripper only turns about that joint's axis there)."""
 
 
 @dataclass(frozen=True)
@@ -59,64 +102,170 @@ class RobotFiles:
     """Distance from the fingertips up to the flange: the length of the gripper."""
 
 
+def shipped_arms() -> tuple[str, ...]:
+    return tuple(sorted(p.stem for p in ARMS_DIR.glob("*.yaml")))
+
+
 @functools.cache
-def ur_description() -> Path:
-    """The ``ur_description`` folder of the installed ``example-robot-data``."""
+def load_arm(ref: str) -> Arm:
+    """A shipped arm by name (``ur5``, ``panda``) or a robot description YAML file; a
+    ``ValueError`` says what is wrong with it."""
+    path = ARMS_DIR / f"{ref}.yaml" if ref in shipped_arms() else Path(ref)
+    if not path.is_file():
+        raise ValueError(
+            f"unknown robot {ref!r}: give one of {', '.join(shipped_arms())} or a robot "
+            "description file (docs/motion.md, 'Adding an arm')"
+        )
+    try:
+        data = yaml.safe_load(path.read_text())
+        arm = Arm.model_validate({**(data or {}), "folder": path.parent})
+    except (yaml.YAMLError, ValidationError) as err:
+        raise ValueError(f"{path}: not a robot description: {_first_line(err)}") from None
+    arm.chain  # noqa: B018 - check the URDF against the description now, not mid-solve
+    return arm
+
+
+def _first_line(err: Exception) -> str:
+    if isinstance(err, ValidationError):
+        e = err.errors()[0]
+        return f"{'.'.join(str(p) for p in e['loc'])}: {e['msg']}"
+    return str(err).splitlines()[0]
+
+
+@functools.cache
+def share() -> Path:
+    """The ``share`` folder of the installed ``example-robot-data`` (``package://`` paths)."""
     try:
         files = importlib.metadata.files("example-robot-data") or []
     except importlib.metadata.PackageNotFoundError:
         raise RuntimeError(
-            "the UR5 model comes from example-robot-data: pip install example-robot-data"
+            "the arm models come from example-robot-data: pip install example-robot-data"
         ) from None
     for f in files:
-        if str(f).endswith("ur_description/urdf/ur5_robot.urdf"):
-            return Path(f.locate()).parent.parent
-    raise RuntimeError("example-robot-data has no ur_description/urdf/ur5_robot.urdf")
+        if str(f).endswith("example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"):
+            return Path(f.locate()).parents[4]
+    raise RuntimeError("example-robot-data has no robots/ur_description")
 
 
-def robot_files(hand: Hand, flange_height: float, visuals: bool = False) -> RobotFiles:
-    """Write the URDF and SRDF of the UR5 with ``hand`` to a temporary folder."""
+def _chain(arm: Arm) -> Chain:
+    path = arm.path(arm.urdf)
+    if not path.is_file():
+        raise ValueError(f"robot {arm.name!r}: no URDF at {path}")
+    root = ET.parse(path).getroot()
+    joints = {j.find("child").get("link"): j for j in root.findall("joint")}  # type: ignore[union-attr]
+    links = {link.get("name") for link in root.findall("link")}
+    for field in ("base_link", "flange_link"):
+        if getattr(arm, field) not in links:
+            raise ValueError(
+                f"robot {arm.name!r}: {field} {getattr(arm, field)!r} is not in {path}"
+            )
+    path_up: list[ET.Element] = []
+    link = arm.flange_link
+    while link != arm.base_link:
+        joint = joints.get(link)
+        if joint is None:
+            raise ValueError(
+                f"robot {arm.name!r}: {arm.flange_link!r} is not below {arm.base_link!r}"
+            )
+        path_up.append(joint)
+        link = joint.find("parent").get("link")  # type: ignore[union-attr]
+    beyond = _descendants(root, arm.flange_link)
+    clash = {HAND_LINK, TCP_LINK, MOUNT_LINK} & (links - beyond)
+    if clash:
+        raise ValueError(f"robot {arm.name!r}: link names {sorted(clash)} are reserved")
+    moving = [j for j in reversed(path_up) if j.get("type") in MOVING]
+    if not moving:
+        raise ValueError(f"robot {arm.name!r}: no moving joint between base and flange")
+    limits = tuple(_limits(j) for j in moving)
+    for seed in (arm.home, *arm.ik_seeds):
+        if len(seed) != len(moving):
+            raise ValueError(
+                f"robot {arm.name!r}: home and ik_seeds need {len(moving)} joint positions "
+                f"({', '.join(j.get('name', '') for j in moving)}), got {len(seed)}"
+            )
+        for value, (low, high), j in zip(seed, limits, moving, strict=True):
+            if not low - 1e-9 <= value <= high + 1e-9:
+                raise ValueError(
+                    f"robot {arm.name!r}: {value} is outside the limits [{low}, {high}] of "
+                    f"{j.get('name')}"
+                )
+    fixed_up = [arm.flange_link]
+    for joint in path_up:  # flange first: links rigidly fixed to it, then the last joint's parent
+        fixed_up.append(joint.find("parent").get("link"))  # type: ignore[union-attr]
+        if joint.get("type") in MOVING:
+            break
+    return Chain(
+        joints=tuple(j.get("name", "") for j in moving),
+        limits=limits,
+        revolute=tuple(j.get("type") != "prismatic" for j in moving),
+        beyond=frozenset(beyond),
+        at_flange=frozenset(fixed_up),
+    )
+
+
+def _limits(joint: ET.Element) -> tuple[float, float]:
+    limit = joint.find("limit")
+    if joint.get("type") == "continuous" or limit is None:
+        return (-2 * math.pi, 2 * math.pi)
+    return (float(limit.get("lower", "0")), float(limit.get("upper", "0")))
+
+
+def _descendants(root: ET.Element, link: str) -> set[str]:
+    children: dict[str, list[str]] = {}
+    for j in root.findall("joint"):
+        children.setdefault(j.find("parent").get("link"), []).append(j.find("child").get("link"))  # type: ignore[union-attr]
+    out, todo = set(), list(children.get(link, []))
+    while todo:
+        name = todo.pop()
+        out.add(name)
+        todo += children.get(name, [])
+    return out
+
+
+def robot_files(arm: Arm, hand: Hand, flange_height: float, visuals: bool = False) -> RobotFiles:
+    """Write the URDF and SRDF of ``arm`` carrying ``hand`` to a temporary folder."""
     top = max(p.bottom for p in hand.primitives)
     if flange_height < top + 0.005:
         raise ValueError(
             f"flange_height {flange_height} m must exceed the highest hand primitive's bottom "
             f"({top} m) by at least 5 mm"
         )
-    root = ET.parse(ur_description() / "urdf" / "ur5_robot.urdf").getroot()
-    _clean(root, visuals)
-    _add_hand(root, hand, flange_height, visuals)
+    urdf = arm.path(arm.urdf)
+    root = ET.parse(urdf).getroot()
+    _clean(root, arm, urdf.parent, visuals)
+    _add_hand(root, arm, hand, flange_height, visuals)
     folder = Path(tempfile.mkdtemp(prefix="tamp-sapien-"))
-    urdf = folder / "ur5_hand.urdf"
-    srdf = folder / "ur5_hand.srdf"
-    ET.ElementTree(root).write(urdf)
-    srdf.write_text(_srdf())
-    return RobotFiles(urdf, srdf, flange_height)
+    out, srdf = folder / f"{arm.name}_hand.urdf", folder / f"{arm.name}_hand.srdf"
+    ET.ElementTree(root).write(out)
+    srdf.write_text(_srdf(arm))
+    return RobotFiles(out, srdf, flange_height)
 
 
-def _clean(root: ET.Element, visuals: bool) -> None:
-    """Absolute mesh paths; no visuals unless rendering; no Gazebo or transmission tags."""
-    package = str(ur_description().parent.parent.parent)  # .../share
-    for tag in ("gazebo", "transmission"):
-        for el in root.findall(tag):
+def _clean(root: ET.Element, arm: Arm, folder: Path, visuals: bool) -> None:
+    """Drop the robot's own gripper, Gazebo and transmission tags, and visuals unless
+    rendering; make mesh paths absolute."""
+    gone = arm.chain.beyond
+    for el in list(root):
+        name = el.find("child").get("link") if el.tag == "joint" else el.get("name")  # type: ignore[union-attr]
+        if el.tag in ("gazebo", "transmission") or (el.tag in ("link", "joint") and name in gone):
             root.remove(el)
     for link in root.findall("link"):
         if not visuals:
             for v in link.findall("visual"):
                 link.remove(v)
-        if link.get("name") == "ee_link":  # a 1 cm placeholder box inside the flange
-            for c in link.findall("collision"):
-                link.remove(c)
     for mesh in root.iter("mesh"):
         name = mesh.get("filename", "")
-        if name.startswith("package://"):
-            mesh.set("filename", f"{package}/{name.removeprefix('package://')}")
+        if name.startswith(PACKAGE):
+            mesh.set("filename", str(share() / name.removeprefix(PACKAGE)))
+        elif not Path(name).is_absolute():
+            mesh.set("filename", str(folder / name))
 
 
-def _add_hand(root: ET.Element, hand: Hand, flange_height: float, visuals: bool) -> None:
+def _add_hand(root: ET.Element, arm: Arm, hand: Hand, flange_height: float, visuals: bool) -> None:
     """The gripper link below the flange and the fingertip frame ``tcp``.
 
-    ``ee_link``'s x axis points out of the flange; the hand frame has z = -x_ee (up the arm),
-    x = y_ee and y = -z_ee, and its origin at the fingertips, ``flange_height`` out.
+    The mounting frame has z out of the flange; the hand frame sits ``flange_height`` along it
+    at the fingertips, turned half a turn about x so that its z points back up the arm.
     """
     link = ET.SubElement(root, "link", name=HAND_LINK)
     _inertial(link, 0.9)
@@ -133,12 +282,16 @@ def _add_hand(root: ET.Element, hand: Hand, flange_height: float, visuals: bool)
             el = ET.SubElement(link, kind, name=prim.name)
             ET.SubElement(el, "origin", xyz=origin, rpy="0 0 0")
             ET.SubElement(ET.SubElement(el, "geometry"), shape[0], **shape[1])
+    mount = ET.SubElement(root, "link", name=MOUNT_LINK)
+    _inertial(mount, 0.01)
+    fixed = ET.SubElement(root, "joint", name="mount_joint", type="fixed")
+    ET.SubElement(fixed, "parent", link=arm.flange_link)
+    ET.SubElement(fixed, "child", link=MOUNT_LINK)
+    ET.SubElement(fixed, "origin", xyz="0 0 0", rpy=" ".join(map(str, arm.flange_rpy)))
     joint = ET.SubElement(root, "joint", name="hand_joint", type="fixed")
-    ET.SubElement(joint, "parent", link="ee_link")
+    ET.SubElement(joint, "parent", link=MOUNT_LINK)
     ET.SubElement(joint, "child", link=HAND_LINK)
-    # the rotation whose columns are the hand axes in ee_link: [[0,0,-1],[1,0,0],[0,-1,0]]
-    rpy = f"{-math.pi / 2} 0 {math.pi / 2}"
-    ET.SubElement(joint, "origin", xyz=f"{flange_height} 0 0", rpy=rpy)
+    ET.SubElement(joint, "origin", xyz=f"0 0 {flange_height}", rpy=f"{math.pi} 0 0")
     tcp = ET.SubElement(root, "link", name=TCP_LINK)
     _inertial(tcp, 0.01)
     fixed = ET.SubElement(root, "joint", name="tcp_joint", type="fixed")
@@ -156,19 +309,26 @@ def _inertial(link: ET.Element, mass: float) -> None:
     )
 
 
-def disabled_pairs() -> list[tuple[str, str]]:
-    """Link pairs that touch by construction (the UR5's SRDF plus the hand at the wrist)."""
-    tree = ET.parse(ur_description() / "srdf" / "ur5.srdf").getroot()
-    pairs = [(d.get("link1", ""), d.get("link2", "")) for d in tree.findall("disable_collisions")]
-    pairs += [("wrist_3_link", HAND_LINK), ("wrist_2_link", HAND_LINK), ("ee_link", HAND_LINK)]
-    pairs += [("wrist_3_link", "ee_link"), ("wrist_2_link", "ee_link"), (HAND_LINK, TCP_LINK)]
+def disabled_pairs(arm: Arm) -> list[tuple[str, str]]:
+    """Link pairs that touch by construction: the robot's SRDF (without its own gripper), and
+    any two of the mounted hand and the links at the flange."""
+    pairs: list[tuple[str, str]] = []
+    if arm.srdf is not None:
+        tree = ET.parse(arm.path(arm.srdf)).getroot()
+        gone = arm.chain.beyond
+        for d in tree.findall("disable_collisions"):
+            a, b = d.get("link1", ""), d.get("link2", "")
+            if a not in gone and b not in gone:
+                pairs.append((a, b))
+    near = sorted(arm.chain.at_flange | {MOUNT_LINK, HAND_LINK, TCP_LINK})
+    pairs += [(a, b) for i, a in enumerate(near) for b in near[i + 1 :]]
     return pairs
 
 
-def _srdf() -> str:
+def _srdf(arm: Arm) -> str:
     """SAPIEN needs ``reason`` on every pair (a ``KeyError`` otherwise)."""
     rows = "\n".join(
         f'  <disable_collisions link1="{a}" link2="{b}" reason="Default"/>'
-        for a, b in disabled_pairs()
+        for a, b in disabled_pairs(arm)
     )
-    return f'<?xml version="1.0"?>\n<robot name="ur5">\n{rows}\n</robot>\n'
+    return f'<?xml version="1.0"?>\n<robot name="{arm.name}">\n{rows}\n</robot>\n'

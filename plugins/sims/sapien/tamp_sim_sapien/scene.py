@@ -1,4 +1,4 @@
-"""The SAPIEN scene of a problem: table, objects as boxes and cylinders, the UR5 with its hand.
+"""The SAPIEN scene of a problem: table, objects as boxes and cylinders, the arm with its hand.
 
 Obstacles are static bodies because PhysX reports no contacts between static or kinematic
 bodies and an articulation's links; a carried object is a dynamic twin without gravity whose
@@ -6,9 +6,9 @@ pose follows the tool. A collision check sets the joint positions, steps the phy
 runs collision detection) and reads the contacts: 10-20 k checks per second on one core.
 
 Frames: the world is the problem's frame; z = 0 is the robot base's mounting plane and the
-table top is ``table_height`` above it. An object's frame sits at the centre of its footprint
-on the table top, so an object pose ``(x, y, theta)`` is the world pose
-``(x, y, table_height)`` turned by theta.
+table top is ``table_height`` above it. An object's frame sits at the centre of the bottom of
+its footprint, so an object pose ``(x, y, theta)`` with base height ``b`` (0 on the table, the
+top of its support when stacked) is the world pose ``(x, y, table_height + b)`` turned by theta.
 """
 
 from __future__ import annotations
@@ -21,16 +21,25 @@ from dataclasses import dataclass
 import numpy as np
 
 from tamp_core.model import Pose, Problem
-from tamp_core.model.problem import BoxPart, BoxShape, CirclePart, CylinderShape, Object
+from tamp_core.model.problem import (
+    BoxPart,
+    BoxShape,
+    CirclePart,
+    CylinderShape,
+    Object,
+    stack_bases,
+)
 from tamp_sim_sapien.ik import Kinematics
-from tamp_sim_sapien.robot import ARM_JOINTS, HAND_LINK, TCP_LINK, robot_files
+from tamp_sim_sapien.robot import HAND_LINK, TCP_LINK, Arm, robot_files
 from tamp_sim_sapien.sim import cpu_scene, sapien
 
 TABLE = "table"
 TABLE_THICKNESS = 0.05
 TOUCH = 1e-3
-"""Metres of penetration allowed against the table: fingertips at table level and an object
-resting on it touch the table by construction (PhysX reports such contacts at ~0)."""
+"""Metres of penetration allowed against the table, and between a carried object (or the
+hand) and the object it is lifted from or set down on: fingertips at table level and an object
+resting on it touch the table by construction (PhysX reports such contacts at ~0), and so does
+a block on its support."""
 EPSILON = 1e-4
 """Penetration below which a contact is numerical noise, not a collision."""
 PHYSICS_INSET = 5e-4
@@ -125,18 +134,28 @@ class ArmScene:
     def __init__(
         self,
         problem: Problem,
+        arm: Arm,
         flange_height: float,
         table_height: float = 0.0,
         physics: bool = False,
         visuals: bool = False,
     ) -> None:
-        self.problem, self.table_height, self.physics = problem, table_height, physics
+        self.problem, self.arm, self.table_height = problem, arm, table_height
+        self.physics = physics
         self.scene = cpu_scene()
-        self.files = robot_files(problem.hand, flange_height, visuals)
+        self.files = robot_files(arm, problem.hand, flange_height, visuals)
+        self.resting: frozenset[str] = frozenset()
+        """Objects the carried object and the hand may touch as they touch the table (by
+        ``TOUCH``): what the carried object is lifted from or set down on."""
+        start = problem.start_poses
+        bases = stack_bases(problem, problem.start_supports)
         with contact_offset(None if physics else CHECK_CONTACT_OFFSET):
             self._table()
             self.robot = self._robot()
-            self.bodies = {o.name: self._object(o, dynamic=physics) for o in problem.objects}
+            self.bodies = {
+                o.name: self._object(o, physics, self.object_pose(start[o.name], bases[o.name]))
+                for o in problem.objects
+            }
             self._twins: dict[str, sapien.Entity] = {}
             self._twin_bodies: dict[str, sapien.physx.PhysxRigidDynamicComponent] = {}
             if not physics:
@@ -161,25 +180,23 @@ class ArmScene:
         builder.build_static(TABLE)
 
     def _robot(self) -> sapien.physx.PhysxArticulation:
-        loader = self.scene.create_urdf_loader()
-        loader.fix_root_link = True
-        robot = loader.load(str(self.files.urdf), srdf_file=str(self.files.srdf))
-        bx, by, btheta = self.problem.robot.base
-        self.base_pose = sapien.Pose([bx, by, 0.0], yaw(btheta))
-        robot.set_root_pose(self.base_pose)
+        robot = load_robot(self.scene, self.files.urdf, self.files.srdf)
+        self.base_pose = place_robot(robot, self.arm, self.problem)
         for link in robot.get_links():
             link.disable_gravity = True  # checks need no gravity; physics compensates it
-        names = [j.name for j in robot.get_active_joints()]
-        if tuple(names) != ARM_JOINTS:
-            raise RuntimeError(f"unexpected UR5 joints {names}")
+        names = tuple(j.name for j in robot.get_active_joints())
+        if names != self.arm.chain.joints:
+            raise RuntimeError(f"{self.arm.name}: SAPIEN moves joints {names}, not the chain's")
         links = [link.name for link in robot.get_links()]
         self.link_names = links
         self.kinematics = Kinematics(
-            robot.create_pinocchio_model(), links.index(TCP_LINK), len(names), self.base_pose
+            robot.create_pinocchio_model(), links.index(TCP_LINK), self.arm, self.base_pose
         )
         return robot
 
-    def _object(self, obj: Object, dynamic: bool, name: str | None = None) -> sapien.Entity:
+    def _object(
+        self, obj: Object, dynamic: bool, pose: sapien.Pose, name: str | None = None
+    ) -> sapien.Entity:
         builder = self.scene.create_actor_builder()
         inset = PHYSICS_INSET if self.physics else 0.0
         for kind, (cx, cy), extent, height in object_parts(obj):
@@ -191,21 +208,21 @@ class ArmScene:
                 builder.add_cylinder_collision(
                     local * _CYLINDER_UP, radius=extent[0] - inset, half_length=height / 2
                 )
-        builder.set_initial_pose(self.object_pose(obj.start))
+        builder.set_initial_pose(pose)
         entity_name = name or object_entity(obj.name)
         return builder.build(entity_name) if dynamic else builder.build_static(entity_name)
 
     # -- moving things ----------------------------------------------------------------------
 
-    def object_pose(self, pose: Pose) -> sapien.Pose:
-        """The world pose of an object standing on the table at planar ``pose``."""
-        return sapien.Pose([pose[0], pose[1], self.table_height], yaw(pose[2]))
+    def object_pose(self, pose: Pose, base: float = 0.0) -> sapien.Pose:
+        """The world pose of an object at planar ``pose`` standing ``base`` above the table."""
+        return sapien.Pose([pose[0], pose[1], self.table_height + base], yaw(pose[2]))
 
-    def place(self, poses: Mapping[str, Pose]) -> None:
-        """Put the objects on the table at ``poses`` (the held object, if any, stays held)."""
+    def place(self, poses: Mapping[str, Pose], bases: Mapping[str, float]) -> None:
+        """Put the objects at ``poses``, ``bases`` above the table (the held one stays held)."""
         for name, pose in poses.items():
             if name != self.held:
-                self.bodies[name].set_pose(self.object_pose(pose))
+                self.bodies[name].set_pose(self.object_pose(pose, bases[name]))
 
     def hold(self, name: str | None, offset: sapien.Pose | None = None) -> None:
         """Attach ``name`` to the tool at ``offset`` (its pose in the tool frame), or release."""
@@ -221,7 +238,7 @@ class ArmScene:
         """The dynamic, gravity-free copy of an object that follows the tool while held."""
         if name not in self._twins:
             obj = self.problem.by_name[name]
-            twin = self._object(obj, dynamic=True, name=held_entity(name))
+            twin = self._object(obj, True, self._parking(name), held_entity(name))
             body = twin.find_component_by_type(sapien.physx.PhysxRigidDynamicComponent)
             body.disable_gravity = True
             self._twins[name] = twin
@@ -257,7 +274,7 @@ class ArmScene:
             if self._ignored(a, b):
                 continue
             depth = min(p.separation for p in c.points) if c.points else 0.0
-            allowed = TOUCH if TABLE in (a, b) else EPSILON
+            allowed = TOUCH if TABLE in (a, b) or self._resting(a, b) else EPSILON
             if depth < -allowed:
                 found.append(Contact(a, b, float(depth)))
         return found
@@ -269,4 +286,30 @@ class ArmScene:
         pair = {a, b}
         if self.held is not None and held_entity(self.held) in pair and HAND_LINK in pair:
             return True  # the fingers hold it
-        return pair == {"base_link", TABLE}
+        return pair == {self.arm.base_link, TABLE}
+
+    def _resting(self, a: str, b: str) -> bool:
+        """A contact of the carried object or the hand with what it is lifted from or set
+        down on."""
+        for mover, other in ((a, b), (b, a)):
+            if (mover == HAND_LINK or mover.startswith("held:")) and other.startswith("object:"):
+                return other.removeprefix("object:") in self.resting
+        return False
+
+
+def load_robot(scene: sapien.Scene, urdf, srdf) -> sapien.physx.PhysxArticulation:
+    loader = scene.create_urdf_loader()
+    loader.fix_root_link = True
+    return loader.load(str(urdf), srdf_file=str(srdf))
+
+
+def place_robot(robot: sapien.physx.PhysxArticulation, arm: Arm, problem: Problem) -> sapien.Pose:
+    """Put the arm's base link at the problem's robot base; returns the root link's pose (the
+    frame of the kinematic model)."""
+    bx, by, btheta = problem.robot.base
+    base = sapien.Pose([bx, by, 0.0], yaw(btheta))
+    robot.set_root_pose(base)
+    link = next(link for link in robot.get_links() if link.name == arm.base_link)
+    root = base * link.entity_pose.inv() * base
+    robot.set_root_pose(root)
+    return root

@@ -101,8 +101,9 @@ class CoalChecker:
         z = self.scene.table_height - TABLE_THICKNESS / 2
         out = [(table, sapien.Pose([t.center[0], t.center[1], z]))]
         held = world.held[0] if world.held else None
+        bases = world.bases(self.scene.problem)
         for name, pose in world.poses.items():
-            frame = None if name == held else self.scene.object_pose(pose)
+            frame = None if name == held else self.scene.object_pose(pose, bases[name])
             out += [(s, frame) for s in self._object_shapes(name)]
         return out
 
