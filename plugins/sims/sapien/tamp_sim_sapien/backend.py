@@ -52,8 +52,11 @@ class Options(BaseModel):
     flange_height_m: float = Field(
         0.20, gt=0, le=0.4, description="gripper length: fingertips to the arm's flange"
     )
-    table_height_m: float = Field(
-        0.0, ge=-0.5, le=0.5, description="table top above the robot base's mounting plane"
+    table_height_m: float | None = Field(
+        None,
+        ge=-0.5,
+        le=0.5,
+        description="table top above the robot base's mounting plane (default: the arm's)",
     )
 
     @field_validator("robot")
@@ -65,6 +68,10 @@ class Options(BaseModel):
     @property
     def arm(self) -> Arm:
         return load_arm(self.robot)
+
+    @property
+    def table_height(self) -> float:
+        return self.arm.table_height if self.table_height_m is None else self.table_height_m
 
     @field_validator("planner")
     @classmethod
@@ -85,7 +92,7 @@ class SapienOmplBackend(MotionBackend):
     def _motions(self) -> StepMotions:
         o = self.options
         assert isinstance(o, Options)
-        scene = ArmScene(self.problem, o.arm, o.flange_height_m, o.table_height_m)
+        scene = ArmScene(self.problem, o.arm, o.flange_height_m, o.table_height)
         settings = Settings(
             o.planner,
             o.time_limit_s,
@@ -109,7 +116,7 @@ class SapienOmplBackend(MotionBackend):
         if animate and plan is None:
             raise ValueError("an animation needs a plan")
         o = options
-        return draw(problem, plan, output, o.arm, o.flange_height_m, o.table_height_m)
+        return draw(problem, plan, output, o.arm, o.flange_height_m, o.table_height)
 
     @classmethod
     def execute(cls, problem: Problem, options: BaseModel, plan: Plan) -> ExecutionReport:
@@ -118,9 +125,7 @@ class SapienOmplBackend(MotionBackend):
 
         assert isinstance(options, Options)
         try:
-            run = replay(
-                problem, plan, options.arm, options.flange_height_m, options.table_height_m
-            )
+            run = replay(problem, plan, options.arm, options.flange_height_m, options.table_height)
         except ValueError as err:
             return ExecutionReport(False, f"cannot execute: {err}")
         bad = [e.name for e in run.objects if not e.ok]

@@ -61,6 +61,12 @@ class Arm(BaseModel):
         description="joint positions, base to flange: clear of the table and of objects up to "
         "~0.4 m, tool down; every trajectory starts here"
     )
+    table_height: float = Field(
+        0.0,
+        ge=-0.5,
+        le=0.5,
+        description="the table top's height above the base's mounting plane in this arm's cell",
+    )
     ik_seeds: tuple[tuple[float, ...], ...] = Field(
         (), description="more configurations IK starts from after home (e.g. the other wrist)"
     )
