@@ -167,7 +167,11 @@ class SapienOmplBackend(MotionBackend):
         m.enter(world, step)
         prefix = [m.home[None, :]]
         start = m.home
-        if previous is not None:
+        if previous is None:
+            blocked = m.check(prefix[0], "the start of the motion (home) is in collision")
+            if blocked is not None:
+                return _StepFailed(step.step, blocked)
+        else:
             up = previous.line[::-1]
             # the same configurations as the descent, checked in the same (top-down) order
             blocked = m.check_line(previous.line, f"ascent after step {step.step - 1} blocked")

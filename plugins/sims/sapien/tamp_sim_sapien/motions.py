@@ -69,6 +69,27 @@ class Settings:
     seed: int | None = None
 
 
+def coarse_to_fine(configurations: np.ndarray) -> np.ndarray:
+    """The same configurations, ends first, then ever finer midpoints (bisection order): a
+    blocked path is found blocked after a few checks, a free one costs the same."""
+    n = len(configurations)
+    if n <= 2:
+        return configurations
+    order, seen = [0, n - 1], {0, n - 1}
+    spans = [(0, n - 1)]
+    while spans:
+        finer = []
+        for lo, hi in spans:
+            if hi - lo > 1:
+                mid = (lo + hi) // 2
+                if mid not in seen:
+                    seen.add(mid)
+                    order.append(mid)
+                finer += [(lo, mid), (mid, hi)]
+        spans = finer
+    return configurations[order]
+
+
 def _contacts(contacts: list[Contact]) -> tuple[str, tuple[str, ...]]:
     objects = tuple(dict.fromkeys(o for c in contacts for o in c.objects))
     return str(contacts[0]), objects
@@ -186,25 +207,44 @@ class StepMotions:
         return blocked or Approach(path)
 
     def check_line(self, line: np.ndarray, what: str) -> Failure | None:
-        """The first collision along a descent ``line`` (pre-pose first), if any.
+        """A collision along a descent ``line`` (pre-pose first), if any.
 
         Along a top-down line the tool only translates vertically, and the hand and a held
         object are vertical prisms among vertical prisms standing on the table: whatever they
         touch at one height they touch lower down too, so the IK waypoints (every
         ``LINE_STEP``) sample the upper part of the line as well as the joint resolution would,
         for a third of the checks. The last ``DENSE_BOTTOM`` waypoints, where the hand is
-        among the objects and the table, are checked at the full resolution."""
+        among the objects and the table, are checked at the full resolution. The bottom goes
+        first, upwards: that is where a descent is blocked, so a blocked one costs a check or
+        two."""
         split = max(len(line) - DENSE_BOTTOM, 0)
-        for q in line[:split]:
-            contacts = self.scene.collisions(q)
-            if contacts:
-                first, objects = _contacts(contacts)
-                return Failure(f"{what}: {first}", objects)
-        return self.check(line[max(split - 1, 0) :], what)
+        bottom = densify(line[max(split - 1, 0) :], self.settings.resolution)
+        upper = line[: max(split - 1, 0)]
+        return self._first(np.vstack([bottom[::-1], upper[::-1]]), what)
 
     def check(self, path: np.ndarray, what: str) -> Failure | None:
-        """The first collision along ``path`` (interpolated at the resolution), if any."""
-        for q in densify(path, self.settings.resolution):
+        """A collision along ``path`` (interpolated at the resolution), if any."""
+        return self._first(coarse_to_fine(densify(path, self.settings.resolution)), what)
+
+    def sweep(self, a: np.ndarray, b: np.ndarray, what: str) -> Failure | None:
+        """A collision along the straight segment from ``a`` to ``b``, if any: configurations
+        at most the resolution apart, and further only where a contact-free check proves the
+        gap free (:mod:`tamp_sim_sapien.sweep`)."""
+        delta = b - a
+        length = float(np.linalg.norm(delta))
+        reach = self.scene.reach()
+        speed = float(reach @ np.abs(delta)) if reach is not None else math.inf
+        step = self.settings.resolution / length if length > 0 else 1.0
+        t = 0.0
+        while True:
+            blocked = self._first((a + t * delta)[None, :], what)
+            if blocked is not None or t >= 1.0:
+                return blocked
+            proven = self.scene.clearance / speed if speed > 0 else 1.0
+            t = min(1.0, t + max(step, proven))
+
+    def _first(self, configurations: np.ndarray, what: str) -> Failure | None:
+        for q in configurations:
             contacts = self.scene.collisions(q)
             if contacts:
                 first, objects = _contacts(contacts)
@@ -212,13 +252,9 @@ class StepMotions:
         return None
 
     def connect(self, start: np.ndarray, goal: np.ndarray, deadline: float) -> np.ndarray | Failure:
-        """A planned joint path between two pre-poses in the current world."""
-        for q, what in ((start, "start"), (goal, "goal")):
-            contacts = self.scene.collisions(q)
-            if contacts:
-                first, objects = _contacts(contacts)
-                return Failure(f"the {what} of the motion is in collision: {first}", objects)
-        if self.check(np.array([start, goal]), "direct") is None:
+        """A planned joint path between two pre-poses in the current world, both already
+        checked there (the top of the last ascent, or home, and the top of the next descent)."""
+        if self.sweep(start, goal, "direct") is None:
             return np.array([start, goal])  # nothing in the way: no search needed
         left = deadline - time.monotonic()
         limit = min(self.settings.time_limit_s, left)

@@ -37,6 +37,11 @@ from tamp_core.model.problem import Hand
 HAND_LINK = "hand"
 TCP_LINK = "tcp"
 MOUNT_LINK = "mount"
+CARRY_LINK = "carry"
+CARRY_JOINTS = ("carry_x", "carry_y", "carry_z", "carry_yaw")
+"""A collision-check arm has a shapeless chain below the fingertips: three sliders and a turn
+about the vertical, ending in the link that bears a copy of every object's shapes (see
+:mod:`tamp_sim_sapien.scene`). Planning never moves these joints."""
 ARMS_DIR = Path(__file__).parent / "arms"
 PACKAGE = "package://"
 MOVING = ("revolute", "continuous", "prismatic")
@@ -176,7 +181,7 @@ def _chain(arm: Arm) -> Chain:
         path_up.append(joint)
         link = joint.find("parent").get("link")  # type: ignore[union-attr]
     beyond = _descendants(root, arm.flange_link)
-    clash = {HAND_LINK, TCP_LINK, MOUNT_LINK} & (links - beyond)
+    clash = {HAND_LINK, TCP_LINK, MOUNT_LINK, CARRY_LINK, *CARRY_JOINTS} & (links - beyond)
     if clash:
         raise ValueError(f"robot {arm.name!r}: link names {sorted(clash)} are reserved")
     moving = [j for j in reversed(path_up) if j.get("type") in MOVING]
@@ -228,8 +233,11 @@ def _descendants(root: ET.Element, link: str) -> set[str]:
     return out
 
 
-def robot_files(arm: Arm, hand: Hand, flange_height: float, visuals: bool = False) -> RobotFiles:
-    """Write the URDF and SRDF of ``arm`` carrying ``hand`` to a temporary folder."""
+def robot_files(
+    arm: Arm, hand: Hand, flange_height: float, visuals: bool = False, carry: bool = False
+) -> RobotFiles:
+    """Write the URDF and SRDF of ``arm`` carrying ``hand`` (and the carry chain, for a
+    collision-check scene) to a temporary folder."""
     top = max(p.bottom for p in hand.primitives)
     if flange_height < top + 0.005:
         raise ValueError(
@@ -240,6 +248,8 @@ def robot_files(arm: Arm, hand: Hand, flange_height: float, visuals: bool = Fals
     root = ET.parse(urdf).getroot()
     _clean(root, arm, urdf.parent, visuals)
     _add_hand(root, arm, hand, flange_height, visuals)
+    if carry:
+        _add_carry(root)
     folder = Path(tempfile.mkdtemp(prefix="tamp-sapien-"))
     out, srdf = folder / f"{arm.name}_hand.urdf", folder / f"{arm.name}_hand.srdf"
     ET.ElementTree(root).write(out)
@@ -304,6 +314,22 @@ def _add_hand(root: ET.Element, arm: Arm, hand: Hand, flange_height: float, visu
     ET.SubElement(fixed, "parent", link=HAND_LINK)
     ET.SubElement(fixed, "child", link=TCP_LINK)
     ET.SubElement(fixed, "origin", xyz="0 0 0", rpy="0 0 0")
+
+
+def _add_carry(root: ET.Element) -> None:
+    parent = TCP_LINK
+    for joint, axis in zip(CARRY_JOINTS, ("1 0 0", "0 1 0", "0 0 1", "0 0 1"), strict=True):
+        link = CARRY_LINK if joint == CARRY_JOINTS[-1] else f"{joint}_link"
+        _inertial(ET.SubElement(root, "link", name=link), 0.01)
+        kind = "revolute" if joint == "carry_yaw" else "prismatic"
+        limit = 4 * math.pi if kind == "revolute" else 2000.0
+        el = ET.SubElement(root, "joint", name=joint, type=kind)
+        ET.SubElement(el, "parent", link=parent)
+        ET.SubElement(el, "child", link=link)
+        ET.SubElement(el, "origin", xyz="0 0 0", rpy="0 0 0")
+        ET.SubElement(el, "axis", xyz=axis)
+        ET.SubElement(el, "limit", lower=str(-limit), upper=str(limit), effort="0", velocity="0")
+        parent = link
 
 
 def _inertial(link: ET.Element, mass: float) -> None:

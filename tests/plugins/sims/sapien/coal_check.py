@@ -111,8 +111,8 @@ class CoalChecker:
         self, q: np.ndarray, world: World, obstacles, offset: sapien.Pose | None
     ) -> list[str]:
         kin = self.scene.kinematics
-        kin.model.compute_forward_kinematics(np.asarray(q, dtype=float))
-        poses = {n: kin.base * kin.model.get_link_pose(i) for n, i in self.links.items()}
+        names = list(self.links)
+        poses = dict(zip(names, kin.link_poses(q, [self.links[n] for n in names]), strict=True))
         links = [(link, poses[link.name] * link.local) for link in self.robot]
         links = [(link, pose, _transform(pose)) for link, pose in links]
         held = world.held[0] if world.held else None
