@@ -7,6 +7,11 @@ and the hand pose and a collision check of the straight descent between them (a 
 one joint trajectory per step, or the first step that fails with the reason and the objects in
 the way, which the loop's feedback policy turns into constraints (``block``: the state-action
 pair). The scene is built once per backend, on first use (~0.1 s).
+
+Both remember their results for a step in the world of a given history (``MEMORY`` of them):
+the loop grounds skeleton after skeleton, and a new skeleton often shares its first steps, and
+the grounding of them, with one refined before; a sampler checks the same steps again in each
+new skeleton. Those motions are not planned twice. A result that ran out of time is not kept.
 """
 
 from __future__ import annotations
@@ -81,6 +86,10 @@ class Options(BaseModel):
         return value
 
 
+MEMORY = 4096
+"""Step results a backend remembers (the oldest are forgotten first)."""
+
+
 class SapienOmplBackend(MotionBackend):
     name = "sapien-ompl"
     Options = Options
@@ -88,6 +97,13 @@ class SapienOmplBackend(MotionBackend):
     def __init__(self, problem: Problem, task, options: BaseModel, seed: int) -> None:
         super().__init__(problem, task, options, seed)
         self.motions = self._motions()  # built here: setup time, not the loop's motion phase
+        self._memory: dict[tuple, object] = {}
+
+    def _remember(self, key: tuple, result, timed_out: bool) -> None:
+        if not timed_out:
+            if len(self._memory) >= MEMORY:
+                del self._memory[next(iter(self._memory))]
+            self._memory[key] = result
 
     def _motions(self) -> StepMotions:
         o = self.options
@@ -138,11 +154,16 @@ class SapienOmplBackend(MotionBackend):
         return ExecutionReport(run.ok, summary, tuple(str(e) for e in run.objects))
 
     def check_step(self, world: World, step: GroundedStep) -> StepFailure | None:
-        self.motions.enter(world, step)
-        result = self.motions.approach(step)
-        if isinstance(result, Failure):
-            return StepFailure(step.step, result.reason, result.objects)
-        return None
+        key = ("check", tuple(world.history), step)
+        if key not in self._memory:
+            self.motions.enter(world, step)
+            result = self.motions.approach(step)
+            failure = None
+            if isinstance(result, Failure):
+                failure = StepFailure(step.step, result.reason, result.objects)
+            self._remember(key, failure, False)
+            return failure
+        return self._memory[key]  # type: ignore[return-value]
 
     def refine(self, skeleton: Skeleton, grounding: Grounding, deadline: float) -> MotionResult:
         world = World.initial(self.problem)
@@ -151,7 +172,12 @@ class SapienOmplBackend(MotionBackend):
         for step in grounding.steps:
             if time.monotonic() > deadline:
                 return MotionResult(False, step.step, "the deadline passed", timed_out=True)
-            result = self._step(world, step, previous, deadline)
+            key = ("step", tuple(world.history), step)
+            result = self._memory.get(key)
+            if result is None:
+                result = self._step(world, step, previous, deadline)
+                timed_out = isinstance(result, _StepFailed) and result.failure.timed_out
+                self._remember(key, result, timed_out)
             if isinstance(result, _StepFailed):
                 return _failed(result.step, result.failure)
             previous, trajectory = result
