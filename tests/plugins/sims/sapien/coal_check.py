@@ -17,7 +17,7 @@ from tamp_sim_sapien.planning import densify
 from tamp_sim_sapien.scene import EPSILON, TABLE_THICKNESS, TOUCH, ArmScene, object_parts
 from tamp_sim_sapien.sim import sapien
 
-from tamp_core.grounding import World
+from tamp_core.grounding import World, support_in
 from tamp_core.model import Problem
 from tamp_core.plan import Plan
 
@@ -108,30 +108,44 @@ class CoalChecker:
         return out
 
     def collisions(
-        self, q: np.ndarray, world: World, obstacles, offset: sapien.Pose | None
+        self,
+        q: np.ndarray,
+        world: World,
+        obstacles,
+        offset: sapien.Pose | None,
+        resting: frozenset[str] = frozenset(),
     ) -> list[str]:
+        """Every penetration at ``q``: of a link or the carried object into the table or a
+        standing object, and of the carried object into a link other than the hand. The hand
+        and the carried object may touch the ``resting`` objects (what the step lifts from or
+        sets down on) as they may touch the table."""
         kin = self.scene.kinematics
         names = list(self.links)
         poses = dict(zip(names, kin.link_poses(q, [self.links[n] for n in names]), strict=True))
         links = [(link, poses[link.name] * link.local) for link in self.robot]
-        links = [(link, pose, _transform(pose)) for link, pose in links]
-        held = world.held[0] if world.held else None
+        carried = [(o, poses["tcp"] * offset * o.local) for o, frame in obstacles if frame is None]
+        standing = [(o, frame * o.local) for o, frame in obstacles if frame is not None]
         found = []
-        for obstacle, frame in obstacles:
-            pose = (poses["tcp"] * offset if frame is None else frame) * obstacle.local
-            placed = _transform(pose)
-            for link, link_pose, link_tf in links:
-                if obstacle.name == "table" and link.name == "base_link":
+        held = world.held[0] if world.held else None
+        for mover, mover_pose in [*links, *carried]:
+            lands = mover.name in ("hand", held)  # the hand, or a part of the carried object
+            for obstacle, pose in standing:
+                if obstacle.name == "table" and mover.name == self.scene.arm.base_link:
                     continue
-                if obstacle.name == held and link.name == "hand":
-                    continue
-                if _far(link, link_pose, obstacle, pose):
-                    continue
-                depth = _depth(link, link_tf, obstacle, placed)
-                allowed = TOUCH if obstacle.name == "table" else EPSILON
-                if depth > allowed:
-                    found.append(f"{link.name} into {obstacle.name} by {depth * 1000:.2f} mm")
+                touch = obstacle.name == "table" or (lands and obstacle.name in resting)
+                found += self._hit(mover, mover_pose, obstacle, pose, TOUCH if touch else EPSILON)
+        for held, pose in carried:
+            for link, link_pose in links:
+                if link.name != "hand":
+                    found += self._hit(link, link_pose, held, pose, EPSILON)
         return found
+
+    @staticmethod
+    def _hit(a: Shape, pa: sapien.Pose, b: Shape, pb: sapien.Pose, allowed: float) -> list[str]:
+        if _far(a, pa, b, pb):
+            return []
+        depth = _depth(a, _transform(pa), b, _transform(pb))
+        return [f"{a.name} into {b.name} by {depth * 1000:.2f} mm"] if depth > allowed else []
 
 
 def _far(a: Shape, pa: sapien.Pose, b: Shape, pb: sapien.Pose) -> bool:
@@ -165,8 +179,10 @@ def check_plan(scene: ArmScene, plan: Plan, problem: Problem, resolution: float)
     for action in plan.actions:
         offset = motions._held_offset(world, world.held[0]) if world.held else None
         obstacles = checker.obstacles(world)
+        steps = [*world.history[-1:], action.grounded()]
+        resting = frozenset(b for s in steps if (b := support_in(s.location)) is not None)
         for q in densify(np.array(action.trajectory), resolution):
-            for hit in checker.collisions(q, world, obstacles, offset):
+            for hit in checker.collisions(q, world, obstacles, offset, resting):
                 found.append(f"step {action.step}: {hit}")
         world = world.apply(action.grounded())
     return found

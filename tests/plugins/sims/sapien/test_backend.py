@@ -114,7 +114,8 @@ def test_refine_reports_no_ik_for_an_object_beyond_reach():
 
 
 @pytest.mark.slow
-def test_an_unreachable_object_ends_infeasible_through_motion_feedback(registry):
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_an_unreachable_object_ends_infeasible_through_motion_feedback(registry, robot):
     """The baseline's loop: each motion failure blocks its state-action pair, until no
     skeleton is left; the result says the pruning came from failures that prove nothing."""
     problem = far_target()
@@ -123,7 +124,7 @@ def test_an_unreachable_object_ends_infeasible_through_motion_feedback(registry)
             "task_planner": {"name": "smt", "options": {"max_horizon": 4}},
             "grounder": {"name": "sampling", "options": {"mode": "smp1"}},
             "feedback": "block",
-            "motion": {"name": "sapien-ompl"},
+            "motion": {"name": "sapien-ompl", "options": {"robot": robot}},
         }
     )
     said: list[str] = []
@@ -156,7 +157,7 @@ def test_a_refine_failure_blocks_its_state_action_pair(registry):
 
 
 def far_target() -> Problem:
-    """A target 1.6 m from the UR5's base (reach 0.85 m) on a long table."""
+    """A target 1.6 m from the arm's base (UR5 and Panda: reach 0.85 m) on a long table."""
     data = op_problem(3, 0).model_dump(mode="json")
     data["table"] = {"center": [1.0, 0.0], "size": [1.8, 0.6]}
     data["objects"] = [
