@@ -15,7 +15,8 @@ def add_bench_parser(sub) -> None:
     s = sub.add_parser("bench", help="run methods over suites; write runs.jsonl and table.md")
     s.add_argument(
         "--profile",
-        help="paper (default: the contract's 50 trials, 1000 s) or quick: suites, methods, trials, timeout",
+        help="paper (default: the contract's 50 trials, 1000 s), quick, or quick-sapien (quick "
+        "with real arm motions): suites, methods, trials, timeout",
     )
     s.add_argument("--suite", help="comma list: op-3..op-12, chess, tower (any family)")
     s.add_argument("--methods", help="comma list of pipeline names or files")

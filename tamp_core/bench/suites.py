@@ -51,11 +51,22 @@ PROFILES: dict[str, Profile] = {
         2,
         "every Table I cell, 3 trials, 60 s timeout, 2 runs at once: ~40 min on 2 cores",
     ),
+    "quick-sapien": Profile(
+        PAPER_SUITES,
+        tuple(f"{m}-sapien" for m in PAPER_METHODS),
+        3,
+        60.0,
+        1,
+        "every Table I cell with real arm motions (sapien-ompl), 3 trials, 60 s timeout, "
+        "one run at a time: ~1 h on 2 cores",
+    ),
 }
 """Why quick is 3 × 60 s, 2 at once: about 16 of the 36 cells are expected to time out in every
 trial (the sampling methods from OP-6 on and on Chess and Tower, OPT from OP-8 on), so the
 timeout, not the solving, sets the budget: 16 × 3 × (60 + 4) s ≈ 51 min of a worst case of
-≈ 73 min of runs, ≈ 37 min on 2 cores. docs/benchmark.md has the whole estimate."""
+≈ 73 min of runs, ≈ 37 min on 2 cores. docs/benchmark.md has the whole estimate. quick-sapien
+is the same protocol with the -sapien pipelines, one run at a time so that the motion share and
+the cost of a failure, which it exists to measure, are not shared with a neighbour."""
 DEFAULT_PROFILE = "paper"
 """Without ``--profile``: the defaults DESIGN.md's command line promises (50 trials, 1000 s);
 the run count and a worst-case duration are printed before anything starts."""
@@ -126,7 +137,8 @@ def resolve(args: argparse.Namespace) -> BenchConfig:
     """The profile's values, overridden by every flag the user gave (``None`` = not given)."""
     name = args.profile or DEFAULT_PROFILE
     if name not in PROFILES:
-        raise InputError(SOURCE, "--profile", f"unknown profile {name!r}; known: quick, paper")
+        known = ", ".join(PROFILES)
+        raise InputError(SOURCE, "--profile", f"unknown profile {name!r}; known: {known}")
     base = PROFILES[name]
     suites = split_list(args.suite, "--suite") if args.suite is not None else base.suites
     methods = split_list(args.methods, "--methods") if args.methods is not None else base.methods

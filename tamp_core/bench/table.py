@@ -100,9 +100,17 @@ def suite_order(suite: str) -> tuple:
     return (family != "op", family, size or 0)
 
 
+def paper_method(method: str) -> str:
+    """The paper's method a pipeline runs: ``opt-iis-sapien`` is OPT-IIS with real motions,
+    which is what the paper's rows measure."""
+    return method.removesuffix("-sapien")
+
+
 def method_order(method: str) -> tuple:
-    """The paper's four methods in its order, then any other pipeline by name."""
-    return (PAPER_METHODS.index(method) if method in PAPER_METHODS else 99, method)
+    """The paper's four methods in its order (each with its -sapien twin after it), then any
+    other pipeline by name."""
+    base = paper_method(method)
+    return (PAPER_METHODS.index(base) if base in PAPER_METHODS else 99, method)
 
 
 def _order(key: tuple[str, str]) -> tuple:
@@ -127,9 +135,10 @@ def table_markdown(records: list[dict]) -> str:
             f"{s['success']:.0f}% ({s['solved']}/{s['runs']})",
         ]
         lines.append(f"| {key[0]} | {key[1]} | ours | " + " | ".join(ours) + " |")
-        if key in TABLE_I:
+        paper = TABLE_I.get((key[0], paper_method(key[1])))
+        if paper is not None:
             lines.append(
-                f"| {key[0]} | {key[1]} | paper | " + " | ".join(_paper_cells(TABLE_I[key])) + " |"
+                f"| {key[0]} | {key[1]} | paper | " + " | ".join(_paper_cells(paper)) + " |"
             )
     return "\n".join(lines) + "\n"
 

@@ -32,3 +32,21 @@ def test_bench_records_tabulates_and_resumes(tmp_path, capsys):
     assert sorted(trials) == [0, 1, 2]
     assert json.loads((out / "runs.jsonl").read_text().splitlines()[0])["suite"] == "op-3"
     capsys.readouterr()
+
+
+def test_a_sapien_method_stands_beside_the_papers_row_of_its_method():
+    """``opt-iis-sapien`` is OPT-IIS with real motions: the paper's OPT-IIS row is its row."""
+    from tamp_core.bench.table import table_markdown
+
+    record = {"suite": "op-3", "method": "opt-iis-sapien", "trial": 0, "status": "solved"}
+    stats = {"total_s": 0.3, "task_planning_s": 0.1, "grounding_s": 0.1, "iis_s": 0.0}
+    stats |= {"motion_planning_s": 0.1, "makespan": 6, "ee_displacement_m": 0.5}
+    planar = {**record, "method": "opt-iis"}
+    table = table_markdown([{**record, **stats}, {**planar, **stats}])
+    rows = [line.split(" | ")[1:3] for line in table.splitlines()[2:]]
+    assert rows == [
+        ["opt-iis", "ours"],
+        ["opt-iis", "paper"],
+        ["opt-iis-sapien", "ours"],
+        ["opt-iis-sapien", "paper"],
+    ]

@@ -13,7 +13,7 @@ from tamp_core.bench.suites import PAPER_METHODS, PAPER_SUITES, PROFILES, parse_
 from tamp_core.bench.suites import validate as validate_config
 from tamp_core.cli import main
 from tamp_core.errors import InputError
-from tamp_core.plugins import Registry
+from tamp_core.plugins import Registry, load_registry
 from tamp_core.roles import Family
 
 
@@ -69,6 +69,12 @@ def test_profiles_resolve_and_flags_override_them():
     assert (quick.trials, quick.timeout_s) == (3, 60.0)
     assert quick.jobs == min(PROFILES["quick"].jobs, os.cpu_count()) == min(2, os.cpu_count())
     assert quick.suites == paper.suites and quick.methods == paper.methods
+
+    real = resolve(_args(profile="quick-sapien"))
+    assert (real.trials, real.timeout_s, real.jobs) == (3, 60.0, 1)
+    assert real.suites == paper.suites
+    assert real.methods == tuple(f"{m}-sapien" for m in PAPER_METHODS)
+    validate_config(real, load_registry())  # every -sapien method is a built-in pipeline
 
     given = dict(trials=2, jobs=3, suite=" OP-3, op-4,op-3 ,", methods="smp2")
     mixed = resolve(_args(profile="paper", **given))
