@@ -58,7 +58,7 @@ PROFILES: dict[str, Profile] = {
         60.0,
         1,
         "every Table I cell with real arm motions (sapien-ompl), 3 trials, 60 s timeout, "
-        "one run at a time: ~1 h on 2 cores",
+        "one run at a time: ~75 min at worst on 2 cores",
     ),
 }
 """Why quick is 3 × 60 s, 2 at once: about 16 of the 36 cells are expected to time out in every
