@@ -32,9 +32,11 @@ JOINT_SPEED = 1.0
 """rad/s of the fastest joint while following a trajectory."""
 SETTLE_S = 0.3
 """Seconds the scene is left alone before the first and after every grasp or release."""
-ARM_DRIVE = (1e5, 630.0)
-"""(stiffness, damping) in acceleration mode: about 300 rad/s bandwidth, critically damped;
-softer drives lag ~1 mm in a descent, enough to brush an object the plan passes flush."""
+ARM_DRIVE = (1e6, 2000.0)
+"""(stiffness, damping) in acceleration mode: about 1000 rad/s bandwidth, critically damped.
+At a tenth of that (1e5, 630) the arm lagged up to ~2 mm where a trajectory turns, enough to
+push a block the plan places flush against the palm (Panda, OP-3 seed 8: 5.6 mm); here the
+worst final error over the Panda's OP-3 seeds 0-9 is 0.3 mm, over Tower seeds 0-9 0.2 mm."""
 WELD_DRIVE = (1e4, 200.0)
 
 
