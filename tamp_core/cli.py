@@ -7,18 +7,22 @@ invalid plan, 2 bad input. Bad input is one line on stderr naming the file and t
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
 from tamp_core.errors import InputError
 
 EXIT_OK, EXIT_NO_PLAN, EXIT_BAD_INPUT = 0, 1, 2
+TRACEBACK_HINT = "rerun with --traceback (or TAMP_DEBUG=1) for the traceback"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
+    args.traceback = debugging(args)
     try:
         return args.run(args)
     except InputError as err:
@@ -27,6 +31,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("tamp: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `tamp plugins -v | head`: the reader has gone, so be quiet
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_NO_PLAN
+    except Exception as err:  # noqa: BLE001 - a crash is one line unless --traceback
+        from tamp_core.contracts import ComponentFailure, one_line
+
+        shown = getattr(err, "traceback", None) or traceback.format_exc()
+        if args.traceback:
+            print(shown.rstrip(), file=sys.stderr)
+        what = str(err) if isinstance(err, ComponentFailure) else f"{type(err).__name__}: {err}"
+        hint = "" if args.traceback else f" ({TRACEBACK_HINT})"
+        print(f"tamp: error: {one_line(what)}{hint}", file=sys.stderr)
+        return EXIT_NO_PLAN
+
+
+def debugging(args: argparse.Namespace) -> bool:
+    """``--traceback`` (before or after the command) or ``TAMP_DEBUG=1``: show tracebacks."""
+    return bool(getattr(args, "traceback", False)) or os.environ.get(
+        "TAMP_DEBUG", ""
+    ).strip() not in ("", "0")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -34,6 +58,9 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     s = sub.add_parser("plugins", help="list installed components")
+    s.add_argument(
+        "-v", "--verbose", action="store_true", help="also each component's options and defaults"
+    )
     s.set_defaults(run=cmd_plugins)
 
     s = sub.add_parser("generate", help="generate a problem of a family")
@@ -58,6 +85,13 @@ def _parser() -> argparse.ArgumentParser:
         "--execute", action="store_true", help="replay the plan in the motion backend's physics"
     )
     s.add_argument("-v", "--verbose", action="store_true", help="print every skeleton tried")
+    s.add_argument(
+        "--export-programs",
+        type=Path,
+        metavar="DIR",
+        help="write every grounding program solved to DIR (MPS, LP, index.csv): the "
+        "grounder's export_programs option",
+    )
     s.set_defaults(run=cmd_solve)
 
     s = sub.add_parser("validate", help="check a plan against its problem")
@@ -79,27 +113,36 @@ def _parser() -> argparse.ArgumentParser:
     from tamp_core.bench.cli import add_bench_parser
 
     add_bench_parser(sub)
+    for parser in (p, *sub.choices.values()):
+        parser.add_argument(
+            "--traceback",
+            action="store_true",
+            default=argparse.SUPPRESS,
+            help="show the traceback of a component that fails (also: TAMP_DEBUG=1)",
+        )
     return p
 
 
 def cmd_plugins(args: argparse.Namespace) -> int:
+    """The registry as a table; exit 1 when a plugin is broken."""
+    from tamp_core.catalog import describe_registry
     from tamp_core.plugins import load_registry
 
     registry = load_registry()
-    rows = sorted(registry.entries.values(), key=lambda e: (e.role, e.name))
-    print(f"{'role':<13} {'name':<14} {'distribution':<24} version")
-    for e in rows:
-        print(f"{e.role:<13} {e.name:<14} {e.distribution:<24} {e.version}")
-    for b in registry.broken:
-        print(f"broken plugin {b.entry_point!r} from {b.distribution}: {b.error}")
-    return EXIT_OK
+    print(describe_registry(registry, verbose=args.verbose))
+    for b in registry.broken if args.traceback else ():
+        if b.traceback:
+            print(f"traceback of {b.entry_point!r} ({b.distribution}):", file=sys.stderr)
+            print(b.traceback.rstrip(), file=sys.stderr)
+    return EXIT_NO_PLAN if registry.broken else EXIT_OK
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
     from tamp_core.model import save_problem
     from tamp_core.plugins import load_registry
 
-    family = load_registry().get("family", args.family, "tamp generate", "FAMILY")()
+    entry = load_registry().entry("family", args.family, "tamp generate", "FAMILY")
+    family = entry.cls()
     if args.seed < 0:
         raise InputError("tamp generate", "--seed", "expected a non-negative integer")
     if family.sizes is not None and args.size is not None and args.size not in family.sizes:
@@ -117,17 +160,35 @@ def cmd_generate(args: argparse.Namespace) -> int:
             "--shape",
             f"family {args.family!r} has shapes {', '.join(family.shapes)}",
         )
-    problem = family.generate(args.size, args.seed, shape)
+    problem = _generated(entry, family, args.size, args.seed, shape)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     save_problem(problem, args.output)
     print(f"wrote {args.output} ({problem.name}: {len(problem.objects)} objects)")
     return EXIT_OK
 
 
+def _generated(entry, family, size: int | None, seed: int, shape: str):
+    """``family.generate(...)``; a crash or a result that is no problem names the family."""
+    from tamp_core.contracts import ComponentFailure
+    from tamp_core.model import Problem
+
+    try:
+        problem = family.generate(size, seed, shape)
+    except InputError:
+        raise
+    except Exception as err:  # noqa: BLE001 - reported by name, with its traceback kept
+        message = f"raised {type(err).__name__} in generate(): {err}"
+        raise ComponentFailure(entry.label, message, traceback.format_exc()) from None
+    if not isinstance(problem, Problem):
+        kind = type(problem).__name__
+        raise ComponentFailure(entry.label, f"generate() returned a {kind}, expected a Problem")
+    return problem
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
     from tamp_core.loop import solve
     from tamp_core.model import load_problem
-    from tamp_core.pipeline import load_pipeline
+    from tamp_core.pipeline import load_pipeline, with_grounder_option
     from tamp_core.plan import save_plan
     from tamp_core.plugins import load_registry
 
@@ -136,11 +197,18 @@ def cmd_solve(args: argparse.Namespace) -> int:
     problem = load_problem(args.problem)
     spec, label = load_pipeline(args.pipeline)
     registry = load_registry()
+    if args.export_programs is not None:
+        folder = str(args.export_programs)
+        spec = with_grounder_option(
+            spec, registry, problem, "export_programs", folder, "--export-programs"
+        )
     with _progress(args.verbose) as say:
         plan = solve(problem, spec, registry, label, args.timeout, say, source=args.pipeline)
     args.out.mkdir(parents=True, exist_ok=True)
     save_plan(plan, args.out / "plan.json")
     print(_summary(plan, args.out / "plan.json"))
+    if plan.traceback is not None:
+        print(plan.traceback.rstrip() if args.traceback else TRACEBACK_HINT, file=sys.stderr)
     if args.render and plan.status == "solved":
         from tamp_core.viz import draw_storyboard
 

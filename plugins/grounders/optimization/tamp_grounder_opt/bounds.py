@@ -64,6 +64,9 @@ class Region:
 
     box: Box
     blocked: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    parity: int | None = None
+    """The buffer's orientation parity and the releasing hand's turn this region is for."""
+    turn: int | None = None
 
 
 Free = dict[int, list[Region]]
@@ -179,7 +182,7 @@ class _Costs:
             if key not in (a, b) or a == b or skip in (a, b):
                 continue
             other = b if a == key else a
-            if owned and isinstance(other, int) and other < key:
+            if owned and _earlier_buffer(other, key):
                 continue
             box = boxes[other] if isinstance(other, int) else Box((other[0],) * 2, (other[1],) * 2)
             out.append((box.x, box.y))
@@ -257,6 +260,10 @@ def confine(costs: _Costs, key: int, boxes: dict[int, Box], budget: float) -> Bo
     )
 
 
+def _earlier_buffer(other: Anchor, key: int) -> bool:
+    return isinstance(other, int) and other < key
+
+
 def _least_costs(costs: _Costs, boxes: dict[int, Box]) -> dict[int, float]:
     return {k: least_cost(costs, k, costs.ends(k, boxes, owned=True), boxes) for k in costs.keys}
 
@@ -282,25 +289,46 @@ class Bounds:
     def __init__(self, path: Sequence[Anchor], table: Box, objective: str, free: Free | None):
         self.costs, self.table = _Costs(path, table, objective, free), table
 
+    def singles(self) -> list[tuple[int, tuple[int, ...], float]]:
+        """Per buffer, its own moves (indices among the counted moves; a move between two
+        buffers is the earlier one's) and the least they cost: valid inequalities anywhere
+        on the table."""
+        least = _least_costs(self.costs, {k: self.table for k in self.costs.keys})
+        out = []
+        for k in self.costs.keys:
+            own = tuple(
+                i
+                for i, (a, b) in enumerate(self.costs.counted)
+                if k in (a, b) and a != b and not _earlier_buffer(a if b == k else b, k)
+            )
+            if own:
+                out.append((k, own, least[k]))
+        return out
+
     def least_total(self) -> float:
         """A lower bound on the objective of every grounding of the path."""
         least = _least_costs(self.costs, {k: self.table for k in self.costs.keys})
         return max(0.0, sum(least.values()) - SLACK)
 
-    def implied(self, cost: float, rounds: int = 2) -> dict[int, Box] | None:
+    def implied(
+        self, cost: float, rounds: int = 2, others: dict[int, float] | None = None
+    ) -> dict[int, Box] | None:
         """Bounds every buffer keeps in any grounding whose program objective is at most
         ``cost``, or None when no grounding can cost that little.
 
         Each buffer is confined in turn; a confined buffer raises its neighbours' least costs,
-        so a second round tightens further.
+        so a second round tightens further. ``others`` may give, per buffer, a lower bound of
+        its own on the cost of the moves that do not touch it (the larger bound is used).
         """
         costs = self.costs
         budget = cost + SLACK * (1 + abs(cost))
         boxes = {k: self.table for k in costs.keys}
+        given = others or {}
         for _ in range(rounds):
             least = _least_costs(costs, boxes)
             for key in costs.keys:
-                box = confine(costs, key, boxes, budget - _others(costs, boxes, least, key))
+                rest = max(_others(costs, boxes, least, key), given.get(key, 0.0))
+                box = confine(costs, key, boxes, budget - rest)
                 if box is None:
                     return None
                 boxes[key] = box

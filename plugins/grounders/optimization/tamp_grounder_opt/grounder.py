@@ -10,8 +10,10 @@ under the validator's rules before it is returned.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import ClassVar, Literal
 
+import pyomo.environ as pyo
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from tamp_core.domains import GroundedTask
@@ -27,9 +29,22 @@ from tamp_core.roles import Grounder, OptionError, StepCheck
 from tamp_core.rules import check_world_step
 from tamp_core.skeleton import Skeleton
 from tamp_grounder_opt.bounds import Bounds
+from tamp_grounder_opt.export import ProgramExport
 from tamp_grounder_opt.freespace import free_space
 from tamp_grounder_opt.iis import SEARCHES, IisTimeout, deletion_filter
 from tamp_grounder_opt.model import GroundingModel, Group, ModelBuilder, Shape, path_cost
+from tamp_grounder_opt.relax import (
+    NO_BUFFER,
+    SAFETY,
+    Cut,
+    Screening,
+    add_cuts,
+    coupled,
+    cuts_of,
+    lower_bound,
+    others_bounds,
+    screen,
+)
 from tamp_grounder_opt.solve import Outcome, make_solver, run
 
 GUESS_SLACK = 0.04
@@ -40,12 +55,41 @@ GUESS_GROWTH = 1.4
 since a guess far above the optimum gives wide bounds, and an infeasible guess is cheap."""
 GUESSES = 10
 """How many guesses before the whole table (the last is about 0.8 above the least cost)."""
+BUDGET_SLACK = 1e-9
+"""Added to a budget, so that a grounding that costs exactly that much is not cut off."""
+RUNG_NODES = 2000
+"""A guess after the pairs' relaxations that this many nodes do not settle ends the guesses:
+near the optimum, showing that nothing costs at most a guess is as hard as the proof."""
+RUNG_SLACK = 0.005
+"""After the pairs' relaxations, the first guess: this fraction above the least cost they
+prove (which is close: the guesses then grow as before)."""
+PROOF_TRY_NODES = 1000
+"""How many branch-and-bound nodes a proof is tried for before the relaxations over pairs of
+buffers are computed, when those are few (``QUICK_PROOF_RELAXATIONS``): then they would
+cost about as much as the proof. Nodes, not seconds, so that every run ends the same."""
+QUICK_PROOF_RELAXATIONS = 22
+"""No more relaxations than this (one over no buffer, six single buffers, fifteen pairs: up to
+OP-7) and a proof is tried first; with more, the relaxations come first (measured on OP-7 and
+OP-9 final skeletons: docs/design-notes.md)."""
 
 
 class OptOptions(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    solver: Literal["highs", "scip"] = "scip"
+    solver: Literal["highs", "scip", "cpsat", "gurobi"] = Field(
+        default="scip",
+        description="highs, scip, gurobi (optional, through Pyomo) or cpsat (OR-Tools CP-SAT "
+        "on an integer lattice of lattice_m metres; AABB model with objective l1 only)",
+    )
+    lattice_m: float = Field(
+        default=1e-5, gt=0, description="cpsat: the lattice step in metres (see cpsat.py)"
+    )
+    workers: int = Field(default=2, ge=1, description="cpsat: parallel search workers")
+    export_programs: str | None = Field(
+        default=None,
+        description="a folder: every program solved is written there as MPS and LP, with an "
+        "index.csv (tamp solve --export-programs DIR sets it; see export.py)",
+    )
     objective: Literal["squared", "l1"] = Field(
         default="squared",
         description="sum of squared hand moves between steps (the paper's), or their L1 length",
@@ -70,10 +114,11 @@ class OptOptions(BaseModel):
 
     @model_validator(mode="after")
     def _linear_for_highs(self) -> OptOptions:
-        if self.solver == "highs" and self.objective == "squared":
+        if self.solver in ("highs", "cpsat") and self.objective == "squared":
+            name = {"highs": "HiGHS", "cpsat": "CP-SAT"}[self.solver]
             raise ValueError(
-                "HiGHS cannot solve mixed-integer programs with a quadratic objective: "
-                "use objective: l1 with highs, or solver: scip"
+                f"{name} cannot solve mixed-integer programs with a quadratic objective: "
+                f"use objective: l1 with {self.solver}, or solver: scip"
             )
         return self
 
@@ -87,43 +132,113 @@ class _OptimizationGrounder(Grounder):
         self.options: OptOptions = options
         if options.iis == "scip" and options.solver != "scip":
             raise OptionError("iis", "iis: scip needs solver: scip")
-        if self.shape == "circle" and options.solver == "highs":
-            raise OptionError("solver", "the circle model is a non-convex MIQCP: it needs scip")
+        if self.shape == "circle" and options.solver in ("highs", "cpsat"):
+            raise OptionError(
+                "solver", "the circle model is a non-convex MIQCP: it needs scip (or gurobi)"
+            )
         self.builder = ModelBuilder(problem, self.shape, options.objective)
+        self.export = ProgramExport(options.export_programs) if options.export_programs else None
 
     def ground(self, skeleton: Skeleton, check: StepCheck, deadline: float) -> GroundingResult:
+        if self.export is not None:
+            self.export.start(len(skeleton))
         try:
-            solver = make_solver(self.options.solver)
+            self._make_solver()
         except ValueError as err:
             return GroundingResult(GroundingStatus.ERROR, reason=str(err))
-        gm, outcome = self._solve_confined(skeleton, solver, deadline)
-        if gm.constant_conflicts:
-            group = gm.constant_conflicts[0]
+        whole = self.builder.build(skeleton)
+        if whole.constant_conflicts:
+            group = whole.constant_conflicts[0]
             return self._infeasible([group], 0.0, f"{_describe(group)} whatever the choices")
-        if outcome.status == "infeasible":
-            return self._explain(gm, solver, deadline)
-        if outcome.status == "timeout":
-            return GroundingResult(GroundingStatus.TIMEOUT, reason=outcome.reason)
-        if outcome.status == "error":
-            return GroundingResult(GroundingStatus.ERROR, reason=outcome.reason)
-        return self._grounding(skeleton, gm, outcome.objective, outcome.status == "optimal")
+        pair = whole.unary_conflict()
+        if pair is not None:
+            return self._infeasible(pair, 0.0, "; ".join(_describe(g) for g in pair))
+        # a conflict among binaries and fixed poses only is refuted by a tiny program
+        screening = screen(whole, lambda m: self._run(m, deadline, kind="relax"), [NO_BUFFER])
+        if screening.stopped is None and screening.infeasible is None:
+            gm, outcome = self._solve_confined(skeleton, whole, deadline)
+            if outcome.status != "infeasible":
+                if outcome.status in ("timeout", "error"):
+                    return self._stopped(outcome)
+                optimal = outcome.status == "optimal"
+                self._polish(gm, deadline)
+                result = self._grounding(skeleton, gm, outcome.objective, optimal)
+                # why a grounding is not proven optimal (a time limit; optimal on a lattice only)
+                return replace(result, reason=outcome.reason) if result.grounding else result
+            # infeasible over the whole table: a relaxation over a buffer or two may say why
+            screening = cuts_of(whole, lambda m: self._run(m, deadline, kind="relax"), deadline)
+            if screening.infeasible is None and screening.stopped is None:
+                screening = Screening(infeasible=tuple(whole.groups))
+        if screening.stopped is not None:
+            return self._stopped(screening.stopped)
+        return self._explain(whole, deadline, list(screening.infeasible))
 
-    def _solve_confined(self, skeleton: Skeleton, solver, deadline: float):
-        """Solve within the bounds a guessed cost implies, so the program stays small, and
-        prove the result optimal for the whole table (see :mod:`bounds`).
+    def _polish(self, gm: GroundingModel, deadline: float) -> None:
+        """Solve once more with every binary fixed where the solution has it: a solver's
+        optimum may sit within its feasibility tolerance (1e-6) off the exact vertex, and the
+        program left over is a linear one whose vertex it then returns exactly. The values
+        are kept only when that solve is optimal (else the solution stands as it was)."""
+        binaries = [
+            v for v in gm.model.component_data_objects(pyo.Var) if v.is_binary() and not v.fixed
+        ]
+        values = {id(v): v.value for v in gm.model.component_data_objects(pyo.Var)}
+        for v in binaries:
+            v.fix(round(v.value or 0))
+        try:
+            if self._run(gm, deadline, kind="polish").status == "optimal":
+                return
+            for v in gm.model.component_data_objects(pyo.Var):
+                v.set_value(values[id(v)], skip_validation=True)
+        finally:
+            for v in binaries:
+                v.unfix()
 
-        Returns the last model and its outcome. An infeasible outcome (or constant conflicts)
-        comes only from the model over the whole table, so its IIS is one of the real program.
+    @staticmethod
+    def _stopped(outcome: Outcome) -> GroundingResult:
+        status = GroundingStatus.TIMEOUT if outcome.status == "timeout" else GroundingStatus.ERROR
+        return GroundingResult(status, reason=outcome.reason)
+
+    def _make_solver(self):
+        options = self.options
+        return make_solver(options.solver, options.lattice_m, options.workers)
+
+    def _run(
+        self, gm: GroundingModel, deadline: float, nodes: int | None = None, kind: str = "table"
+    ) -> Outcome:
+        """One solve of ``gm`` as its groups are set, by a solver kept for this model (a
+        persistent interface then updates, instead of rebuilding, between solves). With
+        ``export_programs``, the program is written first, named by ``kind`` (:mod:`export`)."""
+        if gm.solver is None:
+            gm.solver = self._make_solver()
+        if self.export is not None:
+            name = self.options.solver
+            return self.export.run(kind, gm.solver, name, gm.model, deadline, nodes)
+        left = deadline - time.monotonic()
+        return run(gm.solver, self.options.solver, gm.model, left, nodes=nodes)
+
+    def _solve_confined(self, skeleton: Skeleton, whole: GroundingModel, deadline: float):
+        """Solve within the bounds guessed costs imply, so the programs stay small, and prove
+        the result optimal for the whole table (see :mod:`bounds`).
+
+        The guesses climb from the least cost; the program within each guess's bounds is
+        solved: infeasible, nothing costs that little; an optimum no dearer than the guess is
+        the optimum (anything cheaper would lie within the bounds); a dearer one is the first
+        grounding found, which :meth:`_prove` proves optimal or improves on.
+
+        Returns the model holding the solution and its outcome. An infeasible outcome comes
+        only from the model over the whole table (``whole``), so its IIS is one of the real
+        program.
         """
         if not self.options.confine:
-            return self._solve_within(skeleton, {}, solver, deadline)
+            return whole, self._solve_lazily(whole, deadline)
         objective = self.options.objective
         bounds = Bounds(
             self.builder.hand_path(skeleton),
             self.builder.table_box(),
             objective,
-            self._free_space(skeleton),
+            self._free_space(skeleton, whole.turns()),
         )
+        cuts = [Cut(frozenset([k]), moves, _safe(least)) for k, moves, least in bounds.singles()]
         least = bounds.least_total()
         slack = GUESS_SLACK * least + GUESS_MIN[objective]
         for _ in range(GUESSES):
@@ -132,31 +247,111 @@ class _OptimizationGrounder(Grounder):
             boxes = bounds.implied(guess)
             if boxes is None:
                 continue  # nothing costs that little
-            gm, outcome = self._solve_within(skeleton, boxes, solver, deadline)
-            if gm.constant_conflicts:
-                return gm, outcome  # they involve fixed poses only: no bounds change them
+            gm, outcome = self._solve_within(skeleton, boxes, cuts, deadline)
             if outcome.status == "infeasible":
                 continue  # no grounding costs at most the guess
             if outcome.status != "optimal" or outcome.objective <= guess:
                 return gm, outcome  # anything cheaper would lie within the bounds
-            boxes = bounds.implied(outcome.objective)
-            if boxes is not None:
-                gm, outcome = self._solve_within(skeleton, boxes, solver, deadline)
-                if outcome.status != "infeasible":  # it holds the solution found: numerics
-                    return gm, outcome
-            break
-        return self._solve_within(skeleton, {}, solver, deadline)
+            return self._prove(skeleton, bounds, cuts, (gm, outcome), deadline)
+        return whole, self._solve_lazily(whole, deadline)
 
-    def _free_space(self, skeleton: Skeleton):
-        return free_space(self.problem, skeleton) if self.shape == "aabb" else {}
+    def _prove(self, skeleton, bounds: Bounds, cuts, found, deadline):
+        """Prove the grounding ``found`` (a model and its outcome) optimal, or find a better
+        one: every grounding as cheap lies within the bounds its cost implies.
 
-    def _solve_within(self, skeleton: Skeleton, boxes, solver, deadline: float):
+        The program within them is first given a short try (a number of nodes, not a time,
+        so that every run ends the same). If that is not enough, the relaxations over pairs
+        of buffers are solved within those bounds (:mod:`relax`): their cuts join every
+        program from then on, their lower bounds on the other buffers' costs shrink each
+        buffer's bounds, and the least cost they prove starts new guesses, now with the rule
+        "costs at most the guess" in each program, up to the found cost or until a guess is
+        hard (``RUNG_NODES``); then the program within the found cost's bounds decides.
+        """
+        cost = found[1].objective
+        boxes = bounds.implied(cost)
+        if boxes is None:
+            return found
         gm = self.builder.build(skeleton, boxes)
-        if gm.constant_conflicts or gm.empty:
-            return gm, Outcome("infeasible")
-        return gm, self._solve_lazily(gm, solver, deadline)
+        if len(coupled(gm)) <= QUICK_PROOF_RELAXATIONS:
+            outcome = self._solve_model(gm, cuts, deadline, nodes=PROOF_TRY_NODES)
+            if outcome.status in ("optimal", "infeasible") or time.monotonic() >= deadline:
+                return self._proven(*found, gm, outcome)
+        screening = cuts_of(gm, lambda m: self._run(m, deadline, kind="relax"), deadline)
+        if screening.stopped is not None or screening.infeasible is not None:
+            reason = screening.stopped.reason if screening.stopped else "numerics"
+            return found[0], replace(found[1], status="feasible", reason=reason)
+        cuts = [*cuts, *screening.cuts]
+        others = others_bounds(gm, cuts)
+        least = lower_bound(len(gm.moves), cuts)
+        slack = RUNG_SLACK * least + GUESS_MIN[self.options.objective]
+        while least + slack < cost:
+            guess = least + slack
+            slack *= GUESS_GROWTH
+            tight = bounds.implied(guess, others=others)
+            if tight is None:
+                continue
+            gm, outcome = self._solve_within(
+                skeleton, tight, cuts, deadline, budget=guess, nodes=RUNG_NODES
+            )
+            if outcome.status == "infeasible":
+                continue  # nothing costs at most the guess
+            if outcome.status == "optimal" or time.monotonic() >= deadline:
+                return self._proven(*found, gm, outcome)
+            break  # a hard guess: as hard as the proof itself, which follows
+        tight = bounds.implied(cost, others=others) or boxes
+        gm, outcome = self._solve_within(skeleton, tight, cuts, deadline)
+        return self._proven(*found, gm, outcome)
 
-    def _solve_lazily(self, gm: GroundingModel, solver, deadline: float) -> Outcome:
+    @staticmethod
+    def _proven(found: GroundingModel, incumbent: Outcome, gm: GroundingModel, outcome: Outcome):
+        """The better of the incumbent (in ``found``) and what the cut-off program ``gm``
+        found, and whether it is proven optimal."""
+        if outcome.status == "infeasible":
+            return found, incumbent  # nothing is cheaper
+        if outcome.status == "optimal":
+            return gm, outcome  # the best of all that cost at most the incumbent's cost
+        if outcome.status == "feasible" and outcome.objective < incumbent.objective:
+            return gm, outcome  # better, not proven: the solver's time ran out
+        return found, replace(incumbent, status="feasible", reason=outcome.reason)
+
+    def _free_space(self, skeleton: Skeleton, turns=None):
+        return free_space(self.problem, skeleton, turns) if self.shape == "aabb" else {}
+
+    def _solve_within(
+        self,
+        skeleton: Skeleton,
+        boxes,
+        cuts,
+        deadline: float,
+        budget: float | None = None,
+        nodes: int | None = None,
+    ):
+        """The program within ``boxes`` and its outcome (:meth:`_solve_model`)."""
+        gm = self.builder.build(skeleton, boxes)
+        return gm, self._solve_model(gm, cuts, deadline, budget, nodes)
+
+    def _solve_model(
+        self,
+        gm: GroundingModel,
+        cuts,
+        deadline: float,
+        budget: float | None = None,
+        nodes: int | None = None,
+    ) -> Outcome:
+        """Solve ``gm`` carrying ``cuts`` and, with ``budget``, the row "costs at most the
+        budget" (infeasible then means: nothing is that cheap here)."""
+        if gm.constant_conflicts or gm.empty:
+            return Outcome("infeasible")
+        add_cuts(gm, cuts)
+        if budget is not None:
+            limit = budget + BUDGET_SLACK * (1 + abs(budget))
+            gm.model.budget = pyo.Constraint(expr=sum(gm.costs) <= limit)
+        kind = "guess" if budget is None else "proof"
+        return self._solve_lazily(gm, deadline, nodes, kind)
+
+    def _solve_lazily(
+        self, gm: GroundingModel, deadline: float, nodes: int | None = None, kind: str = "table"
+    ) -> Outcome:
         """Solve with the pairwise groups over buffer positions off, switching on those the
         solution violates, until it violates none.
 
@@ -169,7 +364,7 @@ class _OptimizationGrounder(Grounder):
             for group in gm.lazy:
                 gm.groups[group].deactivate()
         while True:
-            outcome = run(solver, self.options.solver, gm.model, deadline - time.monotonic())
+            outcome = self._run(gm, deadline, nodes, kind)
             if outcome.status not in ("optimal", "feasible"):
                 return outcome
             violated = gm.violated()
@@ -203,19 +398,19 @@ class _OptimizationGrounder(Grounder):
             Grounding(tuple(steps), objective=round(cost, 9), optimal=optimal),
         )
 
-    def _explain(self, gm: GroundingModel, solver, deadline: float) -> GroundingResult:
-        """An IIS of groups: the reason the skeleton cannot be grounded."""
+    def _explain(self, gm: GroundingModel, deadline: float, groups: list[Group]) -> GroundingResult:
+        """An IIS among ``groups``, which are infeasible together: the reason the skeleton
+        cannot be grounded."""
         if self.options.iis == "none":
             return GroundingResult(GroundingStatus.INFEASIBLE, reason="proven infeasible")
         started = time.monotonic()
         gm.model.objective.deactivate()
-        groups = [g for g, block in gm.groups.items() if block.active]  # those proven infeasible
 
         def feasible(active) -> bool:
             on = set(active)
             for g, block in gm.groups.items():
                 block.activate() if g in on else block.deactivate()
-            outcome = run(solver, self.options.solver, gm.model, deadline - time.monotonic())
+            outcome = self._run(gm, deadline, kind="iis")
             if outcome.status in ("timeout", "error"):
                 raise IisTimeout(outcome.reason)
             return outcome.status != "infeasible"
@@ -224,7 +419,9 @@ class _OptimizationGrounder(Grounder):
             if self.options.iis == "scip":
                 # SCIP finds an irreducible set of rows; the groups owning them are infeasible
                 # together, and a deletion filter over those few makes them irreducible
-                groups = scip_iis_groups(gm, solver)
+                if feasible(groups):
+                    raise IisTimeout("the groups given are feasible together")
+                groups = scip_iis_groups(gm, gm.solver)
                 iis = deletion_filter(groups, feasible)
             else:
                 iis = SEARCHES[self.options.iis](groups, feasible)
@@ -246,6 +443,11 @@ class _OptimizationGrounder(Grounder):
             reason=f"proven infeasible: {why}",
             iis_s=iis_s,
         )
+
+
+def _safe(bound: float) -> float:
+    """A lower bound lowered by what a solver's tolerances could make of it."""
+    return max(0.0, bound - SAFETY * (1 + abs(bound)))
 
 
 def scip_iis_groups(gm: GroundingModel, solver) -> list[Group]:

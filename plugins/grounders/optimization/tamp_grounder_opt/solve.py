@@ -1,4 +1,5 @@
-"""Solving a grounding model with HiGHS or SCIP, and reading back the proven status.
+"""Solving a grounding model with HiGHS, SCIP, Gurobi or CP-SAT, and reading back the proven
+status.
 
 A grounding is called optimal only when the solver says it converged with a gap of zero; a
 time limit, a solver that is missing, or a solver that cannot handle the model are outcomes
@@ -15,7 +16,23 @@ from pyomo.contrib.solver.common.factory import SolverFactory
 from pyomo.contrib.solver.common.results import SolutionStatus, TerminationCondition
 from pyomo.core.expr.visitor import identify_variables
 
-SOLVERS = {"highs": "highs", "scip": "scip_persistent"}
+SOLVERS = {"highs": "highs", "scip": "scip_persistent", "gurobi": "gurobi_persistent"}
+"""Solvers driven through Pyomo's persistent interfaces; ``cpsat`` is ours (:mod:`cpsat`)."""
+INSTALL = {
+    "highs": "pip install highspy",
+    "scip": "pip install pyscipopt",
+    "gurobi": "pip install 'tamp-grounder-opt[gurobi]', which brings gurobipy and its "
+    "size-limited licence",
+    "cpsat": "pip install ortools",
+}
+GUROBI_LIMIT = 2000
+"""Variables and rows that gurobipy's pip licence allows (each)."""
+
+
+PROOF_GAP = 1e-7
+"""The gap between incumbent and bound (relative, and absolute below 1) called a proof: the
+solvers' own tolerances (1e-7 … 1e-6) make a smaller one meaningless; it is 0.1 µm on a path
+of a metre, far below the validator's 1e-6 m."""
 
 Status = Literal["optimal", "feasible", "infeasible", "timeout", "error"]
 
@@ -28,20 +45,55 @@ class Outcome:
     reason: str = ""
 
 
-def make_solver(name: str):
-    """A persistent solver interface, or ValueError saying why there is none."""
-    factory_name = SOLVERS[name]
-    solver = SolverFactory(factory_name)
-    if solver is None or not solver.available():
-        raise ValueError(f"solver {name!r} is not available (pip install highspy / pyscipopt)")
+def quiet_highs():
+    """A ``highspy.Highs`` that logs nothing. Its constructor prints HiGHS's banner on stdout
+    before any option can be set (enabling its callbacks logs the header), so it is built with
+    the file descriptors captured, as Pyomo builds its own; then its log is switched off."""
+    import highspy
+    from pyomo.common.tee import capture_output
+
+    with capture_output(capture_fd=True):
+        h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    return h
+
+
+def make_solver(name: str, lattice_m: float = 1e-5, workers: int = 2):
+    """A persistent solver interface (for ``cpsat``: a translation to a lattice of
+    ``lattice_m`` metres, solved with ``workers`` workers), or ValueError saying why there is
+    none."""
+    if name == "cpsat":
+        try:
+            from tamp_grounder_opt.cpsat import CpSatSolver
+        except ImportError as err:
+            raise ValueError(f"solver 'cpsat' is not available ({INSTALL[name]}): {err}") from None
+        return CpSatSolver(lattice_m, workers)
+    solver = SolverFactory(SOLVERS[name])
+    available = solver.available() if solver is not None else None
+    if not available:
+        if name == "gurobi" and available is not None and available.name == "BadLicense":
+            raise ValueError("solver 'gurobi' is not available: gurobipy found no valid licence")
+        raise ValueError(f"solver {name!r} is not available ({INSTALL[name]})")
     return solver
 
 
-def _options(name: str, gap: float) -> dict:
+def _options(name: str, gap: float, nodes: int | None) -> dict:
     if name == "scip":
         # SCIP's default feasibility tolerance applies to squared distances; see STACK.md
-        return {"numerics/feastol": 1e-9, "limits/gap": gap}
-    return {"mip_rel_gap": gap}
+        limit = {} if nodes is None else {"limits/totalnodes": nodes}
+        return {"numerics/feastol": 1e-9, "limits/gap": gap, **limit}
+    if name == "gurobi":
+        # no Cutoff (the solvers but HiGHS ignore it) and no node limit (a try, not a proof)
+        return {"MIPGap": gap}
+    # HiGHS also stops at an absolute gap of 1e-6 by default: a proof is asked to close it.
+    # No HiGHS log at all: Pyomo captures the solver's output during a solve, but not when it
+    # hands HiGHS an objective between solves (an IIS check deactivates it), and then HiGHS
+    # prints "Hessian has dimension ... but no nonzeros" on stdout; the option persists
+    options: dict = {"mip_rel_gap": gap, "mip_abs_gap": PROOF_GAP if gap == 0 else 1e-6}
+    options["output_flag"] = False
+    if nodes is not None:
+        options["mip_max_nodes"] = nodes
+    return options
 
 
 def _unconstrained(model) -> bool:
@@ -51,9 +103,20 @@ def _unconstrained(model) -> bool:
     return next(identify_variables(model.objective.expr), None) is None
 
 
-def run(solver, name: str, model, time_limit: float, gap: float = 0.0) -> Outcome:
+def run(
+    solver,
+    name: str,
+    model,
+    time_limit: float,
+    gap: float = 0.0,
+    nodes: int | None = None,
+) -> Outcome:
     """Solve ``model`` within ``time_limit`` seconds, to a relative ``gap`` (0: proven
-    optimal); load the solution when there is one. Only gap 0 can report ``optimal``."""
+    optimal); load the solution when there is one. Only gap 0 can report ``optimal``.
+
+    ``nodes``: a limit on branch-and-bound nodes, a measure of effort that, unlike time,
+    gives the same outcome on every run (HiGHS and SCIP; CP-SAT has no nodes, Gurobi is not
+    given it)."""
     if time_limit <= 0:
         return Outcome("timeout", reason="no time left")
     if _unconstrained(model):
@@ -61,15 +124,19 @@ def run(solver, name: str, model, time_limit: float, gap: float = 0.0) -> Outcom
         # the variables keep their initial values
         value = float(pyo.value(model.objective))
         return Outcome("optimal", value, value)
+    if name == "cpsat":
+        return solver.solve(model, time_limit, gap)
     try:
         res = solver.solve(
             model,
             time_limit=time_limit,
             load_solutions=False,
             raise_exception_on_nonoptimal_result=False,
-            solver_options=_options(name, gap),
+            solver_options=_options(name, gap, nodes),
         )
     except Exception as err:  # noqa: BLE001 - e.g. HiGHS refusing a MIQP: a reported outcome
+        if "size-limited" in str(err):
+            return Outcome("error", reason=_size_limited(model))
         return Outcome("error", reason=f"{name}: {type(err).__name__}: {err}")
     tc = res.termination_condition
     if tc in (TerminationCondition.provenInfeasible, TerminationCondition.infeasibleOrUnbounded):
@@ -79,7 +146,7 @@ def run(solver, name: str, model, time_limit: float, gap: float = 0.0) -> Outcom
         res.solution_loader.load_vars()
     if tc == TerminationCondition.convergenceCriteriaSatisfied and has_solution:
         inc, bound = res.incumbent_objective, res.objective_bound
-        proven = inc is None or bound is None or abs(inc - bound) <= 1e-9 * max(1.0, abs(inc))
+        proven = inc is None or bound is None or abs(inc - bound) <= PROOF_GAP * max(1.0, abs(inc))
         proven = proven and gap == 0.0
         return Outcome("optimal" if proven else "feasible", inc, bound)
     if tc in (TerminationCondition.maxTimeLimit, TerminationCondition.iterationLimit):
@@ -87,3 +154,13 @@ def run(solver, name: str, model, time_limit: float, gap: float = 0.0) -> Outcom
             return Outcome("feasible", res.incumbent_objective, res.objective_bound, "time limit")
         return Outcome("timeout", reason="time limit reached inside the solver")
     return Outcome("error", reason=f"{name}: termination {tc.name}")
+
+
+def _size_limited(model) -> str:
+    from tamp_grounder_opt.program import from_pyomo
+
+    rows, columns = from_pyomo(model).shape
+    return (
+        f"gurobi: its size-limited licence refuses this program ({columns} variables, {rows} "
+        f"rows; it allows {GUROBI_LIMIT} of each): use a full licence or another solver"
+    )
