@@ -28,49 +28,22 @@ from tamp_core.model import Problem
 from tamp_core.roles import Grounder, OptionError, StepCheck
 from tamp_core.rules import check_world_step
 from tamp_core.skeleton import Skeleton
-from tamp_grounder_opt.bounds import Bounds
 from tamp_grounder_opt.export import ProgramExport
 from tamp_grounder_opt.freespace import free_space
 from tamp_grounder_opt.iis import SEARCHES, IisTimeout, deletion_filter
 from tamp_grounder_opt.model import GroundingModel, Group, ModelBuilder, Shape, path_cost
 from tamp_grounder_opt.relax import (
     NO_BUFFER,
-    SAFETY,
-    Cut,
     Screening,
     add_cuts,
-    coupled,
     cuts_of,
-    lower_bound,
-    others_bounds,
     screen,
 )
+from tamp_grounder_opt.search import ConfinedSearch
 from tamp_grounder_opt.solve import Outcome, make_solver, run
 
-GUESS_SLACK = 0.04
-"""The first guessed cost: this fraction above the least cost, plus ``GUESS_MIN``."""
-GUESS_MIN = {"l1": 1e-3, "squared": 1e-5}
-GUESS_GROWTH = 1.4
-"""Each guess this many times as far above the least cost as the one before: small steps,
-since a guess far above the optimum gives wide bounds, and an infeasible guess is cheap."""
-GUESSES = 10
-"""How many guesses before the whole table (the last is about 0.8 above the least cost)."""
 BUDGET_SLACK = 1e-9
 """Added to a budget, so that a grounding that costs exactly that much is not cut off."""
-RUNG_NODES = 2000
-"""A guess after the pairs' relaxations that this many nodes do not settle ends the guesses:
-near the optimum, showing that nothing costs at most a guess is as hard as the proof."""
-RUNG_SLACK = 0.005
-"""After the pairs' relaxations, the first guess: this fraction above the least cost they
-prove (which is close: the guesses then grow as before)."""
-PROOF_TRY_NODES = 1000
-"""How many branch-and-bound nodes a proof is tried for before the relaxations over pairs of
-buffers are computed, when those are few (``QUICK_PROOF_RELAXATIONS``): then they would
-cost about as much as the proof. Nodes, not seconds, so that every run ends the same."""
-QUICK_PROOF_RELAXATIONS = 22
-"""No more relaxations than this (one over no buffer, six single buffers, fifteen pairs: up to
-OP-7) and a proof is tried first; with more, the relaxations come first (measured on OP-7 and
-OP-9 final skeletons: docs/design-notes.md)."""
 
 
 class OptOptions(BaseModel):
@@ -154,9 +127,9 @@ class _OptimizationGrounder(Grounder):
         if pair is not None:
             return self._infeasible(pair, 0.0, "; ".join(_describe(g) for g in pair))
         # a conflict among binaries and fixed poses only is refuted by a tiny program
-        screening = screen(whole, lambda m: self._run(m, deadline, kind="relax"), [NO_BUFFER])
+        screening = screen(whole, lambda m: self.solve_once(m, deadline, kind="relax"), [NO_BUFFER])
         if screening.stopped is None and screening.infeasible is None:
-            gm, outcome = self._solve_confined(skeleton, whole, deadline)
+            gm, outcome = ConfinedSearch(self, skeleton, whole, deadline).run()
             if outcome.status != "infeasible":
                 if outcome.status in ("timeout", "error"):
                     return self._stopped(outcome)
@@ -166,7 +139,9 @@ class _OptimizationGrounder(Grounder):
                 # why a grounding is not proven optimal (a time limit; optimal on a lattice only)
                 return replace(result, reason=outcome.reason) if result.grounding else result
             # infeasible over the whole table: a relaxation over a buffer or two may say why
-            screening = cuts_of(whole, lambda m: self._run(m, deadline, kind="relax"), deadline)
+            screening = cuts_of(
+                whole, lambda m: self.solve_once(m, deadline, kind="relax"), deadline
+            )
             if screening.infeasible is None and screening.stopped is None:
                 screening = Screening(infeasible=tuple(whole.groups))
         if screening.stopped is not None:
@@ -185,7 +160,7 @@ class _OptimizationGrounder(Grounder):
         for v in binaries:
             v.fix(round(v.value or 0))
         try:
-            if self._run(gm, deadline, kind="polish").status == "optimal":
+            if self.solve_once(gm, deadline, kind="polish").status == "optimal":
                 return
             for v in gm.model.component_data_objects(pyo.Var):
                 v.set_value(values[id(v)], skip_validation=True)
@@ -202,7 +177,7 @@ class _OptimizationGrounder(Grounder):
         options = self.options
         return make_solver(options.solver, options.lattice_m, options.workers)
 
-    def _run(
+    def solve_once(
         self, gm: GroundingModel, deadline: float, nodes: int | None = None, kind: str = "table"
     ) -> Outcome:
         """One solve of ``gm`` as its groups are set, by a solver kept for this model (a
@@ -216,108 +191,10 @@ class _OptimizationGrounder(Grounder):
         left = deadline - time.monotonic()
         return run(gm.solver, self.options.solver, gm.model, left, nodes=nodes)
 
-    def _solve_confined(self, skeleton: Skeleton, whole: GroundingModel, deadline: float):
-        """Solve within the bounds guessed costs imply, so the programs stay small, and prove
-        the result optimal for the whole table (see :mod:`bounds`).
-
-        The guesses climb from the least cost; the program within each guess's bounds is
-        solved: infeasible, nothing costs that little; an optimum no dearer than the guess is
-        the optimum (anything cheaper would lie within the bounds); a dearer one is the first
-        grounding found, which :meth:`_prove` proves optimal or improves on.
-
-        Returns the model holding the solution and its outcome. An infeasible outcome comes
-        only from the model over the whole table (``whole``), so its IIS is one of the real
-        program.
-        """
-        if not self.options.confine:
-            return whole, self._solve_lazily(whole, deadline)
-        objective = self.options.objective
-        bounds = Bounds(
-            self.builder.hand_path(skeleton),
-            self.builder.table_box(),
-            objective,
-            self._free_space(skeleton, whole.turns()),
-        )
-        cuts = [Cut(frozenset([k]), moves, _safe(least)) for k, moves, least in bounds.singles()]
-        least = bounds.least_total()
-        slack = GUESS_SLACK * least + GUESS_MIN[objective]
-        for _ in range(GUESSES):
-            guess = least + slack
-            slack *= GUESS_GROWTH
-            boxes = bounds.implied(guess)
-            if boxes is None:
-                continue  # nothing costs that little
-            gm, outcome = self._solve_within(skeleton, boxes, cuts, deadline)
-            if outcome.status == "infeasible":
-                continue  # no grounding costs at most the guess
-            if outcome.status != "optimal" or outcome.objective <= guess:
-                return gm, outcome  # anything cheaper would lie within the bounds
-            return self._prove(skeleton, bounds, cuts, (gm, outcome), deadline)
-        return whole, self._solve_lazily(whole, deadline)
-
-    def _prove(self, skeleton, bounds: Bounds, cuts, found, deadline):
-        """Prove the grounding ``found`` (a model and its outcome) optimal, or find a better
-        one: every grounding as cheap lies within the bounds its cost implies.
-
-        The program within them is first given a short try (a number of nodes, not a time,
-        so that every run ends the same). If that is not enough, the relaxations over pairs
-        of buffers are solved within those bounds (:mod:`relax`): their cuts join every
-        program from then on, their lower bounds on the other buffers' costs shrink each
-        buffer's bounds, and the least cost they prove starts new guesses, now with the rule
-        "costs at most the guess" in each program, up to the found cost or until a guess is
-        hard (``RUNG_NODES``); then the program within the found cost's bounds decides.
-        """
-        cost = found[1].objective
-        boxes = bounds.implied(cost)
-        if boxes is None:
-            return found
-        gm = self.builder.build(skeleton, boxes)
-        if len(coupled(gm)) <= QUICK_PROOF_RELAXATIONS:
-            outcome = self._solve_model(gm, cuts, deadline, nodes=PROOF_TRY_NODES)
-            if outcome.status in ("optimal", "infeasible") or time.monotonic() >= deadline:
-                return self._proven(*found, gm, outcome)
-        screening = cuts_of(gm, lambda m: self._run(m, deadline, kind="relax"), deadline)
-        if screening.stopped is not None or screening.infeasible is not None:
-            reason = screening.stopped.reason if screening.stopped else "numerics"
-            return found[0], replace(found[1], status="feasible", reason=reason)
-        cuts = [*cuts, *screening.cuts]
-        others = others_bounds(gm, cuts)
-        least = lower_bound(len(gm.moves), cuts)
-        slack = RUNG_SLACK * least + GUESS_MIN[self.options.objective]
-        while least + slack < cost:
-            guess = least + slack
-            slack *= GUESS_GROWTH
-            tight = bounds.implied(guess, others=others)
-            if tight is None:
-                continue
-            gm, outcome = self._solve_within(
-                skeleton, tight, cuts, deadline, budget=guess, nodes=RUNG_NODES
-            )
-            if outcome.status == "infeasible":
-                continue  # nothing costs at most the guess
-            if outcome.status == "optimal" or time.monotonic() >= deadline:
-                return self._proven(*found, gm, outcome)
-            break  # a hard guess: as hard as the proof itself, which follows
-        tight = bounds.implied(cost, others=others) or boxes
-        gm, outcome = self._solve_within(skeleton, tight, cuts, deadline)
-        return self._proven(*found, gm, outcome)
-
-    @staticmethod
-    def _proven(found: GroundingModel, incumbent: Outcome, gm: GroundingModel, outcome: Outcome):
-        """The better of the incumbent (in ``found``) and what the cut-off program ``gm``
-        found, and whether it is proven optimal."""
-        if outcome.status == "infeasible":
-            return found, incumbent  # nothing is cheaper
-        if outcome.status == "optimal":
-            return gm, outcome  # the best of all that cost at most the incumbent's cost
-        if outcome.status == "feasible" and outcome.objective < incumbent.objective:
-            return gm, outcome  # better, not proven: the solver's time ran out
-        return found, replace(incumbent, status="feasible", reason=outcome.reason)
-
-    def _free_space(self, skeleton: Skeleton, turns=None):
+    def free_space_of(self, skeleton: Skeleton, turns=None):
         return free_space(self.problem, skeleton, turns) if self.shape == "aabb" else {}
 
-    def _solve_within(
+    def solve_within(
         self,
         skeleton: Skeleton,
         boxes,
@@ -326,11 +203,11 @@ class _OptimizationGrounder(Grounder):
         budget: float | None = None,
         nodes: int | None = None,
     ):
-        """The program within ``boxes`` and its outcome (:meth:`_solve_model`)."""
+        """The program within ``boxes`` and its outcome (:meth:`solve_model`)."""
         gm = self.builder.build(skeleton, boxes)
-        return gm, self._solve_model(gm, cuts, deadline, budget, nodes)
+        return gm, self.solve_model(gm, cuts, deadline, budget, nodes)
 
-    def _solve_model(
+    def solve_model(
         self,
         gm: GroundingModel,
         cuts,
@@ -347,9 +224,9 @@ class _OptimizationGrounder(Grounder):
             limit = budget + BUDGET_SLACK * (1 + abs(budget))
             gm.model.budget = pyo.Constraint(expr=sum(gm.costs) <= limit)
         kind = "guess" if budget is None else "proof"
-        return self._solve_lazily(gm, deadline, nodes, kind)
+        return self.solve_lazily(gm, deadline, nodes, kind)
 
-    def _solve_lazily(
+    def solve_lazily(
         self, gm: GroundingModel, deadline: float, nodes: int | None = None, kind: str = "table"
     ) -> Outcome:
         """Solve with the pairwise groups over buffer positions off, switching on those the
@@ -364,7 +241,7 @@ class _OptimizationGrounder(Grounder):
             for group in gm.lazy:
                 gm.groups[group].deactivate()
         while True:
-            outcome = self._run(gm, deadline, nodes, kind)
+            outcome = self.solve_once(gm, deadline, nodes, kind)
             if outcome.status not in ("optimal", "feasible"):
                 return outcome
             violated = gm.violated()
@@ -410,7 +287,7 @@ class _OptimizationGrounder(Grounder):
             on = set(active)
             for g, block in gm.groups.items():
                 block.activate() if g in on else block.deactivate()
-            outcome = self._run(gm, deadline, kind="iis")
+            outcome = self.solve_once(gm, deadline, kind="iis")
             if outcome.status in ("timeout", "error"):
                 raise IisTimeout(outcome.reason)
             return outcome.status != "infeasible"
@@ -443,11 +320,6 @@ class _OptimizationGrounder(Grounder):
             reason=f"proven infeasible: {why}",
             iis_s=iis_s,
         )
-
-
-def _safe(bound: float) -> float:
-    """A lower bound lowered by what a solver's tolerances could make of it."""
-    return max(0.0, bound - SAFETY * (1 + abs(bound)))
 
 
 def scip_iis_groups(gm: GroundingModel, solver) -> list[Group]:

@@ -38,7 +38,9 @@ def test_every_cut_holds_at_the_optimum(size, seed):
     path = g.builder.hand_path(skeleton)
     optimum = _program_cost(path, hand)
     gm = g.builder.build(skeleton)
-    screening = cuts_of(gm, lambda m: g._run(m, time.monotonic() + FAR), time.monotonic() + FAR)
+    screening = cuts_of(
+        gm, lambda m: g.solve_once(m, time.monotonic() + FAR), time.monotonic() + FAR
+    )
     assert screening.infeasible is None and screening.stopped is None
     assert {c.buffers for c in screening.cuts} >= {s for s in coupled(gm) if s != NO_BUFFER}
     for cut in screening.cuts:
@@ -63,7 +65,7 @@ def test_the_free_space_with_forced_turns_gives_the_single_relaxations_optima():
         g.builder.hand_path(skeleton),
         g.builder.table_box(),
         "l1",
-        g._free_space(skeleton, whole.turns()),
+        g.free_space_of(skeleton, whole.turns()),
     )
     rows = Rows(whole)
     for k, moves, least in bounds.singles():

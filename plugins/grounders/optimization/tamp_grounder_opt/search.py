@@ -1,0 +1,179 @@
+"""The optimum of one skeleton's program, searched within the bounds guessed costs imply.
+
+Every buffer has a least cost (:mod:`tamp_grounder_opt.bounds`); a cost guessed above their
+sum confines every buffer to a box, and a program within the boxes is small. Guesses climb from
+the least cost until one has a grounding, and that grounding is then proven optimal over the
+whole table, or bettered, by the program within the bounds its own cost implies, with the
+relaxations over pairs of buffers (:mod:`tamp_grounder_opt.relax`) when that program is hard.
+Every answer is exact: an optimum within a guess's bounds that is no dearer than the guess is
+the optimum over the whole table, since anything cheaper would lie within them.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
+from tamp_grounder_opt.bounds import Bounds
+from tamp_grounder_opt.model import GroundingModel
+from tamp_grounder_opt.relax import (
+    SAFETY,
+    Cut,
+    coupled,
+    cuts_of,
+    lower_bound,
+    others_bounds,
+)
+from tamp_grounder_opt.solve import Outcome
+
+if TYPE_CHECKING:
+    from tamp_core.skeleton import Skeleton
+    from tamp_grounder_opt.grounder import _OptimizationGrounder
+
+Found = tuple[GroundingModel, Outcome]
+"""A model that holds a solution, and that solution's outcome."""
+
+GUESS_SLACK = 0.04
+"""The first guessed cost: this fraction above the least cost, plus ``GUESS_MIN``."""
+GUESS_MIN = {"l1": 1e-3, "squared": 1e-5}
+GUESS_GROWTH = 1.4
+"""Each guess this many times as far above the least cost as the one before: small steps,
+since a guess far above the optimum gives wide bounds, and an infeasible guess is cheap."""
+GUESSES = 10
+"""How many guesses before the whole table (the last is about 0.8 above the least cost)."""
+RUNG_NODES = 2000
+"""A guess after the pairs' relaxations that this many nodes do not settle ends the guesses:
+near the optimum, showing that nothing costs at most a guess is as hard as the proof."""
+RUNG_SLACK = 0.005
+"""After the pairs' relaxations, the first guess: this fraction above the least cost they
+prove (which is close: the guesses then grow as before)."""
+PROOF_TRY_NODES = 1000
+"""How many branch-and-bound nodes a proof is tried for before the relaxations over pairs of
+buffers are computed, when those are few (``QUICK_PROOF_RELAXATIONS``): then they would
+cost about as much as the proof. Nodes, not seconds, so that every run ends the same."""
+QUICK_PROOF_RELAXATIONS = 22
+"""No more relaxations than this (one over no buffer, six single buffers, fifteen pairs: up to
+OP-7) and a proof is tried first; with more, the relaxations come first (measured on OP-7 and
+OP-9 final skeletons: docs/design-notes.md)."""
+
+
+class ConfinedSearch:
+    """The search over guessed costs of one skeleton, with the grounder that builds and
+    solves its programs."""
+
+    def __init__(
+        self,
+        grounder: _OptimizationGrounder,
+        skeleton: Skeleton,
+        whole: GroundingModel,
+        deadline: float,
+    ) -> None:
+        self.g, self.skeleton, self.whole, self.deadline = grounder, skeleton, whole, deadline
+
+    def run(self) -> Found:
+        """Solve within the bounds guessed costs imply, so the programs stay small, and prove
+        the result optimal for the whole table (see :mod:`bounds`).
+
+        The guesses climb from the least cost; the program within each guess's bounds is
+        solved: infeasible, nothing costs that little; an optimum no dearer than the guess is
+        the optimum (anything cheaper would lie within the bounds); a dearer one is the first
+        grounding found, which :meth:`_prove` proves optimal or improves on.
+
+        Returns the model holding the solution and its outcome. An infeasible outcome comes
+        only from the model over the whole table (``whole``), so its IIS is one of the real
+        program.
+        """
+        g, skeleton, whole, deadline = self.g, self.skeleton, self.whole, self.deadline
+        if not g.options.confine:
+            return whole, g.solve_lazily(whole, deadline)
+        objective = g.options.objective
+        bounds = Bounds(
+            g.builder.hand_path(skeleton),
+            g.builder.table_box(),
+            objective,
+            g.free_space_of(skeleton, whole.turns()),
+        )
+        cuts = [Cut(frozenset([k]), moves, _safe(least)) for k, moves, least in bounds.singles()]
+        least = bounds.least_total()
+        slack = GUESS_SLACK * least + GUESS_MIN[objective]
+        for _ in range(GUESSES):
+            guess = least + slack
+            slack *= GUESS_GROWTH
+            boxes = bounds.implied(guess)
+            if boxes is None:
+                continue  # nothing costs that little
+            gm, outcome = g.solve_within(skeleton, boxes, cuts, deadline)
+            if outcome.status == "infeasible":
+                continue  # no grounding costs at most the guess
+            if outcome.status != "optimal" or outcome.objective <= guess:
+                return gm, outcome  # anything cheaper would lie within the bounds
+            return self._prove(bounds, cuts, (gm, outcome))
+        return whole, g.solve_lazily(whole, deadline)
+
+    def _prove(self, bounds: Bounds, cuts: list[Cut], found: Found) -> Found:
+        """Prove the grounding ``found`` (a model and its outcome) optimal, or find a better
+        one: every grounding as cheap lies within the bounds its cost implies.
+
+        The program within them is first given a short try (a number of nodes, not a time,
+        so that every run ends the same). If that is not enough, the relaxations over pairs
+        of buffers are solved within those bounds (:mod:`relax`): their cuts join every
+        program from then on, their lower bounds on the other buffers' costs shrink each
+        buffer's bounds, and the least cost they prove starts new guesses, now with the rule
+        "costs at most the guess" in each program, up to the found cost or until a guess is
+        hard (``RUNG_NODES``); then the program within the found cost's bounds decides.
+        """
+        g, skeleton, deadline = self.g, self.skeleton, self.deadline
+        cost = found[1].objective
+        boxes = bounds.implied(cost)
+        if boxes is None:
+            return found
+        gm = g.builder.build(skeleton, boxes)
+        if len(coupled(gm)) <= QUICK_PROOF_RELAXATIONS:
+            outcome = g.solve_model(gm, cuts, deadline, nodes=PROOF_TRY_NODES)
+            if outcome.status in ("optimal", "infeasible") or time.monotonic() >= deadline:
+                return self._proven(*found, gm, outcome)
+        screening = cuts_of(gm, lambda m: g.solve_once(m, deadline, kind="relax"), deadline)
+        if screening.stopped is not None or screening.infeasible is not None:
+            reason = screening.stopped.reason if screening.stopped else "numerics"
+            return found[0], replace(found[1], status="feasible", reason=reason)
+        cuts = [*cuts, *screening.cuts]
+        others = others_bounds(gm, cuts)
+        least = lower_bound(len(gm.moves), cuts)
+        slack = RUNG_SLACK * least + GUESS_MIN[g.options.objective]
+        while least + slack < cost:
+            guess = least + slack
+            slack *= GUESS_GROWTH
+            tight = bounds.implied(guess, others=others)
+            if tight is None:
+                continue
+            gm, outcome = g.solve_within(
+                skeleton, tight, cuts, deadline, budget=guess, nodes=RUNG_NODES
+            )
+            if outcome.status == "infeasible":
+                continue  # nothing costs at most the guess
+            if outcome.status == "optimal" or time.monotonic() >= deadline:
+                return self._proven(*found, gm, outcome)
+            break  # a hard guess: as hard as the proof itself, which follows
+        tight = bounds.implied(cost, others=others) or boxes
+        gm, outcome = g.solve_within(skeleton, tight, cuts, deadline)
+        return self._proven(*found, gm, outcome)
+
+    @staticmethod
+    def _proven(
+        found: GroundingModel, incumbent: Outcome, gm: GroundingModel, outcome: Outcome
+    ) -> Found:
+        """The better of the incumbent (in ``found``) and what the cut-off program ``gm``
+        found, and whether it is proven optimal."""
+        if outcome.status == "infeasible":
+            return found, incumbent  # nothing is cheaper
+        if outcome.status == "optimal":
+            return gm, outcome  # the best of all that cost at most the incumbent's cost
+        if outcome.status == "feasible" and outcome.objective < incumbent.objective:
+            return gm, outcome  # better, not proven: the solver's time ran out
+        return found, replace(incumbent, status="feasible", reason=outcome.reason)
+
+
+def _safe(bound: float) -> float:
+    """A lower bound lowered by what a solver's tolerances could make of it."""
+    return max(0.0, bound - SAFETY * (1 + abs(bound)))
