@@ -17,6 +17,8 @@ from tamp_sim_sapien.sweep import shape_points, transform
 from tests.conftest import target_and_blocker
 
 SCENES: dict[str, object] = {}
+# link poses come back in float32: about 2**-16 m of rounding per point at arm scale
+FLOAT32_SLACK = 1e-4
 
 
 def _scene(robot: str):
@@ -44,7 +46,7 @@ def _points(scene, q: np.ndarray) -> list[np.ndarray]:
 
 
 @pytest.mark.parametrize("robot", ["ur5", "panda"])
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(data=st.data())
 def test_no_point_moves_faster_than_the_reach_bound(robot, data):
     _backend, scene = _scene(robot)
@@ -58,12 +60,14 @@ def test_no_point_moves_faster_than_the_reach_bound(robot, data):
     before = np.vstack(_points(scene, q))
     after = np.vstack(_points(scene, q + dq))
     moved = np.linalg.norm(after - before, axis=1)
-    assert moved.max() <= bound + 1e-9
-    # two points of the arm approach each other no faster than one point moves
+    assert moved.max() <= bound + FLOAT32_SLACK
+    # two points of the arm approach each other no faster than one point moves: their distance
+    # (not the vector between them, which turns with any joint above both) changes by at most
+    # the bound
     pick = np.linspace(0, len(before) - 1, 40).astype(int)
-    gap_before = before[pick][:, None] - before[pick][None]
-    gap_after = after[pick][:, None] - after[pick][None]
-    assert np.linalg.norm(gap_after - gap_before, axis=2).max() <= bound + 1e-9
+    gap_before = np.linalg.norm(before[pick][:, None] - before[pick][None], axis=2)
+    gap_after = np.linalg.norm(after[pick][:, None] - after[pick][None], axis=2)
+    assert np.abs(gap_after - gap_before).max() <= bound + FLOAT32_SLACK
 
 
 def test_a_sweep_never_steps_over_an_obstacle():
