@@ -54,6 +54,11 @@ class OptOptions(BaseModel):
         description="highs, scip, gurobi (optional, through Pyomo) or cpsat (OR-Tools CP-SAT "
         "on an integer lattice of lattice_m metres; AABB model with objective l1 only)",
     )
+    proof_solver: Literal["highs", "scip", "cpsat", "gurobi"] | None = Field(
+        default=None,
+        description="the solver of the last, hardest program of a skeleton (the proof of its "
+        "optimum after the pairs' relaxations); none: the solver",
+    )
     lattice_m: float = Field(
         default=1e-5, gt=0, description="cpsat: the lattice step in metres (see cpsat.py)"
     )
@@ -87,12 +92,13 @@ class OptOptions(BaseModel):
 
     @model_validator(mode="after")
     def _linear_for_highs(self) -> OptOptions:
-        if self.solver in ("highs", "cpsat") and self.objective == "squared":
-            name = {"highs": "HiGHS", "cpsat": "CP-SAT"}[self.solver]
-            raise ValueError(
-                f"{name} cannot solve mixed-integer programs with a quadratic objective: "
-                f"use objective: l1 with {self.solver}, or solver: scip"
-            )
+        for solver in {self.solver, self.proof_solver} & {"highs", "cpsat"}:
+            if self.objective == "squared":
+                name = {"highs": "HiGHS", "cpsat": "CP-SAT"}[solver]
+                raise ValueError(
+                    f"{name} cannot solve mixed-integer programs with a quadratic objective: "
+                    f"use objective: l1 with {solver}, or solver: scip"
+                )
         return self
 
 
@@ -105,10 +111,11 @@ class _OptimizationGrounder(Grounder):
         self.options: OptOptions = options
         if options.iis == "scip" and options.solver != "scip":
             raise OptionError("iis", "iis: scip needs solver: scip")
-        if self.shape == "circle" and options.solver in ("highs", "cpsat"):
-            raise OptionError(
-                "solver", "the circle model is a non-convex MIQCP: it needs scip (or gurobi)"
-            )
+        for option in ("solver", "proof_solver"):
+            if self.shape == "circle" and getattr(options, option) in ("highs", "cpsat"):
+                raise OptionError(
+                    option, "the circle model is a non-convex MIQCP: it needs scip (or gurobi)"
+                )
         self.builder = ModelBuilder(problem, self.shape, options.objective)
         self.export = ProgramExport(options.export_programs) if options.export_programs else None
 
@@ -117,6 +124,8 @@ class _OptimizationGrounder(Grounder):
             self.export.start(len(skeleton))
         try:
             self._make_solver()
+            if self.options.proof_solver is not None:
+                self._make_solver(self.options.proof_solver)
         except ValueError as err:
             return GroundingResult(GroundingStatus.ERROR, reason=str(err))
         whole = self.builder.build(skeleton)
@@ -173,9 +182,9 @@ class _OptimizationGrounder(Grounder):
         status = GroundingStatus.TIMEOUT if outcome.status == "timeout" else GroundingStatus.ERROR
         return GroundingResult(status, reason=outcome.reason)
 
-    def _make_solver(self):
+    def _make_solver(self, name: str | None = None):
         options = self.options
-        return make_solver(options.solver, options.lattice_m, options.workers)
+        return make_solver(name or options.solver, options.lattice_m, options.workers)
 
     def solve_once(
         self, gm: GroundingModel, deadline: float, nodes: int | None = None, kind: str = "table"
@@ -183,13 +192,13 @@ class _OptimizationGrounder(Grounder):
         """One solve of ``gm`` as its groups are set, by a solver kept for this model (a
         persistent interface then updates, instead of rebuilding, between solves). With
         ``export_programs``, the program is written first, named by ``kind`` (:mod:`export`)."""
+        name = gm.solver_name or self.options.solver
         if gm.solver is None:
-            gm.solver = self._make_solver()
+            gm.solver = self._make_solver(name)
         if self.export is not None:
-            name = self.options.solver
             return self.export.run(kind, gm.solver, name, gm.model, deadline, nodes)
         left = deadline - time.monotonic()
-        return run(gm.solver, self.options.solver, gm.model, left, nodes=nodes)
+        return run(gm.solver, name, gm.model, left, nodes=nodes)
 
     def free_space_of(self, skeleton: Skeleton, turns=None):
         return free_space(self.problem, skeleton, turns) if self.shape == "aabb" else {}
@@ -202,9 +211,12 @@ class _OptimizationGrounder(Grounder):
         deadline: float,
         budget: float | None = None,
         nodes: int | None = None,
+        solver: str | None = None,
     ):
-        """The program within ``boxes`` and its outcome (:meth:`solve_model`)."""
+        """The program within ``boxes`` and its outcome (:meth:`solve_model`), solved by
+        ``solver`` (none: the grounder's)."""
         gm = self.builder.build(skeleton, boxes)
+        gm.solver_name = solver
         return gm, self.solve_model(gm, cuts, deadline, budget, nodes)
 
     def solve_model(

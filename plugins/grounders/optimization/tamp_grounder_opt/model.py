@@ -160,6 +160,8 @@ class GroundingModel:
     their sum weighted by the mutable ``model.weight`` (1 each; a relaxation sets some to 0)."""
     solver: object = None
     """The persistent solver interface that holds this model, once it has been solved."""
+    solver_name: str | None = None
+    """Which solver that is (None: the grounder's ``solver`` option)."""
     hand_at: dict[int, int | None] = field(default_factory=dict)
     """Per step, the buffer placement whose variables decide the hand's position (or None)."""
     forbids: dict[tuple[int, int], Group] = field(default_factory=dict)

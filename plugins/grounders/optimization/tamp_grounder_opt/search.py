@@ -156,7 +156,8 @@ class ConfinedSearch:
                 return self._proven(*found, gm, outcome)
             break  # a hard guess: as hard as the proof itself, which follows
         tight = bounds.implied(cost, others=others) or boxes
-        gm, outcome = g.solve_within(skeleton, tight, cuts, deadline)
+        proof = g.options.proof_solver
+        gm, outcome = g.solve_within(skeleton, tight, cuts, deadline, solver=proof)
         return self._proven(*found, gm, outcome)
 
     @staticmethod

@@ -125,3 +125,22 @@ def test_the_size_limited_licence_is_a_reported_error():
     out = run(make_solver("gurobi"), "gurobi", m, 30)
     assert out.status == "error"
     assert "size-limited licence refuses this program (2001 variables, 1 rows" in out.reason
+
+
+@pytest.mark.parametrize("proof_solver", ["scip", "cpsat"])
+def test_a_proof_solver_proves_the_same_optimum(proof_solver):
+    """The last program of a skeleton (the proof after the pairs' relaxations) may go to another
+    solver: the optimum is the one HiGHS alone proves, and it is still proven (CP-SAT's lattice
+    is exact on these data, so its proof is one of the continuous program)."""
+    from tests.plugins.grounders.optimization.test_cpsat import _final_skeleton
+
+    problem = op_problem(5, 2)
+    names, objective = _final_skeleton(problem)
+    result = _ground(problem, names, proof_solver=proof_solver)
+    assert result.status == GroundingStatus.GROUNDED and result.grounding.optimal
+    assert result.grounding.objective == pytest.approx(objective, abs=1e-6)
+
+
+def test_a_proof_solver_without_quadratic_objectives_is_a_configuration_error():
+    with pytest.raises(ValueError, match="CP-SAT cannot solve"):
+        OptOptions(solver="scip", proof_solver="cpsat", objective="squared")
