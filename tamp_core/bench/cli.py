@@ -15,10 +15,11 @@ def add_bench_parser(sub) -> None:
     s = sub.add_parser("bench", help="run methods over suites; write runs.jsonl and table.md")
     s.add_argument(
         "--profile",
-        help="paper (default: the contract's 50 trials, 1000 s), quick, or quick-sapien (quick "
-        "with real arm motions): suites, methods, trials, timeout",
+        help="paper (default: the contract's 50 trials, 1000 s), quick, quick-sapien (quick "
+        "with real arm motions) or scale (OPT-IIS on OP-10 ... OP-12): suites, methods, "
+        "trials, timeout",
     )
-    s.add_argument("--suite", help="comma list: op-3..op-12, chess, tower (any family)")
+    s.add_argument("--suite", help="comma list: op-3..op-15, chess, tower (any family)")
     s.add_argument("--methods", help="comma list of pipeline names or files")
     s.add_argument("--trials", type=int, help="trials per suite and method (seeds 0..N-1)")
     s.add_argument("--timeout", type=float, help="timeout of one run in seconds")
