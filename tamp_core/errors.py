@@ -2,25 +2,75 @@
 
 Bad input must end in one line that names the file, the field and what was expected (exit
 code 2), never a traceback. Every loader raises :class:`InputError`; the CLI prints it.
+
+The line stays one short line whatever the input holds: every value echoed from the input goes
+through :func:`shown` (a bounded ``repr``), and :class:`InputError` escapes what is not
+printable (a newline in a key, a lone surrogate) and cuts the line to :data:`LINE_LIMIT`.
 """
 
 from __future__ import annotations
 
+import reprlib
 from collections.abc import Sequence
 
 from pydantic import ValidationError
+
+LINE_LIMIT = 300
+"""The longest error line, ``tamp: error: `` included, when the file's path is short."""
+SHOWN_LIMIT = 60
+"""The longest echo of an input value inside a message."""
+FIELD_LIMIT = 80
+"""The longest field path (an unknown key can be as long as the file)."""
+_PREFIX = len("tamp: error: ")
 
 
 class InputError(Exception):
     """Bad input from the user: a file, a field in it, and what was expected."""
 
     def __init__(self, source: str, field: str, message: str) -> None:
-        self.source, self.field, self.message = source, field, message
-        super().__init__(f"{source}: {field}: {message}" if field else f"{source}: {message}")
+        source, field = _printable(source, 2 * FIELD_LIMIT), _printable(field, FIELD_LIMIT)
+        room = LINE_LIMIT - _PREFIX - len(source) - len(field) - 4
+        self.source, self.field = source, field
+        self.message = _printable(message, max(room, SHOWN_LIMIT))
+        super().__init__(
+            f"{source}: {field}: {self.message}" if field else f"{source}: {self.message}"
+        )
 
 
 class ComponentError(InputError):
     """A plugin component that was asked for is not installed or failed to load."""
+
+
+def _printable(text: str, limit: int) -> str:
+    """``text`` as one line of at most ``limit`` characters: non-printable characters escaped
+    (``\\n``, ``\\x00``), the rest cut with an ellipsis."""
+    text = text[: limit + 1]
+    if not text.isprintable():
+        text = "".join(c if c.isprintable() else ascii(c)[1:-1] for c in text)
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+class _Shown(reprlib.Repr):
+    """``repr`` bounded in length and depth, safe on integers too long to convert."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.maxlevel, self.maxstring, self.maxother = 3, SHOWN_LIMIT, SHOWN_LIMIT
+        self.maxlist = self.maxtuple = self.maxdict = self.maxset = 4
+
+    def repr_int(self, x: int, level: int) -> str:
+        if x.bit_length() > 3 * SHOWN_LIMIT:
+            return f"<an integer of about {int(x.bit_length() * 0.30103) + 1} digits>"
+        return super().repr_int(x, level)
+
+
+_SHOWN = _Shown()
+
+
+def shown(value: object) -> str:
+    """A short ``repr`` of an input value, for a message: at most :data:`SHOWN_LIMIT`-ish
+    characters, however long or deep (or self-referencing) the value is."""
+    return _printable(_SHOWN.repr(value), SHOWN_LIMIT)
 
 
 def field_path(loc: Sequence[str | int]) -> str:
@@ -36,13 +86,13 @@ def field_path(loc: Sequence[str | int]) -> str:
 
 def from_validation_error(source: str, err: ValidationError) -> InputError:
     """The first problem pydantic found, as one clear line."""
-    first = err.errors()[0]
+    first = err.errors(include_url=False)[0]
     loc = [p for p in first["loc"] if not (isinstance(p, str) and p in _UNION_TAGS)]
     message = first["msg"]
     if first["type"] == "extra_forbidden":
         message = "unknown key"
     elif "input" in first and first["type"] not in ("missing",):
-        message += f" (got {first['input']!r})"
+        message += f" (got {shown(first['input'])})"
     return InputError(source, field_path(loc), message)
 
 

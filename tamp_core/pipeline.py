@@ -7,22 +7,42 @@ their ``Options`` model when the pipeline is assembled for a problem.
 
 from __future__ import annotations
 
+import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from tamp_core.domains import GroundedTask
 from tamp_core.errors import InputError, from_validation_error
+from tamp_core.files import load_yaml
 from tamp_core.model import Problem
-from tamp_core.model.problem import load_yaml
+from tamp_core.model.problem import Integer, Number
 from tamp_core.plugins import Registry
 from tamp_core.roles import FeedbackPolicy, Grounder, MotionBackend, OptionError, TaskPlanner
 
+MAX_TIMEOUT_S = 1_000_000.0
+"""The longest timeout (11.6 days): beyond it, deadlines overflow what solvers and the
+operating system's waits accept."""
+
+Timeout = Annotated[Number, Field(gt=0, le=MAX_TIMEOUT_S)]
+
+
+def check_timeout(seconds: float | None, source: str, flag: str) -> None:
+    """A timeout given on the command line, held to the pipeline's rule: finite, positive,
+    at most :data:`MAX_TIMEOUT_S` (None: not given)."""
+    if seconds is not None and not (math.isfinite(seconds) and 0 < seconds <= MAX_TIMEOUT_S):
+        raise InputError(
+            source,
+            flag,
+            f"expected a positive number of seconds up to {MAX_TIMEOUT_S:g}, got {seconds:g}",
+        )
+
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
 class ComponentRef(_Strict):
@@ -39,8 +59,8 @@ class PipelineSpec(_Strict):
     )
     feedback: str = "block"
     motion: ComponentRef
-    timeout_s: float = Field(default=1000.0, gt=0)
-    seed: int = 0
+    timeout_s: Timeout = 1000.0
+    seed: Integer = 0
 
 
 _SMT = {"name": "smt", "options": {"max_horizon": 40}}
@@ -115,6 +135,20 @@ def load_pipeline(name_or_file: str) -> tuple[PipelineSpec, str]:
         raise from_validation_error(str(path), err) from None
 
 
+def component_options(cls: type, ref: ComponentRef, source: str, field: str) -> BaseModel:
+    """``ref.options`` validated against the component's ``Options`` model, strictly as JSON
+    data: ``"3"`` is no integer and ``1`` no boolean, whatever the model's own mode; every
+    number must be finite."""
+    for key, value in ref.options.items():
+        if isinstance(value, float) and not math.isfinite(value):
+            raise InputError(source, f"{field}.options.{key}", "expected a finite number")
+    try:
+        return cls.Options.model_validate_json(json.dumps(ref.options), strict=True)
+    except ValidationError as err:
+        inner = from_validation_error(source, err)
+        raise InputError(source, f"{field}.options.{inner.field}", inner.message) from None
+
+
 @dataclass
 class Assembly:
     """The components of one solve, built from a pipeline for one problem."""
@@ -134,11 +168,7 @@ def assemble(
     def build(role: str, ref: ComponentRef, field: str):
         ref = resolve_grounder(ref, problem) if role == "grounder" else ref
         cls = registry.get(role, ref.name, source, f"{field}.name")
-        try:
-            options = cls.Options.model_validate(ref.options)
-        except ValidationError as err:
-            inner = from_validation_error(source, err)
-            raise InputError(source, f"{field}.options.{inner.field}", inner.message) from None
+        options = component_options(cls, ref, source, field)
         try:
             return cls(problem, task, options, spec.seed)
         except OptionError as err:

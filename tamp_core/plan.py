@@ -6,15 +6,22 @@ A plan records the status of the solve even when there is no plan (``infeasible`
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from tamp_core.errors import InputError, from_validation_error
+from tamp_core.errors import InputError, from_validation_error, shown
+from tamp_core.files import load_json, write_text
 from tamp_core.grounding import GroundedStep
-from tamp_core.model.problem import write_text
+from tamp_core.model.problem import Flag, Number, integer
+
+MAX_ACTIONS = 10_000
+"""The most actions a plan has (the planners' horizons are about 40)."""
+
+Seconds = Annotated[Number, Field(ge=0)]
+Count = integer(Field(ge=0))
+PoseField = tuple[Number, Number, Number]
 
 FORMAT = "tamp-plan/1"
 Status = Literal["solved", "infeasible", "timeout", "error"]
@@ -25,17 +32,17 @@ class _Strict(BaseModel):
 
 
 class PlanAction(_Strict):
-    step: int = Field(ge=0)
+    step: Count
     name: str = Field(description="the ground PDDL action, e.g. 'pick(a)'")
     object: str
     kind: Literal["grasp", "release"]
     location: str = Field(description="the abstract location symbol: start, goal, buffer")
-    hand_pose: tuple[float, float, float]
-    object_pose: tuple[float, float, float] = Field(
-        description="the object's pose at this grasp or release"
-    )
-    trajectory: list[list[float]] | None = Field(
-        default=None, description="joint-space waypoints reaching this step, when planned"
+    hand_pose: PoseField
+    object_pose: PoseField = Field(description="the object's pose at this grasp or release")
+    trajectory: list[Annotated[list[Number], Field(fail_fast=True)]] | None = Field(
+        default=None,
+        fail_fast=True,
+        description="joint-space waypoints reaching this step, when planned",
     )
 
     def grounded(self) -> GroundedStep:
@@ -63,21 +70,21 @@ class PlanAction(_Strict):
 
 
 class Stats(_Strict):
-    setup_s: float = Field(
+    setup_s: Seconds = Field(
         default=0.0, description="parsing and grounding the PDDL and building the components"
     )
-    total_s: float = Field(default=0.0, description="the planning loop, every phase included")
-    task_planning_s: float = 0.0
-    grounding_s: float = 0.0
-    iis_s: float = 0.0
-    motion_planning_s: float = 0.0
-    skeletons: int = 0
-    constraints_added: int = 0
-    horizon: int = 0
-    makespan: int | None = None
-    ee_displacement_m: float | None = None
-    objective: float | None = None
-    objective_optimal: bool | None = Field(
+    total_s: Seconds = Field(default=0.0, description="the planning loop, every phase included")
+    task_planning_s: Seconds = 0.0
+    grounding_s: Seconds = 0.0
+    iis_s: Seconds = 0.0
+    motion_planning_s: Seconds = 0.0
+    skeletons: Count = 0
+    constraints_added: Count = 0
+    horizon: Count = 0
+    makespan: Count | None = None
+    ee_displacement_m: Annotated[Number, Field(ge=0)] | None = None
+    objective: Number | None = None
+    objective_optimal: Flag | None = Field(
         default=None,
         description="whether the grounder proved the objective optimal (false: e.g. the "
         "solver's time limit came first, and the grounding is only the best found)",
@@ -90,12 +97,12 @@ class Plan(_Strict):
     pipeline: str
     status: Status
     message: str = ""
-    infeasibility_proven: bool | None = Field(
+    infeasibility_proven: Flag | None = Field(
         default=None,
         description="for status infeasible: true when every constraint learnt was a proof, "
         "false when sampling failures pruned the search (the problem may still be solvable)",
     )
-    actions: list[PlanAction] = Field(default_factory=list)
+    actions: list[PlanAction] = Field(default_factory=list, max_length=MAX_ACTIONS, fail_fast=True)
     stats: Stats = Field(default_factory=Stats)
 
 
@@ -106,12 +113,16 @@ def save_plan(plan: Plan, path: str | Path) -> None:
 def load_plan(path: str | Path) -> Plan:
     path = Path(path)
     try:
-        data = json.loads(path.read_text())
-    except OSError as err:
-        raise InputError(str(path), "", f"cannot read: {err.strerror}") from None
-    except json.JSONDecodeError as err:
-        raise InputError(str(path), f"line {err.lineno}", f"malformed JSON: {err.msg}") from None
-    try:
-        return Plan.model_validate(data)
+        return Plan.model_validate(load_json(path))
     except ValidationError as err:
         raise from_validation_error(str(path), err) from None
+
+
+def check_plan_for(plan: Plan, problem_name: str, source: str) -> None:
+    """Refuse a plan made for another problem (``tamp validate``, ``tamp show``)."""
+    if plan.problem != problem_name:
+        raise InputError(
+            source,
+            "problem",
+            f"the plan is for {shown(plan.problem)}, not {shown(problem_name)}",
+        )

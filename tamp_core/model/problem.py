@@ -9,7 +9,6 @@ Units are metres and radians.
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
@@ -17,9 +16,18 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    Strict,
+    ValidationError,
+    model_validator,
+)
 
 from tamp_core.errors import InputError, from_validation_error
+from tamp_core.files import load_yaml, write_text
 from tamp_core.model.geometry import (
     Circle,
     Pose,
@@ -33,10 +41,34 @@ from tamp_core.model.geometry import (
 
 FORMAT = "tamp-problem/1"
 
-Positive = Annotated[float, Field(gt=0)]
-NonNegative = Annotated[float, Field(ge=0)]
-Point = tuple[float, float]
-PoseField = tuple[float, float, float]
+
+def _integral(value: object) -> object:
+    """An integral float (``3.0``) as the integer JSON Schema takes it for."""
+    return int(value) if isinstance(value, float) and value.is_integer() else value
+
+
+def integer(*constraints: object) -> object:
+    """A JSON integer type (``3`` or ``3.0``; never ``"3"``, ``true`` or ``3.5``) with
+    ``constraints`` such as ``Field(ge=0)`` (inside, so that the JSON Schema shows them)."""
+    return Annotated[Annotated[int, Strict(), *constraints], BeforeValidator(_integral)]
+
+
+Number = Annotated[float, Strict()]
+"""A JSON number: an integer or a float, never a string (``"3"``) or a boolean (``true``)."""
+Integer = integer()
+"""A JSON integer: see :func:`integer`."""
+Flag = Annotated[bool, Strict()]
+"""A JSON boolean: ``true`` or ``false``, never ``1`` or ``"yes"``."""
+
+Positive = Annotated[Number, Field(gt=0)]
+NonNegative = Annotated[Number, Field(ge=0)]
+Point = tuple[Number, Number]
+PoseField = tuple[Number, Number, Number]
+
+MAX_OBJECTS = 100
+"""The most objects a problem has (grounding the tower domain is quadratic in them)."""
+MAX_PRIMITIVES = 32
+"""The most primitives of the hand, and the most parts of a compound shape."""
 
 
 class _Strict(BaseModel):
@@ -73,7 +105,7 @@ Part = Annotated[BoxPart | CirclePart, Field(discriminator="type")]
 
 class CompoundShape(_Strict):
     type: Literal["compound"]
-    parts: list[Part] = Field(min_length=1)
+    parts: list[Part] = Field(min_length=1, max_length=MAX_PRIMITIVES, fail_fast=True)
 
 
 Shape = Annotated[BoxShape | CylinderShape | CompoundShape, Field(discriminator="type")]
@@ -171,7 +203,7 @@ class Hand(_Strict):
     grasp_depth: Positive = Field(
         description="how far below the grasped object's top the fingertips close"
     )
-    primitives: list[HandPrimitive] = Field(min_length=1)
+    primitives: list[HandPrimitive] = Field(min_length=1, max_length=MAX_PRIMITIVES, fail_fast=True)
 
     def grasp_level(self, obj: Object) -> float:
         """Height of the fingertips above the table when holding ``obj`` on the table."""
@@ -201,7 +233,11 @@ class Goal(_Strict):
 
     object: str | None = None
     stack: list[str] | None = Field(
-        default=None, min_length=2, description="objects bottom first, stacked at pose"
+        default=None,
+        min_length=2,
+        max_length=MAX_OBJECTS,
+        fail_fast=True,
+        description="objects bottom first, stacked at pose",
     )
     pose: PoseField
 
@@ -222,13 +258,13 @@ class Problem(_Strict):
     name: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_-]*$", description="also the PDDL problem name")
     domain: str = Field(description="name of the shipped PDDL domain, e.g. 'op'")
     family: str | None = None
-    size: int | None = None
-    seed: int | None = None
+    size: Integer | None = None
+    seed: Integer | None = None
     table: Table
     robot: Robot
     hand: Hand
-    objects: list[Object] = Field(min_length=1)
-    goals: list[Goal] = Field(min_length=1)
+    objects: list[Object] = Field(min_length=1, max_length=MAX_OBJECTS, fail_fast=True)
+    goals: list[Goal] = Field(min_length=1, max_length=MAX_OBJECTS, fail_fast=True)
 
     @cached_property
     def by_name(self) -> dict[str, Object]:
@@ -422,39 +458,6 @@ def problem_from_dict(data: object, source: str = "<problem>") -> Problem:
         raise from_validation_error(source, err) from None
 
 
-class _Loader(yaml.SafeLoader):
-    """YAML 1.2 booleans: only ``true`` and ``false``.
-
-    PyYAML follows YAML 1.1, where ``on``, ``off``, ``yes`` and ``no`` are booleans too, so
-    the key of ``on: b2`` (an object standing on ``b2``) would load as ``True``.
-    """
-
-
-_Loader.yaml_implicit_resolvers = {
-    first: [(tag, rx) for tag, rx in resolvers if tag != "tag:yaml.org,2002:bool"]
-    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
-}
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF")
-)
-
-
-def load_yaml(path: str | Path) -> object:
-    """Read a YAML file, turning a syntax error into a one-line :class:`InputError`."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as err:
-        raise InputError(str(path), "", f"cannot read: {err.strerror}") from None
-    try:
-        return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(err, "problem", None) or "malformed YAML"
-        raise InputError(str(path), where, f"malformed YAML: {problem}") from None
-
-
 def load_problem(path: str | Path) -> Problem:
     return problem_from_dict(load_yaml(path), str(path))
 
@@ -478,14 +481,6 @@ _Dumper.add_representer(list, _represent_list)
 def save_problem(problem: Problem, path: str | Path) -> None:
     text = yaml.dump(problem_to_dict(problem), Dumper=_Dumper, sort_keys=False)
     write_text(path, text)
-
-
-def write_text(path: str | Path, text: str) -> None:
-    """Write a file, turning an unwritable path into a one-line :class:`InputError`."""
-    try:
-        Path(path).write_text(text)
-    except OSError as err:
-        raise InputError(str(path), "", f"cannot write: {err.strerror}") from None
 
 
 def angle_eq(a: float, b: float, period: float = 2 * math.pi, tol: float = 1e-6) -> bool:

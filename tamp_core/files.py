@@ -1,0 +1,336 @@
+"""Reading the user's files (problem, plan, pipeline) and checking where outputs go.
+
+Every input file goes through :func:`load_yaml` or :func:`load_json`, so one set of limits
+protects every command from a file that is not what it claims to be: a size limit, UTF-8 only,
+a bounded document (depth, values with aliases expanded, keys per mapping), no duplicate keys,
+no integer beyond what Python converts. A file beyond a limit is refused with one line naming
+the file and where, before anything else looks at it. ``docs/reliability.md`` lists the limits.
+
+The parsed document is plain JSON data (``null``, booleans, numbers, strings, lists, mappings
+with string keys), as ``docs/formats.md`` promises, whether it came from YAML or JSON: YAML is
+read with the YAML 1.2 core schema, so ``on`` and ``no`` are strings, ``1e-3`` is a number and
+``2024-01-01`` a string, and tags outside that schema (``!!set``, ``!!timestamp``, ...) are
+refused. libyaml parses when it is installed (its C parser is 20-50 times faster); the pure
+Python parser reads the same documents otherwise.
+
+Outputs are checked before any work (:func:`output_dir`, :func:`output_file`), so a solve does
+not run for an hour to fail at writing its plan.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Iterator
+from pathlib import Path
+
+import yaml
+
+from tamp_core.errors import InputError, shown
+
+MAX_BYTES = 10_000_000
+"""The largest input file read (10 MB): the largest real problem or plan is below 100 kB."""
+MAX_DEPTH = 100
+"""The deepest nesting of lists and mappings (the formats nest at most 8 levels)."""
+MAX_VALUES = 1_000_000
+"""The most values (scalars, lists, mappings) a document holds, an alias counting as a copy
+of what it names: a 1 kB alias bomb expands to billions."""
+MAX_KEYS = 1_000
+"""The most keys in one mapping (the formats have at most 15)."""
+MAX_INT_DIGITS = 4_300
+"""The longest integer, in digits: Python's limit for converting a string to an integer."""
+
+
+class LongInteger:
+    """An integer literal beyond :data:`MAX_INT_DIGITS`, kept unconverted so that the check of
+    the document can name the field it is in."""
+
+    def __init__(self, digits: int) -> None:
+        self.digits = digits
+
+    def __repr__(self) -> str:
+        return f"<an integer of {self.digits} digits>"
+
+
+def read_text(path: str | Path) -> str:
+    """The text of an input file: at most :data:`MAX_BYTES`, UTF-8 (a BOM is dropped)."""
+    path = Path(path)
+    try:
+        with path.open("rb") as f:
+            data = f.read(MAX_BYTES + 1)
+    except OSError as err:
+        raise InputError(str(path), "", f"cannot read: {err.strerror or err}") from None
+    if len(data) > MAX_BYTES:
+        raise InputError(
+            str(path), "", f"larger than {MAX_BYTES // 1_000_000} MB: refused without reading it"
+        )
+    try:
+        return data.decode("utf-8").removeprefix("\ufeff")
+    except UnicodeDecodeError as err:
+        line = data.count(b"\n", 0, err.start) + 1
+        column = err.start - (data.rfind(b"\n", 0, err.start) + 1) + 1
+        raise InputError(
+            str(path),
+            f"line {line}, column {column}",
+            f"not UTF-8 (byte 0x{data[err.start]:02x}): save the file as UTF-8",
+        ) from None
+
+
+# --------------------------------------------------------------------------------- YAML
+
+_Base = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+_NOT_JSON = ("binary", "timestamp", "set", "omap", "pairs")
+"""YAML 1.1 types that are no JSON data: refused when a file tags a value with them."""
+
+
+class _Loader(_Base):  # type: ignore[valid-type, misc]
+    """YAML 1.2 core schema (null, bool, int, float, str), no duplicate keys, long integers kept
+    as :class:`LongInteger`; ``source`` names the file in errors."""
+
+    source = "<yaml>"
+
+    def _refuse(self, node: yaml.Node, message: str) -> InputError:
+        mark = node.start_mark
+        return InputError(self.source, f"line {mark.line + 1}, column {mark.column + 1}", message)
+
+    def construct_yaml_int(self, node: yaml.ScalarNode) -> int | LongInteger:
+        text = self.construct_scalar(node)
+        if not _INT.fullmatch(text):
+            raise self._refuse(node, f"not an integer: {shown(text)}")
+        sign, body = (-1, text[1:]) if text[0] == "-" else (1, text.lstrip("+"))
+        base = {"0o": 8, "0x": 16}.get(body[:2], 10)
+        digits = body[2:] if base != 10 else body
+        if len(digits) > MAX_INT_DIGITS:
+            return LongInteger(len(digits))
+        return sign * int(digits, base)
+
+    def construct_yaml_float(self, node: yaml.ScalarNode) -> float:
+        text = self.construct_scalar(node)
+        if not _FLOAT.fullmatch(text):
+            raise self._refuse(node, f"not a number: {shown(text)}")
+        lowered = text.lower()
+        if lowered.endswith((".inf", ".nan")):
+            return float(lowered.replace(".", ""))
+        return float(text)
+
+    def construct_yaml_bool(self, node: yaml.ScalarNode) -> bool:
+        text = self.construct_scalar(node)
+        if text.lower() not in ("true", "false"):
+            raise self._refuse(node, f"not a boolean: {shown(text)}")
+        return text.lower() == "true"
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        seen = set()
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge" or not isinstance(
+                key_node, yaml.ScalarNode
+            ):
+                continue
+            key = self.construct_object(key_node)
+            if key in seen:
+                raise self._refuse(key_node, f"duplicate key {shown(key)}")
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+    def construct_not_json(self, node: yaml.Node) -> None:
+        raise self._refuse(node, f"tag {node.tag} is not allowed: the formats hold JSON data")
+
+
+_INT = re.compile(r"[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+")
+_FLOAT = re.compile(
+    r"[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?|[-+]?\.(?:inf|Inf|INF)"
+    r"|\.(?:nan|NaN|NAN)"
+)
+
+_Loader.yaml_implicit_resolvers = {}
+for _tag, _pattern, _first in (
+    ("null", r"~|null|Null|NULL|", ["~", "n", "N", ""]),
+    ("bool", r"true|True|TRUE|false|False|FALSE", list("tTfF")),
+    ("int", _INT.pattern, list("-+0123456789")),
+    ("float", _FLOAT.pattern, list("-+.0123456789")),
+    ("merge", r"<<", ["<"]),
+):
+    _Loader.add_implicit_resolver(
+        f"tag:yaml.org,2002:{_tag}", re.compile(rf"^(?:{_pattern})$"), _first
+    )
+_Loader.add_constructor("tag:yaml.org,2002:int", _Loader.construct_yaml_int)
+_Loader.add_constructor("tag:yaml.org,2002:float", _Loader.construct_yaml_float)
+_Loader.add_constructor("tag:yaml.org,2002:bool", _Loader.construct_yaml_bool)
+for _tag in _NOT_JSON:
+    _Loader.add_constructor(f"tag:yaml.org,2002:{_tag}", _Loader.construct_not_json)
+
+
+def load_yaml(path: str | Path) -> object:
+    """Read a YAML file as JSON data, refusing anything beyond the limits in one line."""
+    path = Path(path)
+    loader = _Loader(read_text(path))
+    loader.source = str(path)
+    try:
+        data = loader.get_single_data()
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(err, "problem", None) or "malformed YAML"
+        raise InputError(str(path), where, f"malformed YAML: {problem}") from None
+    except RecursionError:  # the pure Python parser, on deep nesting (libyaml stops at 1000)
+        raise InputError(str(path), "", _too_deep()) from None
+    finally:
+        loader.dispose()
+    check_document(data, str(path))
+    return data
+
+
+# --------------------------------------------------------------------------------- JSON
+
+
+class _Duplicated(dict):
+    """A JSON object in which ``key`` appeared twice (reported with its path)."""
+
+    key: str
+
+
+def _pairs(pairs: list[tuple[str, object]]) -> dict:
+    out: dict = {}
+    for key, value in pairs:
+        if key in out:
+            dup = _Duplicated(out)
+            dup.key = key
+            return dup
+        out[key] = value
+    return out
+
+
+def _integer(text: str) -> int | LongInteger:
+    digits = len(text.lstrip("-"))
+    return LongInteger(digits) if digits > MAX_INT_DIGITS else int(text)
+
+
+def load_json(path: str | Path) -> object:
+    """Read a JSON file, refusing anything beyond the limits in one line."""
+    path = Path(path)
+    text = read_text(path)
+    try:
+        data = json.loads(text, parse_int=_integer, object_pairs_hook=_pairs)
+    except json.JSONDecodeError as err:
+        raise InputError(str(path), f"line {err.lineno}", f"malformed JSON: {err.msg}") from None
+    except RecursionError:
+        raise InputError(str(path), "", _too_deep()) from None
+    check_document(data, str(path))
+    return data
+
+
+# --------------------------------------------------------------------------------- limits
+
+
+def _where(path: str) -> str:
+    return path or "(top level)"
+
+
+def _too_deep() -> str:
+    return f"nested more than {MAX_DEPTH} levels deep"
+
+
+def check_document(root: object, source: str) -> None:
+    """Refuse a parsed document beyond the limits, naming the field where it goes beyond.
+
+    An alias makes a YAML document a graph, so what a reader of the data would walk is counted
+    once per path (each subtree measured once, so a bomb is refused in linear time); a document
+    that contains itself (a recursive alias) is refused.
+    """
+    sizes: dict[int, int] = {}  # id of a container -> values in it, aliases expanded
+    on_path: set[int] = set()
+    stack: list[tuple[object, str, Iterator[tuple[object, str]], int]] = []
+    total = 0
+
+    def visit(node: object, path: str) -> None:
+        nonlocal total
+        if isinstance(node, LongInteger):
+            raise InputError(source, _where(path), f"{node!r} (at most {MAX_INT_DIGITS})")
+        if not isinstance(node, dict | list):
+            total += 1
+            return
+        if id(node) in on_path:
+            raise InputError(source, _where(path), "a recursive alias: the value holds itself")
+        if id(node) in sizes:
+            total += sizes[id(node)]
+        else:
+            if len(stack) >= MAX_DEPTH:
+                raise InputError(source, _where(path), _too_deep())
+            if isinstance(node, dict) and len(node) > MAX_KEYS:
+                raise InputError(source, _where(path), f"more than {MAX_KEYS} keys")
+            if isinstance(node, _Duplicated):
+                raise InputError(source, _where(path), f"duplicate key {shown(node.key)}")
+            on_path.add(id(node))
+            stack.append((node, path, _children(node, path, source), total))
+            total += 1
+        if total > MAX_VALUES:
+            raise InputError(
+                source,
+                _where(path),
+                f"more than {MAX_VALUES:,} values with aliases expanded (an alias bomb?)",
+            )
+
+    visit(root, "")
+    while stack:
+        node, path, children, start = stack[-1]
+        child = next(children, None)
+        if child is None:
+            stack.pop()
+            on_path.discard(id(node))
+            sizes[id(node)] = total - start
+        else:
+            visit(*child)
+
+
+def _children(node: dict | list, path: str, source: str) -> Iterator[tuple[object, str]]:
+    if isinstance(node, list):
+        for i, value in enumerate(node):
+            yield value, f"{path}[{i}]"
+        return
+    for key, value in node.items():
+        if not isinstance(key, str):
+            raise InputError(source, _where(path), f"a key must be a string, got {shown(key)}")
+        yield value, f"{path}.{key}" if path else key
+
+
+# --------------------------------------------------------------------------------- outputs
+
+
+def write_text(path: str | Path, text: str) -> None:
+    """Write a file, turning an unwritable path into a one-line :class:`InputError`."""
+    try:
+        Path(path).write_text(text)
+    except OSError as err:
+        raise InputError(str(path), "", f"cannot write: {err.strerror or err}") from None
+
+
+def output_dir(path: Path, source: str, flag: str) -> Path:
+    """Create the folder ``path`` is to be (with its parents), or say why it cannot be."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise InputError(source, flag, f"{path} is a file, not a folder") from None
+    except OSError as err:
+        raise InputError(
+            source, flag, f"cannot create the folder {path}: {err.strerror or err}"
+        ) from None
+    return path
+
+
+def output_file(
+    path: Path, source: str, flag: str, suffixes: tuple[str, ...] | None = None
+) -> Path:
+    """Check that ``path`` can be written (its folder is created): not a folder, with one of
+    ``suffixes`` when given."""
+    if suffixes is not None and path.suffix.lower() not in suffixes:
+        raise InputError(
+            source,
+            flag,
+            f"{path}: unknown format {shown(path.suffix or '(none)')}; "
+            f"use one of {', '.join(suffixes)}",
+        )
+    output_dir(path.parent, source, flag)
+    if path.is_dir():
+        raise InputError(source, flag, f"{path} is a folder, not a file")
+    return path
