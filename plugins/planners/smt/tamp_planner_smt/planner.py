@@ -14,6 +14,7 @@ at its own horizon (guarded by ``goal@H``), so its prefixes stay available to lo
 
 from __future__ import annotations
 
+import signal
 import time
 from collections.abc import Sequence
 
@@ -28,6 +29,23 @@ from tamp_core.feedback import Constraint
 from tamp_core.model import Problem
 from tamp_core.roles import OptionError, PlanningTimeout, TaskPlanner
 from tamp_core.skeleton import Skeleton
+
+Z3_MAX_TIMEOUT_MS = 2**32 - 1
+"""z3's ``timeout`` parameter is an unsigned 32-bit number of milliseconds (49.7 days)."""
+Z3_INTERRUPTED = "interrupted from keyboard"
+"""z3's ``reason_unknown`` when its own SIGINT handler stopped a check."""
+
+
+def python_handles_sigint() -> bool:
+    """Whether a Python handler takes SIGINT (Ctrl-C), as it does by default.
+
+    During a check z3 installs a SIGINT handler of its own unless its ``ctrl_c`` parameter is
+    off; it does so even when SIGINT is ignored (``nohup``, a background job), so an ignored
+    signal would stop the check as if its time were up. With ``ctrl_c`` on only when Python
+    handles SIGINT, an ignored (or default) SIGINT keeps its meaning, and a real Ctrl-C still
+    stops a long check at once (:meth:`SmtPlanner._satisfiable` hands it on to Python).
+    """
+    return callable(signal.getsignal(signal.SIGINT))
 
 
 def _private_z3_context(solver, env: Environment) -> None:
@@ -60,6 +78,11 @@ class SmtPlanner(TaskPlanner):
     def __init__(self, problem: Problem, task: GroundedTask, options: SmtOptions, seed: int):
         super().__init__(problem, task, options, seed)
         self.options: SmtOptions = options
+        if options.min_horizon > options.max_horizon:
+            raise OptionError(
+                "min_horizon",
+                f"{options.min_horizon} is above max_horizon ({options.max_horizon})",
+            )
         # a PySMT environment of its own: formulas (and so z3's search and the plans found)
         # must not depend on what other planners created earlier in the same process
         self._env = Environment()
@@ -155,16 +178,22 @@ class SmtPlanner(TaskPlanner):
         return None
 
     def _satisfiable(self, goal: FNode, deadline: float) -> bool:
-        remaining = deadline - time.monotonic()
-        if remaining <= 0:
-            raise PlanningTimeout
-        z3 = getattr(self._solver, "z3", None)
-        if z3 is not None:
-            z3.set("timeout", max(1, int(remaining * 1000)))
-        try:
-            return bool(self._solver.solve([goal]))
-        except SolverReturnedUnknownResultError:
-            raise PlanningTimeout from None
+        while True:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                raise PlanningTimeout
+            z3 = getattr(self._solver, "z3", None)
+            if z3 is not None:
+                z3.set("timeout", min(max(1, int(remaining * 1000)), Z3_MAX_TIMEOUT_MS))
+                z3.set("ctrl_c", python_handles_sigint())
+            try:
+                return bool(self._solver.solve([goal]))
+            except SolverReturnedUnknownResultError:
+                if z3 is None or z3.reason_unknown() != Z3_INTERRUPTED:
+                    raise PlanningTimeout from None
+            # z3 caught a Ctrl-C that Python's handler should have had: hand it on (by default
+            # a KeyboardInterrupt); a handler that returns lets the check go on
+            signal.raise_signal(signal.SIGINT)
 
     def _extract(self, h: int) -> Skeleton:
         names = []
