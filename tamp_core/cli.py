@@ -12,8 +12,14 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from tamp_core.errors import InputError
+from tamp_core.files import output_dir, output_file
 
 EXIT_OK, EXIT_NO_PLAN, EXIT_BAD_INPUT = 0, 1, 2
+
+
+EXIT_BROKEN_PIPE = 141
+"""Standard output was closed early (``tamp ... | head -1``), as for a process ended by
+SIGPIPE: the command's work, its files included, is done up to that point."""
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -27,6 +33,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("tamp: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so that flushing it at exit raises no second BrokenPipeError."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # not a real file (pytest's capture): nothing to flush
+        pass
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -102,7 +122,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
     family = load_registry().get("family", args.family, "tamp generate", "FAMILY")()
     if args.seed < 0:
         raise InputError("tamp generate", "--seed", "expected a non-negative integer")
-    if family.sizes is not None and args.size is not None and args.size not in family.sizes:
+    if family.sizes is not None and args.size not in family.sizes:
         raise InputError(
             "tamp generate",
             "--size",
@@ -117,8 +137,8 @@ def cmd_generate(args: argparse.Namespace) -> int:
             "--shape",
             f"family {args.family!r} has shapes {', '.join(family.shapes)}",
         )
+    output_file(args.output, "tamp generate", "-o")
     problem = family.generate(args.size, args.seed, shape)
-    args.output.parent.mkdir(parents=True, exist_ok=True)
     save_problem(problem, args.output)
     print(f"wrote {args.output} ({problem.name}: {len(problem.objects)} objects)")
     return EXIT_OK
@@ -127,18 +147,20 @@ def cmd_generate(args: argparse.Namespace) -> int:
 def cmd_solve(args: argparse.Namespace) -> int:
     from tamp_core.loop import solve
     from tamp_core.model import load_problem
-    from tamp_core.pipeline import load_pipeline
+    from tamp_core.pipeline import check_timeout, load_pipeline
     from tamp_core.plan import save_plan
     from tamp_core.plugins import load_registry
 
-    if args.timeout is not None and args.timeout <= 0:
-        raise InputError("tamp solve", "--timeout", "expected a positive number of seconds")
+    check_timeout(args.timeout, "tamp solve", "--timeout")
     problem = load_problem(args.problem)
     spec, label = load_pipeline(args.pipeline)
+    output_dir(args.out, "tamp solve", "--out")
+    written = ["plan.json"] + (["storyboard.png", "animation.gif"] if args.render else [])
+    for name in written:
+        output_file(args.out / name, "tamp solve", "--out")
     registry = load_registry()
     with _progress(args.verbose) as say:
         plan = solve(problem, spec, registry, label, args.timeout, say, source=args.pipeline)
-    args.out.mkdir(parents=True, exist_ok=True)
     save_plan(plan, args.out / "plan.json")
     print(_summary(plan, args.out / "plan.json"))
     if args.render and plan.status == "solved":
@@ -158,13 +180,13 @@ def render_3d(problem, plan, motion, registry, output: Path, animate: bool) -> b
 
     False, after one line on stderr, when the backend has no renderer or no Vulkan device here.
     """
+    from tamp_core.pipeline import component_options
     from tamp_core.roles import RenderUnavailable
 
     cls = registry.get("motion", motion.name, "pipeline", "motion.name")
+    options = component_options(cls, motion, "pipeline", "motion")
     try:
-        written = cls.render(
-            problem, cls.Options.model_validate(motion.options), plan, output, animate
-        )
+        written = cls.render(problem, options, plan, output, animate)
     except RenderUnavailable as err:
         print(f"no 3D rendering: {err}", file=sys.stderr)
         return False
@@ -182,15 +204,10 @@ def execute_in_physics(problem, plan, motion, registry, source: str) -> bool:
     The physics lives in the backend's plugin (``MotionBackend.execute``), so tamp-core keeps
     no simulator dependency; a backend without physics is an input error.
     """
-    from pydantic import ValidationError
-
-    from tamp_core.errors import from_validation_error
+    from tamp_core.pipeline import component_options
 
     cls = registry.get("motion", motion.name, source, "motion.name")
-    try:
-        options = cls.Options.model_validate(motion.options)
-    except ValidationError as err:
-        raise from_validation_error(source, err) from None
+    options = component_options(cls, motion, source, "motion")
     report = cls.execute(problem, options, plan)
     if report is None:
         raise InputError(
@@ -253,15 +270,12 @@ class _progress:
 
 def cmd_validate(args: argparse.Namespace) -> int:
     from tamp_core.model import load_problem
-    from tamp_core.plan import load_plan
+    from tamp_core.plan import check_plan_for, load_plan
     from tamp_core.validate import validate
 
     problem = load_problem(args.problem)
     plan = load_plan(args.plan)
-    if plan.problem != problem.name:
-        raise InputError(
-            str(args.plan), "problem", f"the plan is for {plan.problem!r}, not {problem.name!r}"
-        )
+    check_plan_for(plan, problem.name, str(args.plan))
     violations = validate(problem, plan)
     if not violations:
         print(f"valid: {len(plan.actions)} actions reach the goal of {problem.name}")
@@ -284,26 +298,29 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 def cmd_show(args: argparse.Namespace) -> int:
     from tamp_core.model import load_problem
-    from tamp_core.plan import load_plan
-    from tamp_core.viz import draw_problem, draw_storyboard
+    from tamp_core.plan import check_plan_for, load_plan
+    from tamp_core.viz import IMAGE_SUFFIXES, draw_problem, draw_storyboard
 
     problem = load_problem(args.problem)
+    plan = None if args.plan is None else load_plan(args.plan)
+    if plan is not None:
+        check_plan_for(plan, problem.name, str(args.plan))
+        if plan.status != "solved" and not args.three_d:
+            raise InputError(
+                str(args.plan), "status", f"the plan is {plan.status!r}: nothing to draw"
+            )
+    suffixes = (".png", ".jpg", ".jpeg") if args.three_d else IMAGE_SUFFIXES
+    output_file(args.output, "tamp show", "-o", suffixes)
     if args.three_d:
         from tamp_core.pipeline import load_pipeline
         from tamp_core.plugins import load_registry
 
-        plan = None if args.plan is None else load_plan(args.plan)
         motion = load_pipeline("opt-iis-sapien")[0].motion
         ok = render_3d(problem, plan, motion, load_registry(), args.output, False)
         return EXIT_OK if ok else EXIT_BAD_INPUT
-    if args.plan is None:
+    if plan is None:
         draw_problem(problem, args.output)
     else:
-        plan = load_plan(args.plan)
-        if plan.status != "solved":
-            raise InputError(
-                str(args.plan), "status", f"the plan is {plan.status!r}: nothing to draw"
-            )
         draw_storyboard(problem, plan, args.output)
     print(f"wrote {args.output}")
     return EXIT_OK

@@ -7,7 +7,8 @@ turn more than at its grasp is itself turned by a quarter turn more.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import Literal
@@ -63,6 +64,14 @@ class GroundingResult:
     reason: str = ""
     iis_s: float = 0.0
     """Of the grounding time, how much went into computing an IIS (reported as its own phase)."""
+
+
+def ee_displacement(steps: Sequence[GroundedStep]) -> float:
+    """Planar path length of the hand through its grasp and release positions, in order (the
+    plan's ``ee_displacement_m``)."""
+    return sum(
+        math.dist(a.hand_pose[:2], b.hand_pose[:2]) for a, b in zip(steps, steps[1:], strict=False)
+    )
 
 
 ON_PREFIX = "on "

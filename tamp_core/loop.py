@@ -7,13 +7,19 @@ outcome: infeasible problems, timeouts and component errors all come back as a :
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 from tamp_core.domains import ground
-from tamp_core.grounding import GroundedStep, Grounding, GroundingResult, GroundingStatus, World
+from tamp_core.grounding import (
+    GroundedStep,
+    Grounding,
+    GroundingResult,
+    GroundingStatus,
+    World,
+    ee_displacement,
+)
 from tamp_core.model import Problem
 from tamp_core.pipeline import Assembly, PipelineSpec, assemble
 from tamp_core.plan import Plan, PlanAction, Stats
@@ -58,13 +64,6 @@ class PhaseClock:
 
     def elapsed(self) -> float:
         return time.monotonic() - self.start
-
-
-def ee_displacement(steps: tuple[GroundedStep, ...]) -> float:
-    """Planar path length of the hand through its grasp and release positions."""
-    return sum(
-        math.dist(a.hand_pose[:2], b.hand_pose[:2]) for a, b in zip(steps, steps[1:], strict=False)
-    )
 
 
 class _Run:

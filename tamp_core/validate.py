@@ -3,8 +3,10 @@
 The validator trusts nothing a solver wrote but the actions' names and hand poses. The symbolic
 plan is checked by unified-planning's own plan validator on the lifted PDDL problem; what each
 action grasps or releases is re-derived from the domain; the geometry is replayed step by step
-under the rules of :mod:`tamp_core.rules` with an explicit tolerance. Every violation names the
-rule, the step and the objects, so a failing plan says exactly what is wrong with it.
+under the rules of :mod:`tamp_core.rules` with an explicit tolerance; the stats that follow from
+the actions are recomputed. Every violation names the rule, the step and the objects, so a
+failing plan says exactly what is wrong with it. ``docs/formats.md`` ("What tamp validate
+checks") states each rule and tolerance this module applies, no more and no less.
 """
 
 from __future__ import annotations
@@ -12,18 +14,27 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from tamp_core.domains import GroundedTask, ground, interpret, parse
-from tamp_core.grounding import GroundedStep, World, support_in
+from tamp_core.domains import GroundedTask, ground, interpret, parse, pddl_name
+from tamp_core.grounding import GroundedStep, World, ee_displacement, support_in
 from tamp_core.model import TOLERANCE_M, Problem
 from tamp_core.model.geometry import quarter_turns, same_footprint
+from tamp_core.model.problem import angle_eq
 from tamp_core.plan import Plan, PlanAction
 from tamp_core.rules import Violation, check_step
+
+GOAL_TOLERANCE_M = 1e-5
+"""How far two footprints may differ and still be "the same place" (a goal reached)."""
+STATS_TOLERANCE_M = 1e-6
+"""How far ``ee_displacement_m`` may be from the recomputed length (it is written rounded to
+micrometres)."""
 
 
 def validate(problem: Problem, plan: Plan, task: GroundedTask | None = None) -> list[Violation]:
     """Every violation of the plan; an empty list means the plan is valid."""
     if plan.status != "solved":
         return [Violation("status", 0, (), f"the plan's status is {plan.status!r}, not 'solved'")]
+    if plan.infeasibility_proven is not None:
+        return [Violation("status", 0, (), "a solved plan has infeasibility_proven null")]
     task = task or ground(problem)
     for i, action in enumerate(plan.actions):
         numbers = [*action.hand_pose, *action.object_pose]
@@ -39,12 +50,39 @@ def validate(problem: Problem, plan: Plan, task: GroundedTask | None = None) -> 
         if any(v.rule in _FATAL for v in found):
             return out
         world = world.apply(_replayed(world, action))
-    return out + _final(problem, world, len(plan.actions))
+    n = len(plan.actions)
+    return out + _final(problem, world, n) + _stats(plan)
+
+
+def _stats(plan: Plan) -> list[Violation]:
+    """The stats that follow from the actions: ``makespan`` and ``ee_displacement_m``; and
+    ``objective_optimal`` null without an objective."""
+    s, n = plan.stats, len(plan.actions)
+    out = []
+    if s.makespan != n:
+        out.append(Violation("stats", n, (), f"makespan is {s.makespan}, not the {n} actions"))
+    travel = ee_displacement(tuple(a.grounded() for a in plan.actions))
+    claimed = s.ee_displacement_m
+    if claimed is None or not abs(claimed - travel) <= STATS_TOLERANCE_M:
+        out.append(
+            Violation(
+                "stats",
+                n,
+                (),
+                f"ee_displacement_m is {claimed}, but the hand travels {travel:.6f} m",
+            )
+        )
+    if s.objective is None and s.objective_optimal is not None:
+        out.append(Violation("stats", n, (), "objective_optimal is set without an objective"))
+    return out
 
 
 def _final(problem: Problem, world: World, step: int) -> list[Violation]:
-    """Every goal in the replayed final world: bottoms at their poses, stacks in order."""
+    """The replayed final world: the hand empty, bottoms at their goal poses, stacks in order."""
     out = []
+    if world.held is not None:
+        held = world.held[0]
+        out.append(Violation("hand-empty", step, (held,), f"the plan ends holding {held!r}"))
     for goal in problem.goals:
         name = goal.bottom
         if not _same_place(problem, name, world.poses[name], goal.pose):
@@ -96,33 +134,31 @@ def _symbolic(problem: Problem, plan: Plan, task: GroundedTask) -> list[Violatio
         if action.step != i:
             return [Violation("action", i, (), f"action {i} is numbered step {action.step}")]
         schema, args = parse_action(action.name)
-        known = lifted.has_action(schema) and all(lifted.has_object(a) for a in args)
-        if not known or len(args) != len(lifted.action(schema).parameters):
+        known = (
+            lifted.has_action(schema)
+            and all(a in problem.by_name for a in args)
+            and len(args) == len(lifted.action(schema).parameters)
+            and task.has_action(canonical(action.name))
+        )
+        if not known:
             return [
                 Violation(
                     "action", i, tuple(args), f"{action.name!r} is not an action of the domain"
                 )
             ]
-        instances.append(ActionInstance(lifted.action(schema), [lifted.object(a) for a in args]))
+        objects = [lifted.object(pddl_name(a)) for a in args]
+        instances.append(ActionInstance(lifted.action(schema), objects))
     ups.get_environment().credits_stream = None
     with ups.PlanValidator(name="sequential_plan_validator") as validator:
         result = validator.validate(lifted, SequentialPlan(instances))
     if result.status.name == "VALID":
         return []
-    step = _failed_index(result, instances)
-    if step < len(instances):
+    if result.inapplicable_action is not None:  # the trace holds the states before it
+        step = len(result.trace) - 1
         name = plan.actions[step].name
         args = tuple(parse_action(name)[1])
         return [Violation("symbolic", step, args, f"{name} is not applicable in the state reached")]
-    return [Violation("symbolic", step, (), "the actions do not reach the goal")]
-
-
-def _failed_index(result, instances) -> int:
-    inapplicable = getattr(result, "inapplicable_action", None)
-    for i, inst in enumerate(instances):
-        if inapplicable is not None and (inst is inapplicable or str(inst) == str(inapplicable)):
-            return i
-    return len(instances)
+    return [Violation("symbolic", len(instances), (), "the actions do not reach the goal")]
 
 
 def _geometry(
@@ -159,7 +195,7 @@ def _geometry(
                     f"hand at {_fmt(hand)} is not over {obj!r} at {_fmt(current)}",
                 )
             )
-        if not _same_place(problem, obj, action.object_pose, current):
+        if not _same_pose(action.object_pose, current):
             out.append(
                 Violation(
                     "grasp-pose",
@@ -170,7 +206,7 @@ def _geometry(
             )
     else:
         landed = world.released_pose(obj, hand)
-        if not _same_place(problem, obj, action.object_pose, landed):
+        if not _same_pose(action.object_pose, landed):
             out.append(
                 Violation(
                     "release-pose",
@@ -210,11 +246,22 @@ def _replayed(world: World, action: PlanAction) -> GroundedStep:
     return step
 
 
+def _same_pose(recorded, actual) -> bool:
+    """A pose the plan records is the pose the replay finds: x and y within TOLERANCE_M, theta
+    within 1e-6 rad modulo 2 pi, whatever the shape's symmetry (a box turned by pi, or a
+    cylinder by 0.3, has the same footprint but not the same pose)."""
+    return max(
+        abs(recorded[0] - actual[0]), abs(recorded[1] - actual[1])
+    ) <= TOLERANCE_M and angle_eq(recorded[2], actual[2])
+
+
 def _same_place(problem: Problem, obj: str, a, b) -> bool:
+    """The object's footprints at poses ``a`` and ``b`` agree within GOAL_TOLERANCE_M: a goal
+    is a place, so a symmetric shape reaches it turned by any of its symmetries."""
     o = problem.by_name[obj]
     try:
         return all(
-            same_footprint(p, q, tol=1e-5)
+            same_footprint(p, q, tol=GOAL_TOLERANCE_M)
             for (p, _), (q, _) in zip(o.footprint(a), o.footprint(b), strict=True)
         )
     except ValueError:  # a box turned by other than a quarter turn: never the same place

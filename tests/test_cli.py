@@ -448,7 +448,7 @@ def test_negative_seed(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> No
 
 def test_output_is_a_directory(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     """``-o DIR`` cannot be written: bad input naming the path."""
-    line = bad_input(capsys, "generate", "op", "--seed", "1", "-o", tmp_path)
+    line = bad_input(capsys, "generate", "op", "--size", "3", "--seed", "1", "-o", tmp_path)
     assert str(tmp_path) in line
 
 

@@ -21,7 +21,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tamp_core.domains import GroundedTask, ground
-from tamp_core.grounding import World
+from tamp_core.grounding import World, ee_displacement
 from tamp_core.model import Pose, Problem, Rect
 from tamp_core.plan import Plan
 from tamp_core.rules import Violation
@@ -101,7 +101,17 @@ def steps(plan: Plan) -> Steps:
 
 
 def _check(problem: Problem, plan: Plan, task: GroundedTask) -> list[Violation]:
-    return validate(problem, plan, task)
+    """Validate ``plan`` with its stats as a solver would write them for its actions, so that
+    a perturbed plan breaks only the rule the test is about (the stats rule has its own)."""
+    return validate(problem, restated(plan), task)
+
+
+def restated(plan: Plan) -> Plan:
+    """A copy of ``plan`` whose makespan and end-effector displacement fit its actions."""
+    out = plan.model_copy(deep=True)
+    out.stats.makespan = len(out.actions)
+    out.stats.ee_displacement_m = round(ee_displacement([a.grounded() for a in out.actions]), 6)
+    return out
 
 
 def _keys(violations: list[Violation]) -> list[tuple[str, int, tuple[str, ...]]]:

@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import fcntl
+import os
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from tamp_core.errors import InputError
+from tamp_core.files import output_dir
 
 
 def add_bench_parser(sub) -> None:
@@ -39,20 +44,55 @@ def cmd_bench(args: argparse.Namespace) -> int:
     config = resolve(args)
     _check_execution(args)
     validate(config, load_registry())
-    runs = _prepare_out(args.out, args.resume)
-    recorded = read_records(runs)
-    _check_same_timeout(runs, recorded, config.timeout_s)
-    specs = _missing_specs(config, recorded)
-    worst_h = len(specs) * (config.timeout_s + 30) / max(1, config.jobs) / 3600
-    print(
-        f"{len(specs)} runs to do ({config.profile} profile, {config.trials} trials, "
-        f"{config.timeout_s:g} s timeout, {config.jobs} at once): at most {worst_h:.1f} h",
-        file=sys.stderr,
-    )
-    with BenchProgress(len(specs)) as progress:
-        _execute(args, config.jobs, specs, progress.advance)
-    _write_outputs(args.out, read_records(runs), config.timeout_s)
+    output_dir(args.out, "tamp bench", "--out")
+    with lock_folder(args.out):
+        runs = _prepare_out(args.out, args.resume)
+        recorded = read_records(runs)
+        _check_same_timeout(runs, recorded, config.timeout_s)
+        specs = _missing_specs(config, recorded)
+        worst_h = len(specs) * (config.timeout_s + 30) / max(1, config.jobs) / 3600
+        print(
+            f"{len(specs)} runs to do ({config.profile} profile, {config.trials} trials, "
+            f"{config.timeout_s:g} s timeout, {config.jobs} at once): at most {worst_h:.1f} h",
+            file=sys.stderr,
+        )
+        with BenchProgress(len(specs)) as progress:
+            _execute(args, config.jobs, specs, progress.advance)
+        _write_outputs(args.out, read_records(runs), config.timeout_s)
     return 0
+
+
+LOCK_NAME = ".tamp-bench.lock"
+
+
+@contextmanager
+def lock_folder(out: Path) -> Iterator[None]:
+    """Hold ``out``'s lock for as long as a benchmark writes there; refuse a second one.
+
+    The lock is the operating system's (``flock`` on ``out/.tamp-bench.lock``): it is released
+    when its process ends however it ends, kill -9 included, so a stale lock file never blocks
+    a resume. The file keeps the holder's pid, for the message."""
+    path = out / LOCK_NAME
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as err:
+        raise InputError("tamp bench", "--out", f"cannot lock {path}: {err.strerror}") from None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+            raise InputError(
+                "tamp bench",
+                "--out",
+                f"another tamp bench (pid {holder}) is writing to {out}: wait for it to end, "
+                "or choose another --out",
+            ) from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        yield
+    finally:
+        os.close(fd)  # closing the last descriptor releases the lock
 
 
 def _write_outputs(out: Path, records: list[dict], timeout_s: float) -> None:
@@ -80,7 +120,6 @@ def _check_execution(args: argparse.Namespace) -> None:
 
 def _prepare_out(out: Path, resume: bool) -> Path:
     """``out/runs.jsonl``; refuse to mix a new benchmark into an old one without ``--resume``."""
-    out.mkdir(parents=True, exist_ok=True)
     runs = out / "runs.jsonl"
     if runs.exists() and not resume:
         raise InputError(

@@ -137,10 +137,9 @@ def resolve(args: argparse.Namespace) -> BenchConfig:
     jobs = min(base.jobs, os.cpu_count() or 1) if args.jobs is None else args.jobs
     if jobs < 1:
         raise InputError(SOURCE, "--jobs", f"expected a positive integer, got {jobs}")
-    if timeout_s <= 0:
-        raise InputError(
-            SOURCE, "--timeout", f"expected a positive number of seconds, got {timeout_s}"
-        )
+    from tamp_core.pipeline import check_timeout
+
+    check_timeout(timeout_s, SOURCE, "--timeout")
     suites = tuple(dict.fromkeys(s.lower() for s in suites))
     return BenchConfig(name, suites, methods, trials, float(timeout_s), jobs)
 

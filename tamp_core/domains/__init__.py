@@ -62,6 +62,9 @@ class GroundedTask:
     def action(self, name: str) -> GroundAction:
         return self._by_name()[name]
 
+    def has_action(self, name: str) -> bool:
+        return name in self._by_name()
+
     @cache  # noqa: B019 - a task is immutable and lives as long as its solve
     def _by_name(self) -> dict[str, GroundAction]:
         return {a.name: a for a in self.actions}
@@ -76,27 +79,45 @@ def domain_file(name: str, source: str = "<problem>") -> Path:
     return Path(str(resources.files("tamp_core.domains").joinpath(f"{name}.pddl")))
 
 
+PDDL_PREFIX = "obj-"
+"""Prefixed to every object's name in the PDDL problem, so that no object name (``goal``,
+``at``, ``pick``, ...) can clash with a symbol of the domain, whose symbols never start so."""
+
+
+def pddl_name(name: str) -> str:
+    """The PDDL name of the problem's object ``name``."""
+    return PDDL_PREFIX + name
+
+
+def object_name(pddl: str) -> str:
+    """The object a PDDL name stands for, or the name itself for a domain constant (``goal``):
+    the inverse of :func:`pddl_name`, used wherever a PDDL name comes back."""
+    return pddl.removeprefix(PDDL_PREFIX)
+
+
 def problem_pddl(problem: Problem) -> str:
     """The PDDL problem: every object at its start (or on its support), goals at `goal`.
 
     A stacking domain also gets ``clear``, the initial stacks (``init-on``, static) and the
-    goal's stacking order (``goal-on``, static, and ``on`` atoms in the goal).
+    goal's stacking order (``goal-on``, static, and ``on`` atoms in the goal). Objects have
+    their :func:`pddl_name`; everything read back from the PDDL is in the problem's names.
     """
-    items = " ".join(o.name for o in problem.objects)
+    n = pddl_name
+    items = " ".join(n(o.name) for o in problem.objects)
     below = problem.start_supports
     init = ["(handempty)"]
     init += [
-        f"(at {o.name} start)" if o.name not in below else f"(on {o.name} {below[o.name]})"
+        f"(at {n(o.name)} start)" if o.name not in below else f"(on {n(o.name)} {n(below[o.name])})"
         for o in problem.objects
     ]
-    init += [f"(has-goal {g.bottom})" for g in problem.goals]
-    goals = [f"(at {g.bottom} goal)" for g in problem.goals]
+    init += [f"(has-goal {n(g.bottom)})" for g in problem.goals]
+    goals = [f"(at {n(g.bottom)} goal)" for g in problem.goals]
     if problem.domain in STACKING:
         carried = set(below.values())
-        init += [f"(clear {o.name})" for o in problem.objects if o.name not in carried]
-        init += [f"(init-on {a} {b})" for a, b in below.items()]
-        init += [f"(goal-on {a} {b})" for a, b in problem.goal_supports.items()]
-        goals += [f"(on {a} {b})" for a, b in problem.goal_supports.items()]
+        init += [f"(clear {n(o.name)})" for o in problem.objects if o.name not in carried]
+        init += [f"(init-on {n(a)} {n(b)})" for a, b in below.items()]
+        init += [f"(goal-on {n(a)} {n(b)})" for a, b in problem.goal_supports.items()]
+        goals += [f"(on {n(a)} {n(b)})" for a, b in problem.goal_supports.items()]
     goal = " ".join(goals)
     return (
         f"(define (problem {problem.name})\n  (:domain {problem.domain})\n"
@@ -130,18 +151,18 @@ def ground(problem: Problem) -> GroundedTask:
     actions = []
     for act in grounded.actions:
         lifted_instance = result.map_back_action_instance(ActionInstance(act))
-        args = tuple(str(p) for p in lifted_instance.actual_parameters)
+        args = tuple(object_name(str(p)) for p in lifted_instance.actual_parameters)
         pre = tuple(lit for p in act.preconditions for lit in _literals(p))
         effects = []
         for e in act.effects:
             if not e.condition.is_true():
                 raise InputError(str(domain_file(problem.domain)), act.name, "conditional effects")
-            effects.append((str(e.fluent), e.value.bool_constant_value()))
+            effects.append((_atom(e.fluent), e.value.bool_constant_value()))
         name = f"{lifted_instance.action.name}({', '.join(args)})"
         actions.append(GroundAction(name, lifted_instance.action.name, args, pre, tuple(effects)))
     values = grounded.initial_values
-    atoms = tuple(sorted(str(f) for f in values))
-    init = frozenset(str(f) for f, v in values.items() if v.bool_constant_value())
+    atoms = tuple(sorted(_atom(f) for f in values))
+    init = frozenset(_atom(f) for f, v in values.items() if v.bool_constant_value())
     goal = tuple(sorted(lit for g in grounded.goals for lit in _literals(g)))
     # sorted: unified-planning's grounder may order actions by hash, and the SMT planner's
     # search (so its plans) must not change from one process to the next
@@ -149,14 +170,20 @@ def ground(problem: Problem) -> GroundedTask:
     return GroundedTask(atoms, init, goal, tuple(actions), domain_file(problem.domain), text)
 
 
+def _atom(fluent) -> str:
+    """A ground atom such as ``at(b3, start)``, in the problem's object names."""
+    args = ", ".join(object_name(str(a)) for a in fluent.args)
+    return f"{fluent.fluent().name}({args})" if fluent.args else fluent.fluent().name
+
+
 def _literals(expr) -> list[Literal_]:
     """A conjunction of (negated) ground atoms as literals."""
     if expr.is_and():
         return [lit for arg in expr.args for lit in _literals(arg)]
     if expr.is_not() and expr.arg(0).is_fluent_exp():
-        return [(str(expr.arg(0)), False)]
+        return [(_atom(expr.arg(0)), False)]
     if expr.is_fluent_exp():
-        return [(str(expr), True)]
+        return [(_atom(expr), True)]
     raise ValueError(f"only conjunctions of literals are supported, got {expr}")
 
 

@@ -1,6 +1,7 @@
 """Pictures of problems and plans (top-down, matplotlib, headless)."""
 
 from tamp_core.viz.topdown import (
+    IMAGE_SUFFIXES,
     action_title,
     draw_problem,
     draw_storyboard,
@@ -11,6 +12,7 @@ from tamp_core.viz.topdown import (
 )
 
 __all__ = [
+    "IMAGE_SUFFIXES",
     "action_title",
     "draw_problem",
     "draw_storyboard",

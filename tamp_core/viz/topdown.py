@@ -24,6 +24,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib import colors, patches, patheffects  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.backend_bases import FigureCanvasBase  # noqa: E402
 from matplotlib.cm import ScalarMappable  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
@@ -34,6 +35,8 @@ from tamp_core.model.geometry import quarter_turns, transform  # noqa: E402
 from tamp_core.plan import Plan, PlanAction  # noqa: E402
 
 DPI = 120
+IMAGE_SUFFIXES = tuple(f".{kind}" for kind in sorted(FigureCanvasBase.get_supported_filetypes()))
+"""The file names a picture can be written to: matplotlib picks the format by the suffix."""
 COLUMNS = 4
 """Storyboard panels per row."""
 PANEL_IN = 3.6

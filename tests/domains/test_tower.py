@@ -38,7 +38,8 @@ def test_shipped():
 
 
 def test_pddl_problem_has_the_stacks(problem):
-    text = problem_pddl(problem)
+    """Objects appear under their PDDL names (``obj-t3``), which no domain symbol can be."""
+    text = problem_pddl(problem).replace("obj-", "")
     for atom in ("(on t3 t2)", "(on o5 o4)", "(init-on t3 t2)", "(goal-on t2 t1)", "(clear t3)"):
         assert atom in text
     assert "(clear t2)" not in text and "(at t3 start)" not in text
@@ -47,7 +48,7 @@ def test_pddl_problem_has_the_stacks(problem):
 
 def test_the_op_problem_is_unchanged():
     text = problem_pddl(op_problem(3, 0))
-    assert "clear" not in text and "(at target start)" in text
+    assert "clear" not in text and "(at obj-target start)" in text
 
 
 def test_stacking_is_restricted_to_the_goal_and_to_initial_stacks(task):
