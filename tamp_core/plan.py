@@ -6,6 +6,7 @@ A plan records the status of the solve even when there is no plan (``infeasible`
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -13,7 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from tamp_core.errors import InputError, from_validation_error, shown
 from tamp_core.files import load_json, write_text
-from tamp_core.grounding import GroundedStep
+from tamp_core.grounding import GroundedStep, ee_displacement
 from tamp_core.model.problem import Flag, Number, integer
 
 MAX_ACTIONS = 10_000
@@ -104,6 +105,21 @@ class Plan(_Strict):
     )
     actions: list[PlanAction] = Field(default_factory=list, max_length=MAX_ACTIONS, fail_fast=True)
     stats: Stats = Field(default_factory=Stats)
+
+
+def solved_plan(problem: str, pipeline: str, steps: Sequence[GroundedStep]) -> Plan:
+    """A ``solved`` plan of ``steps`` with the stats that follow from them (``makespan``,
+    ``ee_displacement_m``, which the validator recomputes): a generator's witness plan, or one
+    made by hand."""
+    plan = Plan(
+        problem=problem,
+        pipeline=pipeline,
+        status="solved",
+        actions=[PlanAction.of(s) for s in steps],
+    )
+    plan.stats.makespan = len(steps)
+    plan.stats.ee_displacement_m = round(ee_displacement(steps), 6)
+    return plan
 
 
 def save_plan(plan: Plan, path: str | Path) -> None:

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pytest
 
 from tamp_core.families.tower import TowerFamily, certificate
 from tamp_core.grounding import GroundedStep, World, on_location
 from tamp_core.model import Problem
-from tamp_core.plan import Plan, PlanAction
+from tamp_core.plan import solved_plan
 from tamp_core.rules import check_step, check_world_step, hand_clearance, step_bases
 from tamp_core.validate import validate
 from tests.conftest import op_problem
@@ -127,12 +128,7 @@ def test_validator_rejects_grasping_a_covered_block(tower0):
     x, y, _ = p.start_pose("t2")
     pick = GroundedStep(10, "pick(t2)", "t2", "grasp", "start", (x, y, 0.0), p.start_pose("t2"))
     bad = [*steps[:8], pick]
-    plan = Plan(
-        problem=p.name,
-        pipeline="test",
-        status="solved",
-        actions=[PlanAction.of(GroundedStep(i, *_fields(s))) for i, s in enumerate(bad)],
-    )
+    plan = solved_plan(p.name, "test", [GroundedStep(i, *_fields(s)) for i, s in enumerate(bad)])
     found = validate(p, plan)
     assert [(v.rule, v.step) for v in found] == [("symbolic", 8)]
     world = World.initial(p)
@@ -144,13 +140,9 @@ def test_validator_rejects_grasping_a_covered_block(tower0):
 
 def test_validator_rejects_a_stack_off_its_support(tower0):
     p, steps = tower0
-    actions = [PlanAction.of(s) for s in steps]
-    last = actions[-1]
-    x, y, th = last.hand_pose
-    actions[-1] = last.model_copy(
-        update={"hand_pose": (x + 0.01, y, th), "object_pose": (x + 0.01, y, th)}
-    )
-    plan = Plan(problem=p.name, pipeline="test", status="solved", actions=actions)
+    x, y, th = steps[-1].hand_pose
+    moved = replace(steps[-1], hand_pose=(x + 0.01, y, th), object_pose=(x + 0.01, y, th))
+    plan = solved_plan(p.name, "test", [*steps[:-1], moved])
     rules = {v.rule for v in validate(p, plan)}
     assert "stack-pose" in rules
 

@@ -20,9 +20,10 @@ from tamp_core.families.chess import (
     reference_plan,
     square_center,
 )
+from tamp_core.grounding import GroundedStep
 from tamp_core.model import Problem
 from tamp_core.model.geometry import intersects, outside_by
-from tamp_core.plan import Plan, PlanAction
+from tamp_core.plan import Plan, solved_plan
 from tamp_core.rules import check_step
 from tamp_core.validate import validate
 
@@ -63,19 +64,11 @@ def _only(problem: Problem, names: dict[str, tuple]) -> Problem:
 def as_plan(problem: Problem) -> Plan:
     moves = reference_plan(problem)
     assert moves is not None
-    actions = [
-        PlanAction(
-            step=i,
-            name=m.action,
-            object=m.object,
-            kind=m.kind,
-            location=m.location,
-            hand_pose=m.hand_pose,
-            object_pose=m.object_pose,
-        )
+    steps = [
+        GroundedStep(i, m.action, m.object, m.kind, m.location, m.hand_pose, m.object_pose)
         for i, m in enumerate(moves)
     ]
-    return Plan(problem=problem.name, pipeline="reference", status="solved", actions=actions)
+    return solved_plan(problem.name, "reference", steps)
 
 
 @settings(max_examples=15, deadline=None)

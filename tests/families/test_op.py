@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from tamp_core.families.op import OpFamily
 from tamp_core.model import Problem
-from tamp_core.plan import Plan, PlanAction
+from tamp_core.plan import Plan, PlanAction, solved_plan
 from tamp_core.rules import check_step, hand_clearance
 from tamp_core.validate import validate
 
@@ -136,7 +136,7 @@ def explicit_plan(problem: Problem) -> Plan:
     add("target", "grasp", "start", (x, y, th), poses["target"])
     goal = problem.goal_of("target")
     add("target", "release", "goal", (goal[0], goal[1], th), (goal[0], goal[1], ot))
-    return Plan(problem=problem.name, pipeline="explicit", status="solved", actions=actions)
+    return solved_plan(problem.name, "explicit", [a.grounded() for a in actions])
 
 
 @pytest.mark.parametrize("shape", ["box", "circle"])

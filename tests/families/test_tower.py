@@ -14,7 +14,7 @@ from tamp_core.families.tower import SKELETON, TOWER, TowerFamily, certificate
 from tamp_core.model import Problem
 from tamp_core.model.geometry import intersects
 from tamp_core.model.problem import load_problem, stack_bases
-from tamp_core.plan import Plan, PlanAction, load_plan
+from tamp_core.plan import load_plan, solved_plan
 from tamp_core.rules import hand_clearance, in_tower_region
 from tamp_core.validate import validate
 
@@ -87,12 +87,7 @@ def test_the_certificate_is_a_valid_plan(seed):
     """The independent validator (symbolic replay included) accepts the 14-action plan."""
     p = TowerFamily().generate(None, seed)
     steps = certificate(p, seed)
-    plan = Plan(
-        problem=p.name,
-        pipeline="certificate",
-        status="solved",
-        actions=[PlanAction.of(s) for s in steps],
-    )
+    plan = solved_plan(p.name, "certificate", steps)
     assert [str(v) for v in validate(p, plan)] == []
     assert [a.name for a in plan.actions] == [name for name, *_ in SKELETON]
 

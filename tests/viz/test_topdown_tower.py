@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pytest  # noqa: E402
 
 from tamp_core.families.tower import TowerFamily, certificate  # noqa: E402
-from tamp_core.plan import Plan, PlanAction  # noqa: E402
+from tamp_core.plan import solved_plan  # noqa: E402
 from tamp_core.viz import storyboard_figure, storyboard_frames  # noqa: E402
 from tamp_core.viz.topdown import problem_figure  # noqa: E402
 
@@ -18,8 +18,7 @@ from tamp_core.viz.topdown import problem_figure  # noqa: E402
 @pytest.fixture(scope="module")
 def tower():
     p = TowerFamily().generate(None, 3)
-    actions = [PlanAction.of(s) for s in certificate(p, 3)]
-    return p, Plan(problem=p.name, pipeline="certificate", status="solved", actions=actions)
+    return p, solved_plan(p.name, "certificate", certificate(p, 3))
 
 
 def _texts(ax) -> list[str]:

@@ -12,7 +12,7 @@ from tamp_sim_planar.backend import PlanarBackend
 from tamp_core.families.tower import SKELETON
 from tamp_core.feedback import IisPolicy
 from tamp_core.grounding import GroundingStatus, support_in
-from tamp_core.plan import Plan, PlanAction
+from tamp_core.plan import solved_plan
 from tamp_core.rules import in_tower_region
 from tamp_core.skeleton import Skeleton
 from tamp_core.validate import validate
@@ -33,9 +33,7 @@ def test_the_shortest_skeleton_grounds_to_a_valid_plan(tower3):
     _, result = _ground(p, task, NAMES)
     assert result.status == GroundingStatus.GROUNDED, result.reason
     steps = result.grounding.steps
-    plan = Plan(
-        problem=p.name, pipeline="test", status="solved", actions=[PlanAction.of(s) for s in steps]
-    )
+    plan = solved_plan(p.name, "test", steps)
     assert [str(v) for v in validate(p, plan, task)] == []
     poses = dict(p.start_poses)
     for s in steps:

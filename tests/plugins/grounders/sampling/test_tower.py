@@ -10,7 +10,7 @@ from tamp_sim_planar.backend import PlanarBackend
 
 from tamp_core.families.tower import SKELETON
 from tamp_core.grounding import GroundingStatus, support_in
-from tamp_core.plan import Plan, PlanAction
+from tamp_core.plan import solved_plan
 from tamp_core.rules import in_tower_region
 from tamp_core.skeleton import Skeleton
 from tamp_core.validate import validate
@@ -58,8 +58,7 @@ def test_smp2_grounds_the_shortest_skeleton_validly(tower3):
             assert result.status == GroundingStatus.FAILED and result.failed_step is not None
             continue
         grounded += 1
-        actions = [PlanAction.of(s) for s in result.grounding.steps]
-        plan = Plan(problem=p.name, pipeline="smp2", status="solved", actions=actions)
+        plan = solved_plan(p.name, "smp2", result.grounding.steps)
         assert [str(v) for v in validate(p, plan, task)] == []
     assert grounded >= 1
 

@@ -1,0 +1,414 @@
+"""Each rule of ``docs/formats.md`` ("What tamp validate checks"), exactly: a hand-made plan on a
+small purpose-built scene that keeps the rule by the smallest margin, and one that breaks it.
+
+The scenes use the OP hand (fingers 12 x 22 mm at x = +-48.5 mm, a 140 x 65 mm palm 55 mm above
+the fingertips, fingertips 20 mm below the grasped object's top) on the OP table (x 0.15..0.75,
+y -0.3..0.3). Tolerances are checked from both sides: 0.9 and 1.1 times the stated value.
+``tests/test_validate.py`` perturbs a real solver's plan; this file pins the letter of the docs.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import pytest
+
+from tamp_core.domains import ground, interpret
+from tamp_core.grounding import GroundedStep, World, ee_displacement
+from tamp_core.model import Pose, Problem
+from tamp_core.model.problem import problem_from_dict
+from tamp_core.plan import Plan, PlanAction
+from tamp_core.validate import validate
+from tests.conftest import op_problem
+
+QUARTER = math.pi / 2
+TOL = 1e-6
+GOAL_TOL = 1e-5
+
+
+def box(name: str, size: tuple[float, float, float], start: Pose | None = None, on=None):
+    out: dict[str, Any] = {"name": name, "shape": {"type": "box", "size": list(size)}}
+    if on is None:
+        out["start"] = list(start or (0.45, 0.0, 0.0))
+    else:
+        out["on"] = on
+    return out
+
+
+def scene(objects: list[dict], goals: list[dict], domain: str = "op") -> Problem:
+    """The OP table and hand with these objects and goals."""
+    doc = op_problem(3, 0).model_dump(mode="json", exclude_none=True)
+    doc.update(name="rules", domain=domain, objects=objects, goals=goals)
+    for key in ("family", "size", "seed"):
+        doc.pop(key, None)
+    return problem_from_dict(doc)
+
+
+def plan_of(problem: Problem, steps: list[tuple[str, Pose]]) -> Plan:
+    """A solved plan of these actions at these hand poses, every object pose recorded as the
+    rigid grasp puts it and the stats as a solver writes them."""
+    task = ground(problem)
+    world, actions = World.initial(problem), []
+    for i, (name, hand) in enumerate(steps):
+        role = interpret(task.action(name))
+        obj = role.object
+        pose = world.poses[obj] if role.kind == "grasp" else world.released_pose(obj, hand)
+        step = GroundedStep(i, name, obj, role.kind, role.location, hand, pose)
+        actions.append(PlanAction.of(step))
+        world = world.apply(step)
+    plan = Plan(problem=problem.name, pipeline="hand-made", status="solved", actions=actions)
+    plan.stats.makespan = len(actions)
+    plan.stats.ee_displacement_m = round(ee_displacement([a.grounded() for a in actions]), 6)
+    return plan
+
+
+def rules(problem: Problem, plan: Plan) -> list[tuple[str, int, tuple[str, ...]]]:
+    return [(v.rule, v.step, v.objects) for v in validate(problem, plan)]
+
+
+A_START, A_GOAL = (0.45, 0.0, 0.0), (0.45, 0.2, 0.0)
+
+
+@pytest.fixture(scope="module")
+def one_box() -> Problem:
+    """``a`` (30 mm cube) with a goal 20 cm away, ``b`` far off without a goal."""
+    return scene(
+        [box("a", (0.03, 0.03, 0.03), A_START), box("b", (0.03, 0.03, 0.03), (0.25, -0.2, 0))],
+        [{"object": "a", "pose": list(A_GOAL)}],
+    )
+
+
+def pick_place(hand_at_goal: Pose = A_GOAL) -> list[tuple[str, Pose]]:
+    return [("pick(a)", A_START), ("place(a)", hand_at_goal)]
+
+
+def test_the_base_plan_is_valid(one_box: Problem) -> None:
+    assert rules(one_box, plan_of(one_box, pick_place())) == []
+
+
+# --------------------------------------------------------------------- status, symbolic
+
+
+def test_solved_plan_with_infeasibility_proven_is_rejected(one_box: Problem) -> None:
+    plan = plan_of(one_box, pick_place())
+    plan.infeasibility_proven = False
+    assert rules(one_box, plan) == [("status", 0, ())]
+
+
+def test_symbolic_step_is_the_failing_action_not_its_first_namesake(one_box: Problem) -> None:
+    """place-buffer(a) twice: the second one fails (the hand is empty), at step 2; the first
+    action of that name is at step 1."""
+    steps = [("pick(a)", A_START), ("place-buffer(a)", (0.3, 0.2, 0.0))]
+    steps += [("place-buffer(a)", (0.3, 0.2, 0.0)), ("pick-buffer(a)", (0.3, 0.2, 0.0))]
+    steps += [("place(a)", A_GOAL)]
+    assert rules(one_box, plan_of_unchecked(one_box, steps)) == [("symbolic", 2, ("a",))]
+
+
+def plan_of_unchecked(problem: Problem, steps: list[tuple[str, Pose]]) -> Plan:
+    """Like :func:`plan_of` for a symbolically broken plan: object poses as the hand's."""
+    task = ground(problem)
+    actions = []
+    for i, (name, hand) in enumerate(steps):
+        role = interpret(task.action(name))
+        step = GroundedStep(i, name, role.object, role.kind, role.location, hand, hand)
+        actions.append(PlanAction.of(step))
+    plan = Plan(problem=problem.name, pipeline="hand-made", status="solved", actions=actions)
+    plan.stats.makespan = len(actions)
+    return plan
+
+
+# --------------------------------------------------------------------- hand-empty
+
+
+def test_a_plan_ending_with_an_object_in_the_hand_is_invalid(one_box: Problem) -> None:
+    """The goal is reached, then ``b`` is picked: hand-empty at step 3 (the number of actions)."""
+    plan = plan_of(one_box, [*pick_place(), ("pick(b)", (0.25, -0.2, 0.0))])
+    assert rules(one_box, plan) == [("hand-empty", 3, ("b",))]
+
+
+# --------------------------------------------------------------------- grasp-pose
+
+
+@pytest.mark.parametrize(("offset", "ok"), [(0.9 * TOL, True), (1.1 * TOL, False)])
+def test_the_hand_is_at_the_object_within_1e_6_on_each_axis(one_box, offset, ok) -> None:
+    """|dx| and |dy| at most 1e-6 m each (a square, not a disc): dx = dy = 0.9e-6 is over it."""
+    hand = (A_START[0] + offset, A_START[1] + (offset if ok else 0.0), 0.0)
+    plan = plan_of(one_box, [("pick(a)", A_START), ("place(a)", A_GOAL)])
+    plan.actions[0].hand_pose = hand
+    plan.stats.ee_displacement_m = round(ee_displacement([a.grounded() for a in plan.actions]), 6)
+    assert rules(one_box, plan) == ([] if ok else [("grasp-pose", 0, ("a",))])
+
+
+@pytest.mark.parametrize(
+    ("turn", "ok"), [(math.pi, False), (2 * math.pi, True), (0.9 * TOL, True), (1.1 * TOL, False)]
+)
+def test_object_pose_at_a_grasp_is_the_pose_modulo_2pi(one_box, turn: float, ok: bool) -> None:
+    """A box recorded at a grasp turned by pi has the same footprint but not the same pose."""
+    plan = plan_of(one_box, pick_place())
+    x, y, theta = plan.actions[0].object_pose
+    plan.actions[0].object_pose = (x, y, theta + turn)
+    assert rules(one_box, plan) == ([] if ok else [("grasp-pose", 0, ("a",))])
+
+
+# --------------------------------------------------------------------- release-pose
+
+
+@pytest.mark.parametrize(("turn", "ok"), [(math.pi, False), (-2 * math.pi, True)])
+def test_object_pose_at_a_release_box(one_box: Problem, turn: float, ok: bool) -> None:
+    plan = plan_of(one_box, pick_place())
+    x, y, theta = plan.actions[1].object_pose
+    plan.actions[1].object_pose = (x, y, theta + turn)
+    assert rules(one_box, plan) == ([] if ok else [("release-pose", 1, ("a",))])
+
+
+@pytest.mark.parametrize(("turn", "ok"), [(0.3, False), (2 * math.pi, True)])
+def test_object_pose_at_a_release_cylinder(turn: float, ok: bool) -> None:
+    """A cylinder turned by 0.3 looks the same from above; its recorded pose is still wrong."""
+    cylinder = {"name": "c", "shape": {"type": "cylinder", "radius": 0.015, "height": 0.03}}
+    problem = scene(
+        [{**cylinder, "start": [0.45, 0.0, 0.2]}], [{"object": "c", "pose": [0.45, 0.2, 0]}]
+    )
+    plan = plan_of(problem, [("pick(c)", (0.45, 0.0, 0.0)), ("place(c)", (0.45, 0.2, 0.0))])
+    assert plan.actions[1].object_pose[2] == pytest.approx(0.2)
+    x, y, theta = plan.actions[1].object_pose
+    plan.actions[1].object_pose = (x, y, theta + turn)
+    assert rules(problem, plan) == ([] if ok else [("release-pose", 1, ("c",))])
+
+
+# --------------------------------------------------------------------- goal
+
+
+@pytest.mark.parametrize(("offset", "ok"), [(0.9 * GOAL_TOL, True), (1.1 * GOAL_TOL, False)])
+def test_a_goal_is_reached_within_1e_5(one_box: Problem, offset: float, ok: bool) -> None:
+    plan = plan_of(one_box, pick_place((A_GOAL[0] + offset, A_GOAL[1], 0.0)))
+    expected = [("goal", 1, ("a",)), ("goal", 2, ("a",))]
+    assert rules(one_box, plan) == ([] if ok else expected)
+
+
+def test_a_box_turned_by_pi_is_at_its_goal(one_box: Problem) -> None:
+    """The goal is a place: a box turned by pi covers it (object_pose records the turn)."""
+    plan = plan_of(one_box, pick_place((*A_GOAL[:2], math.pi)))
+    assert plan.actions[1].object_pose[2] == pytest.approx(math.pi)
+    assert rules(one_box, plan) == []
+
+
+COMPOUND = {
+    "type": "compound",
+    "parts": [
+        {"type": "box", "size": [0.02, 0.02], "height": 0.03},
+        {"type": "circle", "center": [0.02, 0.0], "radius": 0.008, "height": 0.03},
+    ],
+}
+
+
+@pytest.mark.parametrize(("hand_theta", "ok"), [(QUARTER, True), (-QUARTER, False)])
+def test_a_compound_turns_about_its_origin(hand_theta: float, ok: bool) -> None:
+    """A compound with a box part turns by quarter turns, its parts about the object's origin:
+    turned by +pi/2 the disc is north of the box, as the goal (theta = pi/2) asks; by -pi/2
+    it is south, and the goal is missed."""
+    start, goal = (0.45, 0.0, 0.0), (0.45, 0.2, QUARTER)
+    problem = scene(
+        [{"name": "k", "shape": COMPOUND, "start": list(start)}],
+        [{"object": "k", "pose": list(goal)}],
+    )
+    plan = plan_of(problem, [("pick(k)", start), ("place(k)", (*goal[:2], hand_theta))])
+    expected = [("goal", 1, ("k",)), ("goal", 2, ("k",))]
+    assert rules(problem, plan) == ([] if ok else expected)
+
+
+def test_a_compound_of_discs_starts_at_any_angle() -> None:
+    """Only a compound with a box part is held to quarter turns: two discs may start at 0.3, and
+    the hand's quarter turn brings them to 0.3 + pi/2."""
+    discs = {
+        "type": "compound",
+        "parts": [
+            {"type": "circle", "radius": 0.01, "height": 0.03},
+            {"type": "circle", "center": [0.02, 0.0], "radius": 0.008, "height": 0.03},
+        ],
+    }
+    goal = (0.45, 0.2, 0.3 + QUARTER)
+    problem = scene(
+        [{"name": "d", "shape": discs, "start": [0.45, 0.0, 0.3]}],
+        [{"object": "d", "pose": list(goal)}],
+    )
+    plan = plan_of(problem, [("pick(d)", (0.45, 0.0, 0.0)), ("place(d)", (*goal[:2], QUARTER))])
+    assert rules(problem, plan) == []
+
+
+# --------------------------------------------------------------------- object-overlap
+
+
+def neighbour_scene(depth: float) -> Problem:
+    """``n`` beside ``a``'s goal along y, overlapping its footprint there by ``depth``; both
+    30 mm tall, so neither the fingers (y within 11 mm) nor the palm (65 mm up) touch ``n``."""
+    n_y = A_GOAL[1] + 0.03 - depth
+    return scene(
+        [box("a", (0.03, 0.03, 0.03), A_START), box("n", (0.03, 0.03, 0.03), (0.45, n_y, 0))],
+        [{"object": "a", "pose": list(A_GOAL)}],
+    )
+
+
+@pytest.mark.parametrize(("depth", "ok"), [(0.9 * TOL, True), (1.1 * TOL, False)])
+def test_footprints_overlap_by_a_depth_of_more_than_1e_6(depth: float, ok: bool) -> None:
+    """The tolerance is a depth (how far one footprint must move to leave the other), not an
+    area: here a 30 mm x 1.1 um overlap is refused."""
+    problem = neighbour_scene(depth)
+    plan = plan_of(problem, pick_place())
+    assert rules(problem, plan) == ([] if ok else [("object-overlap", 1, ("a", "n"))])
+
+
+def overhang_scene() -> Problem:
+    """Tower domain: ``o5`` (60 mm wide) on ``o4`` (30 mm wide, 40 mm tall) overhangs by 15 mm;
+    ``x`` (30 mm tall, below ``o5``) stands under the overhang, which the start allows."""
+    return scene(
+        [
+            box("o4", (0.03, 0.03, 0.04), (0.45, 0.0, 0.0)),
+            box("o5", (0.06, 0.06, 0.02), on="o4"),
+            box("x", (0.02, 0.02, 0.03), (0.476, 0.0, 0.0)),
+        ],
+        [{"object": "x", "pose": [0.3, 0.2, 0.0]}],
+        domain="tower",
+    )
+
+
+def test_nothing_is_released_under_an_overhang_where_a_start_may_be() -> None:
+    """The start rule compares height ranges, the release rule the other object's top with the
+    released object's base (it comes down from above). ``x`` is picked from under ``o5``'s
+    overhang (with the fingers along y, clear of ``o5``; the rules check the hand, not the
+    object's way up), but released back there it overlaps ``o5``."""
+    problem = overhang_scene()
+    start, turned = (0.476, 0.0, QUARTER), (0.3, 0.2, QUARTER)
+    assert rules(problem, plan_of(problem, [("pick(x)", start), ("place(x)", turned)])) == []
+    back = [("pick(x)", start), ("place-buffer(x)", start), ("pick-buffer(x)", start)]
+    plan = plan_of(problem, [*back, ("place(x)", turned)])
+    assert rules(problem, plan) == [("object-overlap", 1, ("x", "o5"))]
+
+
+# --------------------------------------------------------------------- table-region
+
+
+@pytest.mark.parametrize(("out", "ok"), [(0.9 * TOL, True), (1.1 * TOL, False)])
+def test_a_release_sticks_out_of_the_table_by_at_most_1e_6(one_box, out: float, ok) -> None:
+    edge = (0.75 - 0.015 + out, 0.0, 0.0)
+    steps = [("pick(a)", A_START), ("place-buffer(a)", edge), ("pick-buffer(a)", edge)]
+    plan = plan_of(one_box, [*steps, ("place(a)", A_GOAL)])
+    assert rules(one_box, plan) == ([] if ok else [("table-region", 1, ("a",))])
+
+
+# --------------------------------------------------------------------- hand-clearance
+
+
+@pytest.mark.parametrize(("above", "ok"), [(0.9 * TOL, True), (1.1 * TOL, False)])
+def test_a_top_blocks_a_primitive_when_more_than_1e_6_above_it(above: float, ok: bool) -> None:
+    """``n`` beside ``a`` under the palm only; the palm's underside is at 10 + 55 mm when the
+    hand holds ``a`` (30 mm tall): ``n``'s top 0.9 um above it passes, 1.1 um above blocks."""
+    palm_bottom = (0.03 - 0.02) + 0.055
+    problem = scene(
+        [
+            box("a", (0.03, 0.03, 0.03), A_START),
+            box("n", (0.03, 0.03, palm_bottom + above), (0.45, 0.031, 0.0)),
+        ],
+        [{"object": "a", "pose": list(A_GOAL)}],
+    )
+    plan = plan_of(problem, pick_place())
+    assert rules(problem, plan) == ([] if ok else [("hand-clearance", 0, ("a", "n"))])
+
+
+def short_on_support(support_width: float, others: list[dict]) -> Problem:
+    """``u`` (15 mm, shorter than the 20 mm grasp depth) on ``s`` (100 mm tall)."""
+    return scene(
+        [
+            box("s", (support_width, support_width, 0.10), (0.45, 0.0, 0.0)),
+            box("u", (0.03, 0.03, 0.015), on="s"),
+            *others,
+        ],
+        [{"object": "u", "pose": [0.3, 0.2, 0.0]}],
+        domain="tower",
+    )
+
+
+UNSTACK_U = [("unstack(u, s)", (0.45, 0.0, 0.0)), ("place(u)", (0.3, 0.2, 0.0))]
+
+
+@pytest.mark.parametrize(("n_top", "ok"), [(0.099, True), (0.1015, False)])
+def test_fingertips_stop_at_the_base_of_a_short_stacked_object(n_top: float, ok: bool) -> None:
+    """The fingertips close at u's base, 100 mm up (not 95 mm, beside ``s``): ``n`` beside
+    ``s`` (40 mm wide), under the right finger, blocks them only if its top is above 100 mm."""
+    problem = short_on_support(0.04, [box("n", (0.02, 0.02, n_top), (0.498, 0.0, 0.0))])
+    plan = plan_of(problem, UNSTACK_U)
+    assert rules(problem, plan) == ([] if ok else [("hand-clearance", 0, ("u", "n"))])
+
+
+def test_the_support_does_not_block_the_fingers() -> None:
+    """``s`` 110 mm wide reaches under both fingers; its top is the fingertips' level, not
+    above it, so it does not block them."""
+    problem = short_on_support(0.11, [])
+    assert rules(problem, plan_of(problem, UNSTACK_U)) == []
+
+
+# --------------------------------------------------------------------- stack-pose
+
+
+def stack_scene() -> Problem:
+    return scene(
+        [box("t1", (0.04, 0.04, 0.03), (0.3, -0.2, 0.0)), box("t2", (0.03, 0.03, 0.03), A_START)],
+        [{"stack": ["t1", "t2"], "pose": list(A_GOAL)}],
+        domain="tower",
+    )
+
+
+def stack_steps(hand_at_stack: Pose) -> list[tuple[str, Pose]]:
+    return [
+        ("pick(t1)", (0.3, -0.2, 0.0)),
+        ("place(t1)", A_GOAL),
+        ("pick(t2)", A_START),
+        ("stack(t2, t1)", hand_at_stack),
+    ]
+
+
+@pytest.mark.parametrize(("offset", "ok"), [(0.9 * TOL, True), (1.1 * TOL, False)])
+def test_a_stacked_object_is_centred_within_1e_6(offset: float, ok: bool) -> None:
+    problem = stack_scene()
+    plan = plan_of(problem, stack_steps((A_GOAL[0], A_GOAL[1] + offset, 0.0)))
+    assert rules(problem, plan) == ([] if ok else [("stack-pose", 3, ("t2", "t1"))])
+
+
+@pytest.mark.parametrize("turn", [QUARTER, math.pi, -QUARTER])
+def test_an_upper_object_may_end_turned_by_any_quarter_turn(turn: float) -> None:
+    """What the goal prescribes is the bottom's footprint; an upper object ends at whatever
+    orientation the rigid grasp gives it (its start theta plus the hand's quarter turns)."""
+    problem = stack_scene()
+    plan = plan_of(problem, stack_steps((*A_GOAL[:2], turn)))
+    assert plan.actions[3].object_pose[2] == pytest.approx(turn)
+    assert rules(problem, plan) == []
+
+
+# --------------------------------------------------------------------- stats
+
+
+def test_makespan_must_be_the_number_of_actions(one_box: Problem) -> None:
+    plan = plan_of(one_box, pick_place())
+    plan.stats.makespan = 3
+    assert rules(one_box, plan) == [("stats", 2, ())]
+
+
+@pytest.mark.parametrize(("error", "ok"), [(0.9 * TOL, True), (2 * TOL, False)])
+def test_ee_displacement_is_the_hand_path_within_1e_6(one_box, error: float, ok: bool) -> None:
+    plan = plan_of(one_box, pick_place())
+    assert plan.stats.ee_displacement_m == pytest.approx(0.2)
+    plan.stats.ee_displacement_m = 0.2 + error
+    assert rules(one_box, plan) == ([] if ok else [("stats", 2, ())])
+
+
+def test_missing_stats_of_a_solved_plan_are_wrong(one_box: Problem) -> None:
+    """A solved plan written without stats claims makespan and displacement null."""
+    plan = plan_of(one_box, pick_place())
+    plan.stats.makespan = plan.stats.ee_displacement_m = None
+    assert rules(one_box, plan) == [("stats", 2, ())] * 2
+
+
+def test_objective_optimal_needs_an_objective(one_box: Problem) -> None:
+    plan = plan_of(one_box, pick_place())
+    plan.stats.objective_optimal = True
+    assert rules(one_box, plan) == [("stats", 2, ())]
