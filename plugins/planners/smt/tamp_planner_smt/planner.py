@@ -14,9 +14,9 @@ at its own horizon (guarded by ``goal@H``), so its prefixes stay available to lo
 
 from __future__ import annotations
 
-import signal
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from pydantic import BaseModel, ConfigDict, Field
 from pysmt.environment import Environment
@@ -32,20 +32,38 @@ from tamp_core.skeleton import Skeleton
 
 Z3_MAX_TIMEOUT_MS = 2**32 - 1
 """z3's ``timeout`` parameter is an unsigned 32-bit number of milliseconds (49.7 days)."""
-Z3_INTERRUPTED = "interrupted from keyboard"
-"""z3's ``reason_unknown`` when its own SIGINT handler stopped a check."""
 
 
-def python_handles_sigint() -> bool:
-    """Whether a Python handler takes SIGINT (Ctrl-C), as it does by default.
+def _interruptible(z3_solver, check: Callable[[], bool]) -> bool:
+    """Run a z3 ``check`` so that SIGINT keeps the meaning Python gives it.
 
-    During a check z3 installs a SIGINT handler of its own unless its ``ctrl_c`` parameter is
-    off; it does so even when SIGINT is ignored (``nohup``, a background job), so an ignored
-    signal would stop the check as if its time were up. With ``ctrl_c`` on only when Python
-    handles SIGINT, an ignored (or default) SIGINT keeps its meaning, and a real Ctrl-C still
-    stops a long check at once (:meth:`SmtPlanner._satisfiable` hands it on to Python).
+    z3 would install a SIGINT handler of its own during a check (its ``ctrl_c`` parameter, off
+    here), even when SIGINT is ignored (``nohup``, background jobs): an ignored signal then
+    stopped the check as if its time were up. Instead the check runs in a worker thread while
+    this thread waits, so Python's own handling applies: an ignored SIGINT does nothing, and a
+    Ctrl-C raises KeyboardInterrupt here at once, which interrupts z3 (``Z3_interrupt``, made
+    for calls from another thread) and goes on up once the check has returned.
     """
-    return callable(signal.getsignal(signal.SIGINT))
+    outcome: dict[str, object] = {}
+
+    def run() -> None:
+        try:
+            outcome["sat"] = check()
+        except BaseException as err:  # noqa: BLE001 - handed over to the waiting thread
+            outcome["error"] = err
+
+    worker = threading.Thread(target=run, name="z3-check", daemon=True)
+    worker.start()
+    try:
+        while worker.is_alive():
+            worker.join(0.25)
+    except BaseException:
+        z3_solver.ctx.interrupt()
+        worker.join()
+        raise
+    if "error" in outcome:
+        raise outcome["error"]  # type: ignore[misc]
+    return bool(outcome["sat"])
 
 
 def _private_z3_context(solver, env: Environment) -> None:
@@ -178,22 +196,18 @@ class SmtPlanner(TaskPlanner):
         return None
 
     def _satisfiable(self, goal: FNode, deadline: float) -> bool:
-        while True:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                raise PlanningTimeout
-            z3 = getattr(self._solver, "z3", None)
-            if z3 is not None:
-                z3.set("timeout", min(max(1, int(remaining * 1000)), Z3_MAX_TIMEOUT_MS))
-                z3.set("ctrl_c", python_handles_sigint())
-            try:
+        remaining = deadline - time.monotonic()
+        if remaining <= 0:
+            raise PlanningTimeout
+        z3 = getattr(self._solver, "z3", None)
+        try:
+            if z3 is None:
                 return bool(self._solver.solve([goal]))
-            except SolverReturnedUnknownResultError:
-                if z3 is None or z3.reason_unknown() != Z3_INTERRUPTED:
-                    raise PlanningTimeout from None
-            # z3 caught a Ctrl-C that Python's handler should have had: hand it on (by default
-            # a KeyboardInterrupt); a handler that returns lets the check go on
-            signal.raise_signal(signal.SIGINT)
+            z3.set("timeout", min(max(1, int(remaining * 1000)), Z3_MAX_TIMEOUT_MS))
+            z3.set("ctrl_c", False)
+            return _interruptible(z3, lambda: bool(self._solver.solve([goal])))
+        except SolverReturnedUnknownResultError:
+            raise PlanningTimeout from None
 
     def _extract(self, h: int) -> Skeleton:
         names = []

@@ -258,7 +258,7 @@ def test_scip_iis_needs_scip(registry, tmp_path):
         "objective: l1, iis: scip}}\nfeedback: iis\nmotion: {name: planar}\n"
     )
     problem = tmp_path / "op.yaml"
-    assert main(["generate", "op", "--seed", "0", "-o", str(problem)]) == 0
+    assert main(["generate", "op", "--size", "3", "--seed", "0", "-o", str(problem)]) == 0
     assert main(["solve", str(problem), "--pipeline", str(pipeline), "--out", str(tmp_path)]) == 2
 
 
