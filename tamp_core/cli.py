@@ -164,10 +164,14 @@ def cmd_solve(args: argparse.Namespace) -> int:
     save_plan(plan, args.out / "plan.json")
     print(_summary(plan, args.out / "plan.json"))
     if args.render and plan.status == "solved":
-        from tamp_core.viz import draw_storyboard
+        from tamp_core.viz import draw_storyboard, undrawable
 
-        draw_storyboard(problem, plan, args.out / "storyboard.png")
-        print(f"storyboard: {args.out / 'storyboard.png'}")
+        why = undrawable(problem, plan)
+        if why is None:
+            draw_storyboard(problem, plan, args.out / "storyboard.png")
+            print(f"storyboard: {args.out / 'storyboard.png'}")
+        else:
+            print(f"no storyboard: {why[1]}", file=sys.stderr)
         render_3d(problem, plan, spec.motion, registry, args.out / "animation.gif", True)
     executed = plan.status == "solved" and args.execute
     if executed and not execute_in_physics(problem, plan, spec.motion, registry, args.pipeline):
@@ -299,7 +303,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 def cmd_show(args: argparse.Namespace) -> int:
     from tamp_core.model import load_problem
     from tamp_core.plan import check_plan_for, load_plan
-    from tamp_core.viz import IMAGE_SUFFIXES, draw_problem, draw_storyboard
+    from tamp_core.viz import IMAGE_SUFFIXES, draw_problem, draw_storyboard, undrawable
 
     problem = load_problem(args.problem)
     plan = None if args.plan is None else load_plan(args.plan)
@@ -309,6 +313,9 @@ def cmd_show(args: argparse.Namespace) -> int:
             raise InputError(
                 str(args.plan), "status", f"the plan is {plan.status!r}: nothing to draw"
             )
+        why = undrawable(problem, plan)
+        if why is not None:
+            raise InputError(str(args.plan), *why)
     suffixes = (".png", ".jpg", ".jpeg") if args.three_d else IMAGE_SUFFIXES
     output_file(args.output, "tamp show", "-o", suffixes)
     if args.three_d:

@@ -164,14 +164,18 @@ for _tag in _NOT_JSON:
 def load_yaml(path: str | Path) -> object:
     """Read a YAML file as JSON data, refusing anything beyond the limits in one line."""
     path = Path(path)
-    loader = _Loader(read_text(path))
+    text = read_text(path)
+    loader = _Loader(text)
     loader.source = str(path)
     try:
         data = loader.get_single_data()
+    except yaml.reader.ReaderError as err:  # a character YAML does not allow
+        where = _line_column(text, err.position)
+        raise InputError(str(path), where, f"not allowed in YAML: {err.reason}") from None
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(err, "problem", None) or "malformed YAML"
+        problem = getattr(err, "problem", None) or str(err).split("\n")[0]
         raise InputError(str(path), where, f"malformed YAML: {problem}") from None
     except RecursionError:  # the pure Python parser, on deep nesting (libyaml stops at 1000)
         raise InputError(str(path), "", _too_deep()) from None
@@ -213,7 +217,8 @@ def load_json(path: str | Path) -> object:
     try:
         data = json.loads(text, parse_int=_integer, object_pairs_hook=_pairs)
     except json.JSONDecodeError as err:
-        raise InputError(str(path), f"line {err.lineno}", f"malformed JSON: {err.msg}") from None
+        where = f"line {err.lineno}, column {err.colno}"
+        raise InputError(str(path), where, f"malformed JSON: {err.msg}") from None
     except RecursionError:
         raise InputError(str(path), "", _too_deep()) from None
     check_document(data, str(path))
@@ -221,6 +226,11 @@ def load_json(path: str | Path) -> object:
 
 
 # --------------------------------------------------------------------------------- limits
+
+
+def _line_column(text: str, position: int) -> str:
+    line = text.count("\n", 0, position) + 1
+    return f"line {line}, column {position - (text.rfind(chr(10), 0, position) + 1) + 1}"
 
 
 def _where(path: str) -> str:

@@ -230,7 +230,7 @@ def test_validate_malformed_plan_json(
     bad = tmp_path / "plan.json"
     bad.write_text('{"format": "tamp-plan/1",\n  "problem": \n')
     line = bad_input(capsys, "validate", problem_file, bad)
-    assert re.search(rf"{re.escape(str(bad))}: line \d+: malformed JSON", line)
+    assert re.search(rf"{re.escape(str(bad))}: line \d+, column \d+: malformed JSON", line)
 
 
 @pytest.mark.parametrize(

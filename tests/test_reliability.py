@@ -474,3 +474,42 @@ def test_nan_json_constant_in_a_plan(capsys, tmp_path: Path, problem_file: Path,
     bad = tmp_path / "plan.json"
     bad.write_text(json.dumps(plan_doc))  # writes Infinity, which is not JSON
     assert f"{bad}: stats.total_s: " in bad_input(capsys, "validate", problem_file, bad)
+
+
+# --------------------------------------------------------------------- found by the fuzz suite
+
+
+@pytest.mark.parametrize(
+    ("field", "change", "says"),
+    [
+        (
+            "object_pose",
+            lambda a: a["object_pose"].__setitem__(2, a["object_pose"][2] + 0.3),
+            "pi/2",
+        ),
+        ("object", lambda a: a.update(object="zzz"), "no object named 'zzz'"),
+    ],
+    ids=["box-turned", "unknown-object"],
+)
+def test_show_refuses_a_plan_it_cannot_draw(
+    capsys, tmp_path: Path, problem_file: Path, plan_doc: dict, field: str, change, says: str
+) -> None:
+    """A storyboard draws the poses a plan records: a box recorded turned by 0.3, or an action
+    on an object the problem does not have, is bad input naming the action (it was a
+    ValueError from the drawing)."""
+    change(plan_doc["actions"][1])
+    bad = tmp_path / "plan.json"
+    bad.write_text(json.dumps(plan_doc))
+    line = bad_input(capsys, "show", problem_file, bad, "-o", tmp_path / "s.png")
+    assert f"{bad}: actions[1].{field}: " in line and says in line
+
+
+def test_show_refuses_a_storyboard_too_long_to_draw(
+    capsys, tmp_path: Path, problem_file: Path, plan_doc: dict
+) -> None:
+    """One panel per action: 200 actions would be a picture of 16 x 200 inches."""
+    plan_doc["actions"] = plan_doc["actions"] * 25
+    bad = tmp_path / "plan.json"
+    bad.write_text(json.dumps(plan_doc))
+    line = bad_input(capsys, "show", problem_file, bad, "-o", tmp_path / "s.png")
+    assert f"{bad}: actions: " in line and "at most 60" in line

@@ -9,6 +9,7 @@ from tamp_core.viz.topdown import (
     storyboard_figure,
     storyboard_frames,
     storyboard_layout,
+    undrawable,
 )
 
 __all__ = [
@@ -20,4 +21,5 @@ __all__ = [
     "storyboard_figure",
     "storyboard_frames",
     "storyboard_layout",
+    "undrawable",
 ]

@@ -29,12 +29,15 @@ from matplotlib.cm import ScalarMappable  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
+from tamp_core.errors import shown  # noqa: E402
 from tamp_core.grounding import World  # noqa: E402
 from tamp_core.model import Circle, Pose, Primitive, Problem, Rect  # noqa: E402
 from tamp_core.model.geometry import quarter_turns, transform  # noqa: E402
 from tamp_core.plan import Plan, PlanAction  # noqa: E402
 
 DPI = 120
+MAX_STORYBOARD_ACTIONS = 60
+"""A storyboard has a panel per action: 62 panels are a picture of 16 x 64 inches."""
 IMAGE_SUFFIXES = tuple(f".{kind}" for kind in sorted(FigureCanvasBase.get_supported_filetypes()))
 """The file names a picture can be written to: matplotlib picks the format by the suffix."""
 COLUMNS = 4
@@ -75,6 +78,22 @@ class Frame:
 def draw_problem(problem: Problem, path: Path | str) -> None:
     """Write a top-down picture of ``problem``: what must move where, and what is in the way."""
     _save(problem_figure(problem), path)
+
+
+def undrawable(problem: Problem, plan: Plan) -> tuple[str, str] | None:
+    """Why ``plan`` cannot be drawn as a storyboard of ``problem`` (the plan's field and what
+    is wrong with it), or None. A storyboard draws the poses the plan records, valid or not, so
+    they must be poses of the problem's objects; and one panel per action must fit a picture."""
+    if len(plan.actions) > MAX_STORYBOARD_ACTIONS:
+        n = len(plan.actions)
+        return "actions", f"{n} actions: a storyboard draws at most {MAX_STORYBOARD_ACTIONS}"
+    for i, action in enumerate(plan.actions):
+        obj = problem.by_name.get(action.object)
+        if obj is None:
+            return f"actions[{i}].object", f"no object named {shown(action.object)}"
+        if obj.has_box and quarter_turns(action.object_pose[2]) is None:
+            return f"actions[{i}].object_pose", "a box can only be turned by multiples of pi/2"
+    return None
 
 
 def draw_storyboard(problem: Problem, plan: Plan, path: Path | str) -> None:

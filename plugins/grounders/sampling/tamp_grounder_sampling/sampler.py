@@ -79,6 +79,8 @@ class SamplingGrounder(Grounder):
                 return GroundingResult(GroundingStatus.TIMEOUT, reason="deadline reached")
             reason = "no candidate"
             for step in self._candidates(world, sk):
+                if time.monotonic() > deadline:  # buffer_samples may be huge, the table full
+                    return GroundingResult(GroundingStatus.TIMEOUT, reason="deadline reached")
                 failure = check(world, step)
                 if failure is None:
                     break

@@ -188,6 +188,8 @@ class SmtPlanner(TaskPlanner):
     def next_skeleton(self, deadline: float) -> Skeleton | None:
         while self._horizon <= self.options.max_horizon:
             while self._steps < self._horizon:
+                if time.monotonic() > deadline:  # a min_horizon of millions takes hours
+                    raise PlanningTimeout
                 self._encode_step(self._steps)
             if self._satisfiable(self._goal_at(self._horizon), deadline):
                 return self._extract(self._horizon)
