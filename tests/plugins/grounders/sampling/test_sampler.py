@@ -13,6 +13,7 @@ from tamp_sim_planar.backend import PlanarBackend
 from tamp_core.domains import ground
 from tamp_core.grounding import GroundingStatus, World
 from tamp_core.model import Problem
+from tamp_core.roles import StepFailure
 from tamp_core.rules import check_step
 from tamp_core.skeleton import Skeleton
 from tests.conftest import op_problem, target_and_blocker
@@ -82,3 +83,21 @@ def test_groundings_satisfy_every_rule_and_are_reproducible(seed, mode):
         )
         world = world.apply(step)
     assert world.poses["target"][:2] == problem.goal_of("target")[:2]
+
+
+def test_endless_buffer_draws_stop_at_the_deadline():
+    """A billion buffer draws on a table where none can pass (every check fails) end at the
+    deadline, as a timeout, instead of running for days."""
+    problem = half_blocked()
+    task = ground(problem)
+    options = SamplingOptions(mode="smp2", buffer_samples=10**9)
+    grounder = SamplingGrounder(problem, task, options, 0)
+    skeleton = Skeleton.from_actions(task, ["pick(b1)", "place-buffer(b1)", *PICK_PLACE])
+
+    def refuse_buffers(world, step):
+        return StepFailure(step.step, "full") if step.location == "buffer" else None
+
+    started = time.monotonic()
+    result = grounder.ground(skeleton, refuse_buffers, time.monotonic() + 0.5)
+    assert result.status == GroundingStatus.TIMEOUT
+    assert time.monotonic() - started < 3.0

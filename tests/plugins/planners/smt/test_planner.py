@@ -172,3 +172,29 @@ def test_horizon_scoped_block_expires_at_longer_horizons():
         planner.reject(sk)
     # at the longer horizon the blocked pair (pick(target) at the start) is used again
     assert longer and any(names[0] == "pick(target)" for names in longer)
+
+
+def test_a_huge_min_horizon_is_a_timeout_not_a_hang():
+    """Encoding ten million steps would take hours: the deadline is checked while encoding, so
+    the planner gives up at its deadline (the loop reports ``timeout``)."""
+    import pytest
+
+    from tamp_core.roles import PlanningTimeout
+
+    problem, task = _task(("target",))
+    planner = SmtPlanner(problem, task, SmtOptions(min_horizon=10**7, max_horizon=10**7), 0)
+    started = time.monotonic()
+    with pytest.raises(PlanningTimeout):
+        planner.next_skeleton(time.monotonic() + 0.5)
+    assert time.monotonic() - started < 3.0
+
+
+def test_min_horizon_above_max_horizon_names_the_option():
+    import pytest
+
+    from tamp_core.roles import OptionError
+
+    problem, task = _task(("target",))
+    with pytest.raises(OptionError) as err:
+        SmtPlanner(problem, task, SmtOptions(min_horizon=5, max_horizon=4), 0)
+    assert err.value.option == "min_horizon"
