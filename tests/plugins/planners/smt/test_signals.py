@@ -105,3 +105,18 @@ def test_a_real_ctrl_c_still_ends_the_check_at_once(
     assert proc.returncode == 130, err
     assert err.strip() == "tamp: interrupted"
     assert not (tmp_path / "plan.json").exists()
+
+
+@pytest.mark.slow
+def test_sigterm_ends_the_solve_at_once(hard: tuple[Path, Path], tmp_path: Path) -> None:
+    """SIGTERM (what ``kill`` and a batch system send) ends the solve at once with the signal's
+    default action, z3's check included; a solve has no child process to leave behind."""
+    proc = _solve(hard, tmp_path, 60.0, ignore_sigint=False)
+    time.sleep(8.0)
+    assert proc.poll() is None
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=60)
+    assert time.monotonic() - sent < 2.0
+    assert proc.returncode == -signal.SIGTERM
+    assert not (tmp_path / "plan.json").exists()
