@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError
 
 from tamp_core.errors import InputError, from_validation_error, shown
 from tamp_core.files import load_json, write_text
@@ -75,6 +75,11 @@ class Stats(_Strict):
         default=0.0, description="parsing and grounding the PDDL and building the components"
     )
     total_s: Seconds = Field(default=0.0, description="the planning loop, every phase included")
+    validation_s: Seconds = Field(
+        default=0.0,
+        description="re-checking the plan with the independent validator before it is called "
+        "solved (not part of total_s)",
+    )
     task_planning_s: Seconds = 0.0
     grounding_s: Seconds = 0.0
     iis_s: Seconds = 0.0
@@ -105,6 +110,20 @@ class Plan(_Strict):
     )
     actions: list[PlanAction] = Field(default_factory=list, max_length=MAX_ACTIONS, fail_fast=True)
     stats: Stats = Field(default_factory=Stats)
+    _traceback: str | None = PrivateAttr(default=None)
+
+    @property
+    def traceback(self) -> str | None:
+        """For status ``error`` from an exception in a component: its formatted traceback.
+
+        Kept in memory by :func:`tamp_core.loop.solve` for ``tamp ... --traceback``; never
+        written to the plan file.
+        """
+        return self._traceback
+
+    @traceback.setter
+    def traceback(self, text: str | None) -> None:
+        self._traceback = text
 
 
 def solved_plan(problem: str, pipeline: str, steps: Sequence[GroundedStep]) -> Plan:

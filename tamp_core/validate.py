@@ -15,15 +15,13 @@ import math
 from dataclasses import replace
 
 from tamp_core.domains import GroundedTask, ground, interpret, parse, pddl_name
-from tamp_core.grounding import GroundedStep, World, ee_displacement, support_in
+from tamp_core.grounding import GroundedStep, World, ee_displacement, same_place, support_in
 from tamp_core.model import TOLERANCE_M, Problem
-from tamp_core.model.geometry import quarter_turns, same_footprint
+from tamp_core.model.geometry import quarter_turns
 from tamp_core.model.problem import angle_eq
 from tamp_core.plan import Plan, PlanAction
 from tamp_core.rules import Violation, check_step
 
-GOAL_TOLERANCE_M = 1e-5
-"""How far two footprints may differ and still be "the same place" (a goal reached)."""
 STATS_TOLERANCE_M = 1e-6
 """How far ``ee_displacement_m`` may be from the recomputed length (it is written rounded to
 micrometres)."""
@@ -85,7 +83,7 @@ def _final(problem: Problem, world: World, step: int) -> list[Violation]:
         out.append(Violation("hand-empty", step, (held,), f"the plan ends holding {held!r}"))
     for goal in problem.goals:
         name = goal.bottom
-        if not _same_place(problem, name, world.poses[name], goal.pose):
+        if not same_place(problem, name, world.poses[name], goal.pose):
             out.append(
                 Violation(
                     "goal",
@@ -219,7 +217,7 @@ def _geometry(
         if (
             role.location == "goal"
             and goal is not None
-            and not _same_place(problem, obj, landed, goal)
+            and not same_place(problem, obj, landed, goal)
         ):
             out.append(
                 Violation(
@@ -253,19 +251,6 @@ def _same_pose(recorded, actual) -> bool:
     return max(
         abs(recorded[0] - actual[0]), abs(recorded[1] - actual[1])
     ) <= TOLERANCE_M and angle_eq(recorded[2], actual[2])
-
-
-def _same_place(problem: Problem, obj: str, a, b) -> bool:
-    """The object's footprints at poses ``a`` and ``b`` agree within GOAL_TOLERANCE_M: a goal
-    is a place, so a symmetric shape reaches it turned by any of its symmetries."""
-    o = problem.by_name[obj]
-    try:
-        return all(
-            same_footprint(p, q, tol=GOAL_TOLERANCE_M)
-            for (p, _), (q, _) in zip(o.footprint(a), o.footprint(b), strict=True)
-        )
-    except ValueError:  # a box turned by other than a quarter turn: never the same place
-        return False
 
 
 def _fmt(pose) -> str:
