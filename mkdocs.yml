@@ -16,6 +16,7 @@ nav:
       - Pipelines: pipelines.md
       - The tamp command: cli.md
       - File formats: formats.md
+      - Reliability: reliability.md
       - JSON Schemas: schemas.md
       - Problem families: families.md
       - Motion backends: motion.md

@@ -78,7 +78,7 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("generate", help="generate a problem of a family")
     s.add_argument("family")
-    s.add_argument("--size", type=int)
+    s.add_argument("--size", type=int, help="required for a family with sizes, such as op")
     s.add_argument("--seed", type=int, required=True)
     s.add_argument("--shape", help="primitive model, e.g. box or circle (default: the family's)")
     s.add_argument("-o", "--output", required=True, type=Path)

@@ -31,7 +31,7 @@ class InputError(Exception):
         source, field = _printable(source, 2 * FIELD_LIMIT), _printable(field, FIELD_LIMIT)
         room = LINE_LIMIT - _PREFIX - len(source) - len(field) - 4
         self.source, self.field = source, field
-        self.message = _printable(message, max(room, SHOWN_LIMIT))
+        self.message = _cut_keeping_the_end(_printable(message, 2 * LINE_LIMIT), room)
         super().__init__(
             f"{source}: {field}: {self.message}" if field else f"{source}: {self.message}"
         )
@@ -48,6 +48,20 @@ def _printable(text: str, limit: int) -> str:
     if not text.isprintable():
         text = "".join(c if c.isprintable() else ascii(c)[1:-1] for c in text)
     return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def _cut_keeping_the_end(message: str, room: int) -> str:
+    """``message`` in at most ``room`` characters (at least SHOWN_LIMIT). A message too long
+    keeps its beginning (what is wrong) and, when short, its last clause after ": " (what to
+    do), cutting what lies between."""
+    room = max(room, SHOWN_LIMIT)
+    if len(message) <= room:
+        return message
+    cut = message.rfind(": ")
+    tail = message[cut:] if cut > 0 else ""
+    if not tail or len(tail) > room // 2:
+        return message[: room - 1] + "…"
+    return message[: room - len(tail) - 1] + "…" + tail
 
 
 class _Shown(reprlib.Repr):

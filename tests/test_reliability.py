@@ -348,7 +348,7 @@ def test_h_long_unknown_key_is_cut(capsys, tmp_path: Path, problem_text: str, pl
 def test_generate_op_without_size(capsys, tmp_path: Path) -> None:
     """``tamp generate op`` needs ``--size``: the error says which sizes (it used to make 3)."""
     line = bad_input(capsys, "generate", "op", "--seed", "1", "-o", tmp_path / "p.yaml")
-    assert "--size" in line and "3..12" in line
+    assert "--size" in line and "takes sizes 3.." in line
     assert not (tmp_path / "p.yaml").exists()
 
 
