@@ -246,3 +246,35 @@ def test_output_file_checks_folder_kind_and_suffix(tmp_path: Path) -> None:
         output_file(tmp_path / "x.xyz", "tamp show", "-o", (".png",))
     with pytest.raises(InputError, match=r"unknown format '\(none\)'"):
         output_file(tmp_path / "x", "tamp show", "-o", (".png",))
+
+
+def test_the_pure_python_parser_reads_the_same(tmp_path: Path) -> None:
+    """Without libyaml the loader falls back to PyYAML's own parser, with the same schema and
+    checks (a subprocess, so that this process keeps libyaml)."""
+    import subprocess
+    import sys
+
+    path = tmp_path / "f.yaml"
+    path.write_text("a: [on, 1e-3, 0x1F, true, ~]\nb: {c: 2024-01-01}\n")
+    code = (
+        "import sys, json, yaml\n"
+        "del yaml.CSafeLoader\n"
+        "from tamp_core import files\n"
+        "assert files._Loader.__mro__[1] is yaml.SafeLoader\n"
+        "print(json.dumps(files.load_yaml(sys.argv[1])))\n"
+        "try:\n"
+        "    files.load_yaml(sys.argv[2])\n"
+        "except files.InputError as err:\n"
+        "    print(err)\n"
+    )
+    dup = tmp_path / "dup.yaml"
+    dup.write_text("a: 1\na: 2\n")
+    done = subprocess.run(
+        [sys.executable, "-c", code, str(path), str(dup)],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    first, second = done.stdout.splitlines()
+    assert json.loads(first) == {"a": ["on", 0.001, 31, True, None], "b": {"c": "2024-01-01"}}
+    assert second == f"{dup}: line 2, column 1: duplicate key 'a'"

@@ -27,7 +27,7 @@ from typing import Any
 from tamp_core.contracts import ContractError, check_grounding_result
 from tamp_core.grounding import GroundedStep, Grounding, GroundingResult, GroundingStatus, World
 from tamp_core.model import Problem
-from tamp_core.plan import Plan, PlanAction
+from tamp_core.plan import Plan, solved_plan
 from tamp_core.plugins import Registry
 from tamp_core.roles import Grounder, PlanningTimeout, StepFailure
 from tamp_core.rules import check_world_step
@@ -160,8 +160,7 @@ def _judge(case: Case, result: GroundingResult, expired: bool, where: str, fail)
 
 
 def _plan(grounding: Grounding) -> Plan:
-    actions = [PlanAction.of(step) for step in grounding.steps]
-    return Plan(problem="", pipeline="check_grounder", status="solved", actions=actions)
+    return solved_plan("", "check_grounder", grounding.steps)
 
 
 def solve_and_validate(

@@ -10,7 +10,7 @@ import math
 import pytest
 
 from tamp_core.grounding import GroundedStep, World, support_in
-from tamp_core.plan import Plan, PlanAction
+from tamp_core.plan import solved_plan
 from tamp_core.testing.cases import Case, corpus
 from tamp_core.validate import validate
 
@@ -18,8 +18,7 @@ CASES = corpus()
 
 
 def _valid(case: Case, hands) -> bool:
-    steps = case.grounding(hands).steps
-    plan = Plan(problem="", pipeline="", status="solved", actions=[PlanAction.of(s) for s in steps])
+    plan = solved_plan("", "", case.grounding(hands).steps)
     return validate(case.problem, plan, case.task) == []
 
 
