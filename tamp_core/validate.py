@@ -15,6 +15,7 @@ import math
 from dataclasses import replace
 
 from tamp_core.domains import GroundedTask, ground, interpret, parse, pddl_name
+from tamp_core.errors import shown
 from tamp_core.grounding import GroundedStep, World, ee_displacement, same_place, support_in
 from tamp_core.model import TOLERANCE_M, Problem
 from tamp_core.model.geometry import quarter_turns
@@ -32,7 +33,7 @@ def validate(problem: Problem, plan: Plan, task: GroundedTask | None = None) -> 
     if plan.status != "solved":
         return [Violation("status", 0, (), f"the plan's status is {plan.status!r}, not 'solved'")]
     if plan.infeasibility_proven is not None:
-        return [Violation("status", 0, (), "a solved plan has infeasibility_proven null")]
+        return [Violation("status", 0, (), "infeasibility_proven is set, but the plan is solved")]
     task = task or ground(problem)
     for i, action in enumerate(plan.actions):
         numbers = [*action.hand_pose, *action.object_pose]
@@ -141,7 +142,7 @@ def _symbolic(problem: Problem, plan: Plan, task: GroundedTask) -> list[Violatio
         if not known:
             return [
                 Violation(
-                    "action", i, tuple(args), f"{action.name!r} is not an action of the domain"
+                    "action", i, tuple(args), f"{shown(action.name)} is not an action of the domain"
                 )
             ]
         objects = [lifted.object(pddl_name(a)) for a in args]
@@ -171,7 +172,7 @@ def _geometry(
                 i,
                 (obj,),
                 f"{action.name} {role.kind}s {obj!r} at {role.location!r}, but the plan says "
-                f"{action.kind} {action.object!r} at {action.location!r}",
+                f"{action.kind} {shown(action.object)} at {shown(action.location)}",
             )
         ]
     hand = action.hand_pose
