@@ -17,7 +17,7 @@ from dataclasses import replace
 from tamp_core.domains import GroundedTask, ground, interpret, parse, pddl_name
 from tamp_core.errors import shown
 from tamp_core.grounding import GroundedStep, World, ee_displacement, same_place, support_in
-from tamp_core.model import TOLERANCE_M, Problem
+from tamp_core.model import TOLERANCE_M, Pose, Problem
 from tamp_core.model.geometry import quarter_turns
 from tamp_core.model.problem import angle_eq
 from tamp_core.plan import Plan, PlanAction
@@ -175,13 +175,14 @@ def _geometry(
                 f"{action.kind} {shown(action.object)} at {shown(action.location)}",
             )
         ]
-    hand = action.hand_pose
-    if quarter_turns(hand[2]) is None:
+    if quarter_turns(action.hand_pose[2]) is None:
+        theta = action.hand_pose[2]
         return [
             Violation(
-                "hand-orientation", i, (obj,), f"hand theta {hand[2]} is not a multiple of pi/2"
+                "hand-orientation", i, (obj,), f"hand theta {theta} is not a multiple of pi/2"
             )
         ]
+    hand = replay_hand(action.hand_pose)
     out: list[Violation] = []
     current = world.poses[obj]
     if role.kind == "grasp":
@@ -235,9 +236,17 @@ def _geometry(
     return out
 
 
+def replay_hand(hand: Pose) -> Pose:
+    """The hand pose the replay uses: its theta (within 1e-6 rad of a multiple of pi/2) as that
+    multiple, so that objects turn by whole quarter turns and the tolerance does not add up
+    along a plan (a box is never replayed turned by 2e-6)."""
+    quarter = math.pi / 2
+    return (hand[0], hand[1], round(hand[2] / quarter) * quarter)
+
+
 def _replayed(world: World, action: PlanAction) -> GroundedStep:
     """The step as it physically happens: the object goes where the hand puts it."""
-    step = action.grounded()
+    step = replace(action.grounded(), hand_pose=replay_hand(action.hand_pose))
     if step.kind == "release":
         step = replace(step, object_pose=world.released_pose(step.object, step.hand_pose))
     else:

@@ -512,4 +512,4 @@ def test_show_refuses_a_storyboard_too_long_to_draw(
     bad = tmp_path / "plan.json"
     bad.write_text(json.dumps(plan_doc))
     line = bad_input(capsys, "show", problem_file, bad, "-o", tmp_path / "s.png")
-    assert f"{bad}: actions: " in line and "at most 60" in line
+    assert f"{bad}: actions: " in line and "at most 30" in line

@@ -412,3 +412,24 @@ def test_objective_optimal_needs_an_objective(one_box: Problem) -> None:
     plan = plan_of(one_box, pick_place())
     plan.stats.objective_optimal = True
     assert rules(one_box, plan) == [("stats", 2, ())]
+
+
+@pytest.mark.parametrize(("recorded", "ok"), [(QUARTER, True), (QUARTER + 1.8 * TOL, False)])
+def test_hand_turns_count_as_whole_quarter_turns(one_box: Problem, recorded: float, ok) -> None:
+    """Found by the fuzz suite: hand thetas each within tolerance (-0.9e-6 at the grasp, pi/2 +
+    0.9e-6 at the release) turned the box by pi/2 + 1.8e-6 in the replay, which no box can be (a
+    ValueError). A hand theta stands for the quarter turn it is within 1e-6 of, so the box turns
+    by exactly pi/2, and that is what its recorded pose must say."""
+    steps = [
+        ("pick(a)", (*A_START[:2], -0.9 * TOL)),
+        ("place-buffer(a)", (0.3, 0.2, QUARTER + 0.9 * TOL)),
+    ]
+    steps += [("pick-buffer(a)", (0.3, 0.2, QUARTER)), ("place(a)", (*A_GOAL[:2], QUARTER))]
+    plan = plan_of_unchecked(one_box, steps)
+    plan.actions[0].object_pose = A_START
+    plan.actions[1].object_pose = plan.actions[2].object_pose = (0.3, 0.2, recorded)
+    plan.actions[3].object_pose = (*A_GOAL[:2], recorded)
+    plan.stats.ee_displacement_m = round(ee_displacement([a.grounded() for a in plan.actions]), 6)
+    expected = [] if ok else [("release-pose", 1, ("a",)), ("grasp-pose", 2, ("a",))]
+    expected += [] if ok else [("release-pose", 3, ("a",))]
+    assert rules(one_box, plan) == expected

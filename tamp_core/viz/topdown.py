@@ -36,8 +36,9 @@ from tamp_core.model.geometry import quarter_turns, transform  # noqa: E402
 from tamp_core.plan import Plan, PlanAction  # noqa: E402
 
 DPI = 120
-MAX_STORYBOARD_ACTIONS = 60
-"""A storyboard has a panel per action: 62 panels are a picture of 16 x 64 inches."""
+MAX_STORYBOARD_ACTIONS = 30
+"""A storyboard has a panel per action, and each takes about 0.25 s of CPU to lay out and draw:
+30 actions (the makespan of OP-15) draw in about 8 s."""
 IMAGE_SUFFIXES = tuple(f".{kind}" for kind in sorted(FigureCanvasBase.get_supported_filetypes()))
 """The file names a picture can be written to: matplotlib picks the format by the suffix."""
 COLUMNS = 4
