@@ -10,8 +10,8 @@ The parsed document is plain JSON data (``null``, booleans, numbers, strings, li
 with string keys), as ``docs/formats.md`` promises, whether it came from YAML or JSON: YAML is
 read with the YAML 1.2 core schema, so ``on`` and ``no`` are strings, ``1e-3`` is a number and
 ``2024-01-01`` a string, and tags outside that schema (``!!set``, ``!!timestamp``, ...) are
-refused. libyaml parses when it is installed (its C parser is 20-50 times faster); the pure
-Python parser reads the same documents otherwise.
+refused. libyaml parses when it is installed (about three times faster: the document is
+still built in Python); the pure Python parser reads the same documents otherwise.
 
 Outputs are checked before any work (:func:`output_dir`, :func:`output_file`), so a solve does
 not run for an hour to fail at writing its plan.
@@ -29,7 +29,10 @@ import yaml
 from tamp_core.errors import InputError, shown
 
 MAX_BYTES = 10_000_000
-"""The largest input file read (10 MB): the largest real problem or plan is below 100 kB."""
+"""The largest JSON file read (10 MB): a plan of 10,000 actions with trajectories fits."""
+MAX_YAML_BYTES = 1_000_000
+"""The largest YAML file read (1 MB): a problem of 100 objects is about 30 kB, a pipeline
+1 kB, and PyYAML builds a document in Python, at about 0.7 MB/s even on libyaml."""
 MAX_DEPTH = 100
 """The deepest nesting of lists and mappings (the formats nest at most 8 levels)."""
 MAX_VALUES = 1_000_000
@@ -52,17 +55,17 @@ class LongInteger:
         return f"<an integer of {self.digits} digits>"
 
 
-def read_text(path: str | Path) -> str:
-    """The text of an input file: at most :data:`MAX_BYTES`, UTF-8 (a BOM is dropped)."""
+def read_text(path: str | Path, limit: int = MAX_BYTES) -> str:
+    """The text of an input file: at most ``limit`` bytes, UTF-8 (a BOM is dropped)."""
     path = Path(path)
     try:
         with path.open("rb") as f:
-            data = f.read(MAX_BYTES + 1)
+            data = f.read(limit + 1)
     except OSError as err:
         raise InputError(str(path), "", f"cannot read: {err.strerror or err}") from None
-    if len(data) > MAX_BYTES:
+    if len(data) > limit:
         raise InputError(
-            str(path), "", f"larger than {MAX_BYTES // 1_000_000} MB: refused without reading it"
+            str(path), "", f"larger than {limit / 1_000_000:g} MB: refused without reading it"
         )
     try:
         return data.decode("utf-8").removeprefix("\ufeff")
@@ -133,6 +136,12 @@ class _Loader(_Base):  # type: ignore[valid-type, misc]
             seen.add(key)
         return super().construct_mapping(node, deep=deep)
 
+    def flatten_mapping(self, node: yaml.MappingNode) -> None:
+        """Merge keys (``<<: *base``) only where there are some: PyYAML's flattening costs as
+        much as the rest of a mapping's construction."""
+        if any(key.tag == "tag:yaml.org,2002:merge" for key, _ in node.value):
+            super().flatten_mapping(node)
+
     def construct_not_json(self, node: yaml.Node) -> None:
         raise self._refuse(node, f"tag {node.tag} is not allowed: the formats hold JSON data")
 
@@ -164,7 +173,7 @@ for _tag in _NOT_JSON:
 def load_yaml(path: str | Path) -> object:
     """Read a YAML file as JSON data, refusing anything beyond the limits in one line."""
     path = Path(path)
-    text = read_text(path)
+    text = read_text(path, MAX_YAML_BYTES)
     loader = _Loader(text)
     loader.source = str(path)
     try:

@@ -18,6 +18,7 @@ from tamp_core.files import (
     MAX_DEPTH,
     MAX_KEYS,
     MAX_VALUES,
+    MAX_YAML_BYTES,
     check_document,
     load_json,
     load_yaml,
@@ -123,12 +124,19 @@ def test_control_characters_name_where(tmp_path: Path) -> None:
 
 
 def test_size_limit_from_both_sides(tmp_path: Path) -> None:
-    path = tmp_path / "f.yaml"
-    path.write_bytes(b"#" * (MAX_BYTES - 1) + b"\n")
-    assert read_text(path).startswith("#")
-    path.write_bytes(b"#" * MAX_BYTES + b"\n")
+    """10 MB for JSON (a plan), 1 MB for YAML (a problem, a pipeline)."""
+    path = tmp_path / "f.json"
+    path.write_bytes(b" " * (MAX_BYTES - 2) + b"{}")
+    assert load_json(path) == {}
+    path.write_bytes(b" " * (MAX_BYTES - 1) + b"{}")
     with pytest.raises(InputError, match="larger than 10 MB"):
-        read_text(path)
+        load_json(path)
+    path = tmp_path / "f.yaml"
+    path.write_bytes(b"#" * (MAX_YAML_BYTES - 6) + b"\na: 1\n")  # exactly 1 MB
+    assert load_yaml(path) == {"a": 1}
+    path.write_bytes(b"#" * (MAX_YAML_BYTES - 5) + b"\na: 1\n")
+    with pytest.raises(InputError, match="larger than 1 MB"):
+        load_yaml(path)
 
 
 def test_a_folder_cannot_be_read(tmp_path: Path) -> None:

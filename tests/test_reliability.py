@@ -313,7 +313,7 @@ def test_g_recursive_alias(capsys, tmp_path: Path, plan_file: Path) -> None:
 
 
 def test_h_file_over_the_size_limit(capsys, tmp_path: Path, plan_file: Path) -> None:
-    """A 50 MB problem is refused at once for its size, without being parsed."""
+    """A 50 MB problem is refused at once for its size (1 MB for YAML), without being parsed."""
     bad = tmp_path / "big.yaml"
     with bad.open("w") as f:
         f.write("name: ")
@@ -327,9 +327,10 @@ def test_h_file_over_the_size_limit(capsys, tmp_path: Path, plan_file: Path) -> 
 def test_h_long_value_is_not_echoed_in_full(
     capsys, tmp_path: Path, problem_text: str, plan_file: Path
 ) -> None:
-    """A 5 MB name is rejected quickly and its echo is cut: the line stays under 300 chars."""
+    """A name of 900 kB (YAML files are at most 1 MB) is rejected quickly and its echo is cut:
+    the line stays under 300 characters."""
     bad = tmp_path / "long.yaml"
-    bad.write_text(problem_text.replace("name: op-4-seed7", "name: " + "a b" * 1_700_000))
+    bad.write_text(problem_text.replace("name: op-4-seed7", "name: " + "a b" * 300_000))
     started = time.monotonic()
     line = bad_input(capsys, "validate", bad, plan_file)
     assert f"{bad}: name: " in line
