@@ -14,6 +14,7 @@ nav:
   - Concepts: concepts.md
   - Reference:
       - Pipelines: pipelines.md
+      - Optimization grounders: grounders.md
       - The tamp command: cli.md
       - File formats: formats.md
       - Reliability: reliability.md

@@ -13,6 +13,7 @@ import time
 from dataclasses import replace
 from typing import ClassVar, Literal
 
+import pyomo.environ as pyo
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from tamp_core.domains import GroundedTask
@@ -28,6 +29,7 @@ from tamp_core.roles import Grounder, OptionError, StepCheck
 from tamp_core.rules import check_world_step
 from tamp_core.skeleton import Skeleton
 from tamp_grounder_opt.bounds import Bounds
+from tamp_grounder_opt.export import ProgramExport
 from tamp_grounder_opt.freespace import free_space
 from tamp_grounder_opt.iis import SEARCHES, IisTimeout, deletion_filter
 from tamp_grounder_opt.model import GroundingModel, Group, ModelBuilder, Shape, path_cost
@@ -37,7 +39,9 @@ from tamp_grounder_opt.relax import (
     Cut,
     Screening,
     add_cuts,
+    coupled,
     cuts_of,
+    lower_bound,
     others_bounds,
     screen,
 )
@@ -51,16 +55,41 @@ GUESS_GROWTH = 1.4
 since a guess far above the optimum gives wide bounds, and an infeasible guess is cheap."""
 GUESSES = 10
 """How many guesses before the whole table (the last is about 0.8 above the least cost)."""
+BUDGET_SLACK = 1e-9
+"""Added to a budget, so that a grounding that costs exactly that much is not cut off."""
+RUNG_NODES = 2000
+"""A guess after the pairs' relaxations that this many nodes do not settle ends the guesses:
+near the optimum, showing that nothing costs at most a guess is as hard as the proof."""
+RUNG_SLACK = 0.005
+"""After the pairs' relaxations, the first guess: this fraction above the least cost they
+prove (which is close: the guesses then grow as before)."""
 PROOF_TRY_NODES = 1000
 """How many branch-and-bound nodes a proof is tried for before the relaxations over pairs of
-buffers are computed: enough for most programs up to OP-9, for which those would cost more
-than they save."""
+buffers are computed, when those are few (``QUICK_PROOF_RELAXATIONS``): then they would
+cost about as much as the proof. Nodes, not seconds, so that every run ends the same."""
+QUICK_PROOF_RELAXATIONS = 22
+"""No more relaxations than this (one over no buffer, six single buffers, fifteen pairs: up to
+OP-7) and a proof is tried first; with more, the relaxations come first (measured on OP-7 and
+OP-9 final skeletons: docs/design-notes.md)."""
 
 
 class OptOptions(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    solver: Literal["highs", "scip"] = "scip"
+    solver: Literal["highs", "scip", "cpsat", "gurobi"] = Field(
+        default="scip",
+        description="highs, scip, gurobi (optional, through Pyomo) or cpsat (OR-Tools CP-SAT "
+        "on an integer lattice of lattice_m metres; AABB model with objective l1 only)",
+    )
+    lattice_m: float = Field(
+        default=1e-5, gt=0, description="cpsat: the lattice step in metres (see cpsat.py)"
+    )
+    workers: int = Field(default=2, ge=1, description="cpsat: parallel search workers")
+    export_programs: str | None = Field(
+        default=None,
+        description="a folder: every program solved is written there as MPS and LP, with an "
+        "index.csv (tamp solve --export-programs DIR sets it; see export.py)",
+    )
     objective: Literal["squared", "l1"] = Field(
         default="squared",
         description="sum of squared hand moves between steps (the paper's), or their L1 length",
@@ -85,10 +114,11 @@ class OptOptions(BaseModel):
 
     @model_validator(mode="after")
     def _linear_for_highs(self) -> OptOptions:
-        if self.solver == "highs" and self.objective == "squared":
+        if self.solver in ("highs", "cpsat") and self.objective == "squared":
+            name = {"highs": "HiGHS", "cpsat": "CP-SAT"}[self.solver]
             raise ValueError(
-                "HiGHS cannot solve mixed-integer programs with a quadratic objective: "
-                "use objective: l1 with highs, or solver: scip"
+                f"{name} cannot solve mixed-integer programs with a quadratic objective: "
+                f"use objective: l1 with {self.solver}, or solver: scip"
             )
         return self
 
@@ -102,13 +132,18 @@ class _OptimizationGrounder(Grounder):
         self.options: OptOptions = options
         if options.iis == "scip" and options.solver != "scip":
             raise OptionError("iis", "iis: scip needs solver: scip")
-        if self.shape == "circle" and options.solver == "highs":
-            raise OptionError("solver", "the circle model is a non-convex MIQCP: it needs scip")
+        if self.shape == "circle" and options.solver in ("highs", "cpsat"):
+            raise OptionError(
+                "solver", "the circle model is a non-convex MIQCP: it needs scip (or gurobi)"
+            )
         self.builder = ModelBuilder(problem, self.shape, options.objective)
+        self.export = ProgramExport(options.export_programs) if options.export_programs else None
 
     def ground(self, skeleton: Skeleton, check: StepCheck, deadline: float) -> GroundingResult:
+        if self.export is not None:
+            self.export.start(len(skeleton))
         try:
-            make_solver(self.options.solver)
+            self._make_solver()
         except ValueError as err:
             return GroundingResult(GroundingStatus.ERROR, reason=str(err))
         whole = self.builder.build(skeleton)
@@ -119,44 +154,76 @@ class _OptimizationGrounder(Grounder):
         if pair is not None:
             return self._infeasible(pair, 0.0, "; ".join(_describe(g) for g in pair))
         # a conflict among binaries and fixed poses only is refuted by a tiny program
-        screening = screen(whole, lambda m: self._run(m, deadline), [NO_BUFFER])
+        screening = screen(whole, lambda m: self._run(m, deadline, kind="relax"), [NO_BUFFER])
         if screening.stopped is None and screening.infeasible is None:
             gm, outcome = self._solve_confined(skeleton, whole, deadline)
             if outcome.status != "infeasible":
                 if outcome.status in ("timeout", "error"):
                     return self._stopped(outcome)
                 optimal = outcome.status == "optimal"
-                return self._grounding(skeleton, gm, outcome.objective, optimal)
+                self._polish(gm, deadline)
+                result = self._grounding(skeleton, gm, outcome.objective, optimal)
+                # why a grounding is not proven optimal (a time limit; optimal on a lattice only)
+                return replace(result, reason=outcome.reason) if result.grounding else result
             # infeasible over the whole table: a relaxation over a buffer or two may say why
-            screening = cuts_of(whole, lambda m: self._run(m, deadline), deadline)
+            screening = cuts_of(whole, lambda m: self._run(m, deadline, kind="relax"), deadline)
             if screening.infeasible is None and screening.stopped is None:
                 screening = Screening(infeasible=tuple(whole.groups))
         if screening.stopped is not None:
             return self._stopped(screening.stopped)
         return self._explain(whole, deadline, list(screening.infeasible))
 
+    def _polish(self, gm: GroundingModel, deadline: float) -> None:
+        """Solve once more with every binary fixed where the solution has it: a solver's
+        optimum may sit within its feasibility tolerance (1e-6) off the exact vertex, and the
+        program left over is a linear one whose vertex it then returns exactly. The values
+        are kept only when that solve is optimal (else the solution stands as it was)."""
+        binaries = [
+            v for v in gm.model.component_data_objects(pyo.Var) if v.is_binary() and not v.fixed
+        ]
+        values = {id(v): v.value for v in gm.model.component_data_objects(pyo.Var)}
+        for v in binaries:
+            v.fix(round(v.value or 0))
+        try:
+            if self._run(gm, deadline, kind="polish").status == "optimal":
+                return
+            for v in gm.model.component_data_objects(pyo.Var):
+                v.set_value(values[id(v)], skip_validation=True)
+        finally:
+            for v in binaries:
+                v.unfix()
+
     @staticmethod
     def _stopped(outcome: Outcome) -> GroundingResult:
         status = GroundingStatus.TIMEOUT if outcome.status == "timeout" else GroundingStatus.ERROR
         return GroundingResult(status, reason=outcome.reason)
 
+    def _make_solver(self):
+        options = self.options
+        return make_solver(options.solver, options.lattice_m, options.workers)
+
     def _run(
-        self,
-        gm: GroundingModel,
-        deadline: float,
-        cutoff: float | None = None,
-        nodes: int | None = None,
+        self, gm: GroundingModel, deadline: float, nodes: int | None = None, kind: str = "table"
     ) -> Outcome:
         """One solve of ``gm`` as its groups are set, by a solver kept for this model (a
-        persistent interface then updates, instead of rebuilding, between solves)."""
+        persistent interface then updates, instead of rebuilding, between solves). With
+        ``export_programs``, the program is written first, named by ``kind`` (:mod:`export`)."""
         if gm.solver is None:
-            gm.solver = make_solver(self.options.solver)
+            gm.solver = self._make_solver()
+        if self.export is not None:
+            name = self.options.solver
+            return self.export.run(kind, gm.solver, name, gm.model, deadline, nodes)
         left = deadline - time.monotonic()
-        return run(gm.solver, self.options.solver, gm.model, left, cutoff=cutoff, nodes=nodes)
+        return run(gm.solver, self.options.solver, gm.model, left, nodes=nodes)
 
     def _solve_confined(self, skeleton: Skeleton, whole: GroundingModel, deadline: float):
-        """Solve within the bounds a guessed cost implies, so the program stays small, and
-        prove the result optimal for the whole table (see :mod:`bounds`).
+        """Solve within the bounds guessed costs imply, so the programs stay small, and prove
+        the result optimal for the whole table (see :mod:`bounds`).
+
+        The guesses climb from the least cost; the program within each guess's bounds is
+        solved: infeasible, nothing costs that little; an optimum no dearer than the guess is
+        the optimum (anything cheaper would lie within the bounds); a dearer one is the first
+        grounding found, which :meth:`_prove` proves optimal or improves on.
 
         Returns the model holding the solution and its outcome. An infeasible outcome comes
         only from the model over the whole table (``whole``), so its IIS is one of the real
@@ -171,7 +238,7 @@ class _OptimizationGrounder(Grounder):
             objective,
             self._free_space(skeleton, whole.turns()),
         )
-        singles = [Cut(frozenset([k]), moves, _safe(least)) for k, moves, least in bounds.singles()]
+        cuts = [Cut(frozenset([k]), moves, _safe(least)) for k, moves, least in bounds.singles()]
         least = bounds.least_total()
         slack = GUESS_SLACK * least + GUESS_MIN[objective]
         for _ in range(GUESSES):
@@ -180,43 +247,60 @@ class _OptimizationGrounder(Grounder):
             boxes = bounds.implied(guess)
             if boxes is None:
                 continue  # nothing costs that little
-            gm, outcome = self._solve_within(skeleton, boxes, singles, deadline)
+            gm, outcome = self._solve_within(skeleton, boxes, cuts, deadline)
             if outcome.status == "infeasible":
                 continue  # no grounding costs at most the guess
             if outcome.status != "optimal" or outcome.objective <= guess:
                 return gm, outcome  # anything cheaper would lie within the bounds
-            return self._prove(skeleton, bounds, singles, gm, outcome, deadline)
+            return self._prove(skeleton, bounds, cuts, (gm, outcome), deadline)
         return whole, self._solve_lazily(whole, deadline)
 
-    def _prove(self, skeleton, bounds: Bounds, singles, found, incumbent: Outcome, deadline):
-        """Prove ``incumbent`` (``found``'s solution, dearer than the guess it was found
-        under) optimal, or find a better grounding.
+    def _prove(self, skeleton, bounds: Bounds, cuts, found, deadline):
+        """Prove the grounding ``found`` (a model and its outcome) optimal, or find a better
+        one: every grounding as cheap lies within the bounds its cost implies.
 
-        Every grounding as cheap lies within the bounds its cost implies, so the program
-        within them, with everything dearer cut off, decides. It is first given a short try
-        (a number of nodes, not a time, so that every run ends the same); if that is not
-        enough, the relaxations over pairs of buffers (:mod:`relax`) bound it tightly: their
-        cuts join the program, and the lower bounds they prove on the other buffers' costs
-        shrink each buffer's bounds before the program is built again.
+        The program within them is first given a short try (a number of nodes, not a time,
+        so that every run ends the same). If that is not enough, the relaxations over pairs
+        of buffers are solved within those bounds (:mod:`relax`): their cuts join every
+        program from then on, their lower bounds on the other buffers' costs shrink each
+        buffer's bounds, and the least cost they prove starts new guesses, now with the rule
+        "costs at most the guess" in each program, up to the found cost or until a guess is
+        hard (``RUNG_NODES``); then the program within the found cost's bounds decides.
         """
-        cost = incumbent.objective
+        cost = found[1].objective
         boxes = bounds.implied(cost)
         if boxes is None:
-            return found, incumbent
-        gm, outcome = self._solve_within(
-            skeleton, boxes, singles, deadline, cutoff=cost, nodes=PROOF_TRY_NODES
-        )
-        if outcome.status in ("optimal", "infeasible") or time.monotonic() >= deadline:
-            return self._proven(found, incumbent, gm, outcome)
-        screening = cuts_of(gm, lambda m: self._run(m, deadline), deadline)
-        if screening.stopped is not None:
-            return found, replace(incumbent, status="feasible", reason=screening.stopped.reason)
-        if screening.infeasible is not None:
-            return found, incumbent  # it holds the incumbent: numerics
-        cuts = [*singles, *screening.cuts]  # proven within wider bounds: valid within these
-        tighter = bounds.implied(cost, others=others_bounds(gm, cuts)) or boxes
-        gm, outcome = self._solve_within(skeleton, tighter, cuts, deadline, cutoff=cost)
-        return self._proven(found, incumbent, gm, outcome)
+            return found
+        gm = self.builder.build(skeleton, boxes)
+        if len(coupled(gm)) <= QUICK_PROOF_RELAXATIONS:
+            outcome = self._solve_model(gm, cuts, deadline, nodes=PROOF_TRY_NODES)
+            if outcome.status in ("optimal", "infeasible") or time.monotonic() >= deadline:
+                return self._proven(*found, gm, outcome)
+        screening = cuts_of(gm, lambda m: self._run(m, deadline, kind="relax"), deadline)
+        if screening.stopped is not None or screening.infeasible is not None:
+            reason = screening.stopped.reason if screening.stopped else "numerics"
+            return found[0], replace(found[1], status="feasible", reason=reason)
+        cuts = [*cuts, *screening.cuts]
+        others = others_bounds(gm, cuts)
+        least = lower_bound(len(gm.moves), cuts)
+        slack = RUNG_SLACK * least + GUESS_MIN[self.options.objective]
+        while least + slack < cost:
+            guess = least + slack
+            slack *= GUESS_GROWTH
+            tight = bounds.implied(guess, others=others)
+            if tight is None:
+                continue
+            gm, outcome = self._solve_within(
+                skeleton, tight, cuts, deadline, budget=guess, nodes=RUNG_NODES
+            )
+            if outcome.status == "infeasible":
+                continue  # nothing costs at most the guess
+            if outcome.status == "optimal" or time.monotonic() >= deadline:
+                return self._proven(*found, gm, outcome)
+            break  # a hard guess: as hard as the proof itself, which follows
+        tight = bounds.implied(cost, others=others) or boxes
+        gm, outcome = self._solve_within(skeleton, tight, cuts, deadline)
+        return self._proven(*found, gm, outcome)
 
     @staticmethod
     def _proven(found: GroundingModel, incumbent: Outcome, gm: GroundingModel, outcome: Outcome):
@@ -239,22 +323,34 @@ class _OptimizationGrounder(Grounder):
         boxes,
         cuts,
         deadline: float,
-        cutoff: float | None = None,
+        budget: float | None = None,
         nodes: int | None = None,
     ):
-        """The program within ``boxes``, carrying ``cuts``, and its outcome."""
+        """The program within ``boxes`` and its outcome (:meth:`_solve_model`)."""
         gm = self.builder.build(skeleton, boxes)
-        if gm.constant_conflicts or gm.empty:
-            return gm, Outcome("infeasible")
-        add_cuts(gm, cuts)
-        return gm, self._solve_lazily(gm, deadline, cutoff, nodes)
+        return gm, self._solve_model(gm, cuts, deadline, budget, nodes)
 
-    def _solve_lazily(
+    def _solve_model(
         self,
         gm: GroundingModel,
+        cuts,
         deadline: float,
-        cutoff: float | None = None,
+        budget: float | None = None,
         nodes: int | None = None,
+    ) -> Outcome:
+        """Solve ``gm`` carrying ``cuts`` and, with ``budget``, the row "costs at most the
+        budget" (infeasible then means: nothing is that cheap here)."""
+        if gm.constant_conflicts or gm.empty:
+            return Outcome("infeasible")
+        add_cuts(gm, cuts)
+        if budget is not None:
+            limit = budget + BUDGET_SLACK * (1 + abs(budget))
+            gm.model.budget = pyo.Constraint(expr=sum(gm.costs) <= limit)
+        kind = "guess" if budget is None else "proof"
+        return self._solve_lazily(gm, deadline, nodes, kind)
+
+    def _solve_lazily(
+        self, gm: GroundingModel, deadline: float, nodes: int | None = None, kind: str = "table"
     ) -> Outcome:
         """Solve with the pairwise groups over buffer positions off, switching on those the
         solution violates, until it violates none.
@@ -268,7 +364,7 @@ class _OptimizationGrounder(Grounder):
             for group in gm.lazy:
                 gm.groups[group].deactivate()
         while True:
-            outcome = self._run(gm, deadline, cutoff, nodes)
+            outcome = self._run(gm, deadline, nodes, kind)
             if outcome.status not in ("optimal", "feasible"):
                 return outcome
             violated = gm.violated()
@@ -314,7 +410,7 @@ class _OptimizationGrounder(Grounder):
             on = set(active)
             for g, block in gm.groups.items():
                 block.activate() if g in on else block.deactivate()
-            outcome = self._run(gm, deadline)
+            outcome = self._run(gm, deadline, kind="iis")
             if outcome.status in ("timeout", "error"):
                 raise IisTimeout(outcome.reason)
             return outcome.status != "infeasible"

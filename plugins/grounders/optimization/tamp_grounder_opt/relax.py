@@ -30,7 +30,8 @@ import pyomo.environ as pyo
 from pyomo.core.expr.visitor import identify_variables
 
 from tamp_grounder_opt.model import GroundingModel, Group
-from tamp_grounder_opt.solve import Outcome
+from tamp_grounder_opt.program import mark_valid
+from tamp_grounder_opt.solve import Outcome, quiet_highs
 
 Solve = Callable[[GroundingModel], Outcome]
 """Solves the model as its groups and weights are set (the grounder's solver and deadline)."""
@@ -177,8 +178,7 @@ class Rows:
         lp.a_matrix_.start_, lp.a_matrix_.index_ = csc.indptr, csc.indices
         lp.a_matrix_.value_ = csc.data
         lp.integrality_ = [highspy.HighsVarType(int(k)) for k in self.integer]
-        h = highspy.Highs()
-        h.setOptionValue("output_flag", False)
+        h = quiet_highs()  # highspy.Highs() prints a banner on stdout
         h.setOptionValue("mip_rel_gap", 0.0)
         h.setOptionValue("time_limit", left)
         h.passModel(lp)
@@ -199,6 +199,8 @@ def _solve_relaxation(gm, solve: Solve, s: frozenset[int], cuts: list[Cut]) -> S
     outcome = solve(gm)
     if outcome.status == "infeasible":
         return Screening(infeasible=tuple(g for g in gm.groups if gm.buffers[g] <= s))
+    if outcome.status == "feasible":
+        return None  # feasible, its optimum not proven (e.g. on a lattice only): no cut
     if outcome.status != "optimal":
         return Screening(stopped=outcome)
     if moves:
@@ -225,8 +227,7 @@ def lower_bound(n_moves: int, cuts: Iterable[Cut]) -> float:
     cuts = list(cuts)
     if not cuts:
         return 0.0
-    h = highspy.Highs()
-    h.setOptionValue("output_flag", False)
+    h = quiet_highs()  # highspy.Highs() prints a banner on stdout
     h.addVars(n_moves, np.zeros(n_moves), np.full(n_moves, highspy.kHighsInf))
     h.changeColsCost(n_moves, np.arange(n_moves, dtype=np.int32), np.ones(n_moves))
     for c in cuts:
@@ -243,6 +244,7 @@ def add_cuts(gm: GroundingModel, cuts: Iterable[Cut]) -> None:
         gm.model.cuts = pyo.ConstraintList()
     for c in cuts:
         gm.model.cuts.add(sum(gm.costs[i] for i in c.moves) >= c.bound)
+    mark_valid(gm.model.cuts)  # not rules: CP-SAT's lattice proof may leave them out
 
 
 def others_bounds(gm: GroundingModel, cuts: Iterable[Cut]) -> dict[int, float]:

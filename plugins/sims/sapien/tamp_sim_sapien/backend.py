@@ -1,4 +1,5 @@
-"""The ``sapien-ompl`` motion backend: a UR5 beside the table, OMPL in joint space.
+"""The ``sapien-ompl`` motion backend: an arm (a UR5 by default, or a Panda) beside the table,
+OMPL in joint space.
 
 ``check_step`` is what samplers call for every candidate grasp or release: IK for the pre-pose
 and the hand pose and a collision check of the straight descent between them (a few ms).
@@ -6,6 +7,11 @@ and the hand pose and a collision check of the straight descent between them (a 
 one joint trajectory per step, or the first step that fails with the reason and the objects in
 the way, which the loop's feedback policy turns into constraints (``block``: the state-action
 pair). The scene is built once per backend, on first use (~0.1 s).
+
+Both remember their results for a step in the world of a given history (``MEMORY`` of them):
+the loop grounds skeleton after skeleton, and a new skeleton often shares its first steps, and
+the grounding of them, with one refined before; a sampler checks the same steps again in each
+new skeleton. Those motions are not planned twice. A result that ran out of time is not kept.
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ from tamp_core.roles import ExecutionReport, MotionBackend, MotionResult, StepFa
 from tamp_core.skeleton import Skeleton
 from tamp_sim_sapien.motions import Approach, Failure, Settings, StepMotions
 from tamp_sim_sapien.planning import PLANNERS
+from tamp_sim_sapien.robot import Arm, load_arm
 from tamp_sim_sapien.scene import ArmScene
 
 
@@ -31,6 +38,10 @@ class Options(BaseModel):
     """Options of ``sapien-ompl`` (pipeline ``motion: {name: sapien-ompl, options: {...}}``)."""
 
     model_config = ConfigDict(extra="forbid")
+    robot: str = Field(
+        "ur5",
+        description="the arm: ur5, panda, or a robot description YAML file (docs/motion.md)",
+    )
     planner: str = Field("RRTConnect", description="an OMPL geometric planner by class name")
     time_limit_s: float = Field(5.0, gt=0, description="per transit or transfer motion")
     resolution_rad: float = Field(
@@ -44,11 +55,28 @@ class Options(BaseModel):
         0.03, ge=0, le=0.3, description="how far a carried object clears the tallest other one"
     )
     flange_height_m: float = Field(
-        0.20, gt=0, le=0.4, description="gripper length: fingertips to the UR5 flange"
+        0.20, gt=0, le=0.4, description="gripper length: fingertips to the arm's flange"
     )
-    table_height_m: float = Field(
-        0.0, ge=-0.5, le=0.5, description="table top above the robot base's mounting plane"
+    table_height_m: float | None = Field(
+        None,
+        ge=-0.5,
+        le=0.5,
+        description="table top above the robot base's mounting plane (default: the arm's)",
     )
+
+    @field_validator("robot")
+    @classmethod
+    def _known_robot(cls, value: str) -> str:
+        load_arm(value)  # a ValueError says what is wrong with it
+        return value
+
+    @property
+    def arm(self) -> Arm:
+        return load_arm(self.robot)
+
+    @property
+    def table_height(self) -> float:
+        return self.arm.table_height if self.table_height_m is None else self.table_height_m
 
     @field_validator("planner")
     @classmethod
@@ -58,6 +86,10 @@ class Options(BaseModel):
         return value
 
 
+MEMORY = 4096
+"""Step results a backend remembers (the oldest are forgotten first)."""
+
+
 class SapienOmplBackend(MotionBackend):
     name = "sapien-ompl"
     Options = Options
@@ -65,11 +97,18 @@ class SapienOmplBackend(MotionBackend):
     def __init__(self, problem: Problem, task, options: BaseModel, seed: int) -> None:
         super().__init__(problem, task, options, seed)
         self.motions = self._motions()  # built here: setup time, not the loop's motion phase
+        self._memory: dict[tuple, object] = {}
+
+    def _remember(self, key: tuple, result, timed_out: bool) -> None:
+        if not timed_out:
+            if len(self._memory) >= MEMORY:
+                del self._memory[next(iter(self._memory))]
+            self._memory[key] = result
 
     def _motions(self) -> StepMotions:
         o = self.options
         assert isinstance(o, Options)
-        scene = ArmScene(self.problem, o.flange_height_m, o.table_height_m)
+        scene = ArmScene(self.problem, o.arm, o.flange_height_m, o.table_height)
         settings = Settings(
             o.planner,
             o.time_limit_s,
@@ -92,7 +131,8 @@ class SapienOmplBackend(MotionBackend):
         draw = animation if animate else start_goal
         if animate and plan is None:
             raise ValueError("an animation needs a plan")
-        return draw(problem, plan, output, options.flange_height_m, options.table_height_m)
+        o = options
+        return draw(problem, plan, output, o.arm, o.flange_height_m, o.table_height)
 
     @classmethod
     def execute(cls, problem: Problem, options: BaseModel, plan: Plan) -> ExecutionReport:
@@ -101,7 +141,7 @@ class SapienOmplBackend(MotionBackend):
 
         assert isinstance(options, Options)
         try:
-            run = replay(problem, plan, options.flange_height_m, options.table_height_m)
+            run = replay(problem, plan, options.arm, options.flange_height_m, options.table_height)
         except ValueError as err:
             return ExecutionReport(False, f"cannot execute: {err}")
         bad = [e.name for e in run.objects if not e.ok]
@@ -114,11 +154,16 @@ class SapienOmplBackend(MotionBackend):
         return ExecutionReport(run.ok, summary, tuple(str(e) for e in run.objects))
 
     def check_step(self, world: World, step: GroundedStep) -> StepFailure | None:
-        self.motions.enter(world)
-        result = self.motions.approach(step)
-        if isinstance(result, Failure):
-            return StepFailure(step.step, result.reason, result.objects)
-        return None
+        key = ("check", tuple(world.history), step)
+        if key not in self._memory:
+            self.motions.enter(world, step)
+            result = self.motions.approach(step)
+            failure = None
+            if isinstance(result, Failure):
+                failure = StepFailure(step.step, result.reason, result.objects)
+            self._remember(key, failure, False)
+            return failure
+        return self._memory[key]  # type: ignore[return-value]
 
     def refine(self, skeleton: Skeleton, grounding: Grounding, deadline: float) -> MotionResult:
         world = World.initial(self.problem)
@@ -127,7 +172,12 @@ class SapienOmplBackend(MotionBackend):
         for step in grounding.steps:
             if time.monotonic() > deadline:
                 return MotionResult(False, step.step, "the deadline passed", timed_out=True)
-            result = self._step(world, step, previous, deadline)
+            key = ("step", tuple(world.history), step)
+            result = self._memory.get(key)
+            if result is None:
+                result = self._step(world, step, previous, deadline)
+                timed_out = isinstance(result, _StepFailed) and result.failure.timed_out
+                self._remember(key, result, timed_out)
             if isinstance(result, _StepFailed):
                 return _failed(result.step, result.failure)
             previous, trajectory = result
@@ -140,10 +190,14 @@ class SapienOmplBackend(MotionBackend):
     ) -> tuple[Approach, np.ndarray] | _StepFailed:
         """The trajectory reaching ``step`` in ``world``, or (failed step, failure)."""
         m = self.motions
-        m.enter(world)
+        m.enter(world, step)
         prefix = [m.home[None, :]]
         start = m.home
-        if previous is not None:
+        if previous is None:
+            blocked = m.check(prefix[0], "the start of the motion (home) is in collision")
+            if blocked is not None:
+                return _StepFailed(step.step, blocked)
+        else:
             up = previous.line[::-1]
             # the same configurations as the descent, checked in the same (top-down) order
             blocked = m.check_line(previous.line, f"ascent after step {step.step - 1} blocked")
