@@ -107,7 +107,7 @@ def test_a_quadratic_program_is_written_as_lp(tmp_path):
 
 def test_export_programs_needs_an_optimization_grounder(tmp_path, capsys):
     problem = tmp_path / "op.yaml"
-    assert main(["generate", "op", "--seed", "0", "-o", str(problem)]) == 0
+    assert main(["generate", "op", "--size", "3", "--seed", "0", "-o", str(problem)]) == 0
     args = ["solve", str(problem), "--pipeline", "smp2", "--out", str(tmp_path)]
     assert main([*args, "--export-programs", str(tmp_path / "p")]) == 2
     err = capsys.readouterr().err.strip()
