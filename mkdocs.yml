@@ -17,6 +17,7 @@ nav:
       - Optimization grounders: grounders.md
       - The tamp command: cli.md
       - File formats: formats.md
+      - Reliability: reliability.md
       - JSON Schemas: schemas.md
       - Problem families: families.md
       - Motion backends: motion.md

@@ -11,7 +11,6 @@ independent validator accepts it.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -23,7 +22,14 @@ from tamp_core import contracts
 from tamp_core.constraints import Constraint
 from tamp_core.contracts import ComponentFailure, ContractError, one_line
 from tamp_core.domains import GroundedTask, ground
-from tamp_core.grounding import GroundedStep, Grounding, GroundingResult, GroundingStatus, World
+from tamp_core.grounding import (
+    GroundedStep,
+    Grounding,
+    GroundingResult,
+    GroundingStatus,
+    World,
+    ee_displacement,
+)
 from tamp_core.model import Problem
 from tamp_core.pipeline import Assembly, PipelineSpec, assemble, load_pipeline
 from tamp_core.plan import Plan, PlanAction, Stats
@@ -76,13 +82,6 @@ class PhaseClock:
 
     def elapsed(self) -> float:
         return (self.end if self.end is not None else time.monotonic()) - self.start
-
-
-def ee_displacement(steps: tuple[GroundedStep, ...]) -> float:
-    """Planar path length of the hand through its grasp and release positions."""
-    return sum(
-        math.dist(a.hand_pose[:2], b.hand_pose[:2]) for a, b in zip(steps, steps[1:], strict=False)
-    )
 
 
 class _Run:

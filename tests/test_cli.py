@@ -230,7 +230,7 @@ def test_validate_malformed_plan_json(
     bad = tmp_path / "plan.json"
     bad.write_text('{"format": "tamp-plan/1",\n  "problem": \n')
     line = bad_input(capsys, "validate", problem_file, bad)
-    assert re.search(rf"{re.escape(str(bad))}: line \d+: malformed JSON", line)
+    assert re.search(rf"{re.escape(str(bad))}: line \d+, column \d+: malformed JSON", line)
 
 
 @pytest.mark.parametrize(
@@ -448,7 +448,7 @@ def test_negative_seed(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> No
 
 def test_output_is_a_directory(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     """``-o DIR`` cannot be written: bad input naming the path."""
-    line = bad_input(capsys, "generate", "op", "--seed", "1", "-o", tmp_path)
+    line = bad_input(capsys, "generate", "op", "--size", "3", "--seed", "1", "-o", tmp_path)
     assert str(tmp_path) in line
 
 

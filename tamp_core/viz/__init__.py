@@ -1,6 +1,7 @@
 """Pictures of problems and plans (top-down, matplotlib, headless)."""
 
 from tamp_core.viz.topdown import (
+    IMAGE_SUFFIXES,
     action_title,
     draw_problem,
     draw_storyboard,
@@ -8,9 +9,11 @@ from tamp_core.viz.topdown import (
     storyboard_figure,
     storyboard_frames,
     storyboard_layout,
+    undrawable,
 )
 
 __all__ = [
+    "IMAGE_SUFFIXES",
     "action_title",
     "draw_problem",
     "draw_storyboard",
@@ -18,4 +21,5 @@ __all__ = [
     "storyboard_figure",
     "storyboard_frames",
     "storyboard_layout",
+    "undrawable",
 ]

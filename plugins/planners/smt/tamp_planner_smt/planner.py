@@ -14,8 +14,9 @@ at its own horizon (guarded by ``goal@H``), so its prefixes stay available to lo
 
 from __future__ import annotations
 
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from pydantic import BaseModel, ConfigDict, Field
 from pysmt.environment import Environment
@@ -28,6 +29,41 @@ from tamp_core.feedback import Constraint
 from tamp_core.model import Problem
 from tamp_core.roles import OptionError, PlanningTimeout, TaskPlanner
 from tamp_core.skeleton import Skeleton
+
+Z3_MAX_TIMEOUT_MS = 2**32 - 1
+"""z3's ``timeout`` parameter is an unsigned 32-bit number of milliseconds (49.7 days)."""
+
+
+def _interruptible(z3_solver, check: Callable[[], bool]) -> bool:
+    """Run a z3 ``check`` so that SIGINT keeps the meaning Python gives it.
+
+    z3 would install a SIGINT handler of its own during a check (its ``ctrl_c`` parameter, off
+    here), even when SIGINT is ignored (``nohup``, background jobs): an ignored signal then
+    stopped the check as if its time were up. Instead the check runs in a worker thread while
+    this thread waits, so Python's own handling applies: an ignored SIGINT does nothing, and a
+    Ctrl-C raises KeyboardInterrupt here at once, which interrupts z3 (``Z3_interrupt``, made
+    for calls from another thread) and goes on up once the check has returned.
+    """
+    outcome: dict[str, object] = {}
+
+    def run() -> None:
+        try:
+            outcome["sat"] = check()
+        except BaseException as err:  # noqa: BLE001 - handed over to the waiting thread
+            outcome["error"] = err
+
+    worker = threading.Thread(target=run, name="z3-check", daemon=True)
+    worker.start()
+    try:
+        while worker.is_alive():
+            worker.join(0.25)
+    except BaseException:
+        z3_solver.ctx.interrupt()
+        worker.join()
+        raise
+    if "error" in outcome:
+        raise outcome["error"]  # type: ignore[misc]
+    return bool(outcome["sat"])
 
 
 def _private_z3_context(solver, env: Environment) -> None:
@@ -60,6 +96,11 @@ class SmtPlanner(TaskPlanner):
     def __init__(self, problem: Problem, task: GroundedTask, options: SmtOptions, seed: int):
         super().__init__(problem, task, options, seed)
         self.options: SmtOptions = options
+        if options.min_horizon > options.max_horizon:
+            raise OptionError(
+                "min_horizon",
+                f"{options.min_horizon} is above max_horizon ({options.max_horizon})",
+            )
         # a PySMT environment of its own: formulas (and so z3's search and the plans found)
         # must not depend on what other planners created earlier in the same process
         self._env = Environment()
@@ -147,6 +188,8 @@ class SmtPlanner(TaskPlanner):
     def next_skeleton(self, deadline: float) -> Skeleton | None:
         while self._horizon <= self.options.max_horizon:
             while self._steps < self._horizon:
+                if time.monotonic() > deadline:  # a min_horizon of millions takes hours
+                    raise PlanningTimeout
                 self._encode_step(self._steps)
             if self._satisfiable(self._goal_at(self._horizon), deadline):
                 return self._extract(self._horizon)
@@ -159,10 +202,12 @@ class SmtPlanner(TaskPlanner):
         if remaining <= 0:
             raise PlanningTimeout
         z3 = getattr(self._solver, "z3", None)
-        if z3 is not None:
-            z3.set("timeout", max(1, int(remaining * 1000)))
         try:
-            return bool(self._solver.solve([goal]))
+            if z3 is None:
+                return bool(self._solver.solve([goal]))
+            z3.set("timeout", min(max(1, int(remaining * 1000)), Z3_MAX_TIMEOUT_MS))
+            z3.set("ctrl_c", False)
+            return _interruptible(z3, lambda: bool(self._solver.solve([goal])))
         except SolverReturnedUnknownResultError:
             raise PlanningTimeout from None
 
