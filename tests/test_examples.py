@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+
 from tamp_core.testing import solve_and_validate
 
 PIPELINES = sorted((Path(__file__).parents[1] / "examples" / "pipelines").glob("*.yaml"))
