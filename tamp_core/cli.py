@@ -287,6 +287,15 @@ def execute_in_physics(problem, plan, motion, registry, source: str) -> bool:
     return report.ok
 
 
+def _gap(s) -> str:
+    """How far an objective not proven optimal may be from the optimum, when a bound says."""
+    if s.objective_optimal is not False or s.objective_bound is None:
+        return ""
+    gap = s.objective - s.objective_bound
+    share = f" ({gap / s.objective:.1%})" if s.objective > 0 else ""
+    return f", at most {gap:.4g}{share} above the optimum (bound {s.objective_bound:.6g})"
+
+
 def _summary(plan, path: Path) -> str:
     s = plan.stats
     lines = [
@@ -297,6 +306,7 @@ def _summary(plan, path: Path) -> str:
         lines.append(
             f"  makespan {s.makespan}, end-effector displacement {s.ee_displacement_m:.3f} m"
             + (f", objective {s.objective:.6g}" if s.objective is not None else "")
+            + _gap(s)
         )
     lines.append(
         f"  total {s.total_s:.2f} s: task planning {s.task_planning_s:.2f}, grounding "

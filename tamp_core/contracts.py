@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from tamp_core.constraints import Constraint
 from tamp_core.domains import GroundedTask
 from tamp_core.grounding import (
+    BOUND_TOLERANCE,
     Conflict,
     GroundedStep,
     Grounding,
@@ -193,6 +194,23 @@ def check_grounding(grounding: object, skeleton: Skeleton, problem: Problem) -> 
                 f"{verb}: {_fmt(where)}"
             )
         world = world.apply(step)
+    _check_bound(grounding)
+
+
+def _check_bound(grounding: Grounding) -> None:
+    """A bound is a finite number, comes with an objective and is no greater than it."""
+    bound, objective = grounding.bound, grounding.objective
+    if bound is None:
+        return
+    if isinstance(bound, bool) or not isinstance(bound, int | float) or not math.isfinite(bound):
+        raise ContractError(f"the grounding's bound is {bound!r}, expected a finite number")
+    if objective is None:
+        raise ContractError("the grounding has a bound but no objective")
+    if bound > objective + BOUND_TOLERANCE * (1 + abs(objective)):
+        raise ContractError(
+            f"the grounding's bound {bound:.9g} exceeds its objective {objective:.9g}: a lower "
+            "bound on the optimum is at most the cost of any grounding"
+        )
 
 
 def _describe(fields: tuple) -> str:

@@ -34,11 +34,20 @@ class GroundedStep:
     """The object's pose while the hand holds it at this step (where it is grasped or placed)."""
 
 
+BOUND_TOLERANCE = 1e-9
+"""How far (relative, plus absolute) a grounding's bound may exceed its objective: both are
+rounded to nine decimals."""
+
+
 @dataclass(frozen=True)
 class Grounding:
     steps: tuple[GroundedStep, ...]
     objective: float | None = None
     optimal: bool = False
+    bound: float | None = None
+    """A proven lower bound on the objective of every grounding of the skeleton, when the
+    objective is not proven optimal (a solver's time limit came first): the objective is then
+    within ``objective - bound`` of the optimum. None when nothing is proven."""
 
 
 @dataclass(frozen=True)

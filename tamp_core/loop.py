@@ -342,6 +342,7 @@ def _finish(
         stats.ee_displacement_m = round(ee_displacement(grounding.steps), 6)
         stats.objective = grounding.objective
         stats.objective_optimal = grounding.optimal if grounding.objective is not None else None
+        stats.objective_bound = _bound(grounding)
         for i, step in enumerate(grounding.steps):
             action = PlanAction.of(step)
             if trajectories is not None and trajectories[i] is not None:
@@ -350,3 +351,11 @@ def _finish(
     return Plan(
         problem="", pipeline="", status=status, message=message, actions=actions, stats=stats
     )
+
+
+def _bound(grounding: Grounding) -> float | None:
+    """The plan's ``objective_bound``: the objective itself once it is proven optimal, else
+    the grounder's bound (if it proves one)."""
+    if grounding.objective is None:
+        return None
+    return grounding.objective if grounding.optimal else grounding.bound

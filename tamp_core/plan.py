@@ -95,6 +95,13 @@ class Stats(_Strict):
         description="whether the grounder proved the objective optimal (false: e.g. the "
         "solver's time limit came first, and the grounding is only the best found)",
     )
+    objective_bound: Number | None = Field(
+        default=None,
+        description="a proven lower bound on the objective of every grounding of the plan's "
+        "skeleton: equal to the objective when it is optimal, lower when the proof was cut "
+        "short (the objective is then within objective - objective_bound of the optimum); "
+        "null when the grounder proves none",
+    )
 
 
 class Plan(_Strict):

@@ -16,7 +16,14 @@ from dataclasses import replace
 
 from tamp_core.domains import GroundedTask, ground, interpret, parse, pddl_name
 from tamp_core.errors import shown
-from tamp_core.grounding import GroundedStep, World, ee_displacement, same_place, support_in
+from tamp_core.grounding import (
+    BOUND_TOLERANCE,
+    GroundedStep,
+    World,
+    ee_displacement,
+    same_place,
+    support_in,
+)
 from tamp_core.model import TOLERANCE_M, Pose, Problem
 from tamp_core.model.geometry import quarter_turns
 from tamp_core.model.problem import angle_eq
@@ -55,7 +62,8 @@ def validate(problem: Problem, plan: Plan, task: GroundedTask | None = None) -> 
 
 def _stats(plan: Plan) -> list[Violation]:
     """The stats that follow from the actions: ``makespan`` and ``ee_displacement_m``; and
-    ``objective_optimal`` null without an objective."""
+    ``objective_optimal`` and ``objective_bound`` null without an objective, the bound no
+    greater than the objective."""
     s, n = plan.stats, len(plan.actions)
     out = []
     if s.makespan != n:
@@ -73,6 +81,18 @@ def _stats(plan: Plan) -> list[Violation]:
         )
     if s.objective is None and s.objective_optimal is not None:
         out.append(Violation("stats", n, (), "objective_optimal is set without an objective"))
+    if s.objective_bound is not None:
+        if s.objective is None:
+            out.append(Violation("stats", n, (), "objective_bound is set without an objective"))
+        elif s.objective_bound > s.objective + BOUND_TOLERANCE * (1 + abs(s.objective)):
+            out.append(
+                Violation(
+                    "stats",
+                    n,
+                    (),
+                    f"objective_bound {s.objective_bound} exceeds the objective {s.objective}",
+                )
+            )
     return out
 
 

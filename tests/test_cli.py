@@ -619,3 +619,21 @@ def test_allow_list_without_the_grounder(
     assert "smp2: grounder.name: grounder 'sampling' comes from tamp-grounder-sampling" in line
     assert "TAMP_PLUGINS=smt,planar leaves out its entry point 'sampling'" in line
     assert not (tmp_path / "plan.json").exists()
+
+
+def test_the_summary_says_how_far_an_unproven_objective_may_be_from_the_optimum() -> None:
+    from tamp_core.cli import _summary
+    from tamp_core.plan import Plan, Stats
+
+    stats = Stats(
+        makespan=2,
+        ee_displacement_m=0.2,
+        objective=2.0,
+        objective_optimal=False,
+        objective_bound=1.9,
+    )
+    plan = Plan(problem="p", pipeline="opt-iis", status="solved", message="time limit", stats=stats)
+    line = _summary(plan, Path("plan.json")).splitlines()[1]
+    assert line.endswith("objective 2, at most 0.1 (5.0%) above the optimum (bound 1.9)")
+    stats.objective_optimal, stats.objective_bound = True, 2.0
+    assert _summary(plan, Path("plan.json")).splitlines()[1].endswith("objective 2")

@@ -7,11 +7,16 @@ found by the real registry and run through the real loop with the real planner a
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 
+from tamp_core.contracts import ContractError, check_grounding
+from tamp_core.grounding import Grounding
 from tamp_core.loop import solve
 from tamp_core.pipeline import PipelineSpec
 from tamp_core.plugins import load_registry
+from tamp_core.skeleton import Skeleton
 from tests.conftest import fake_distribution, op_problem
 
 DIST = "tamp-bad-components"
@@ -385,3 +390,34 @@ def test_tamp_generate_names_a_broken_family(bad_registry, tmp_path, capsys, fam
     assert code == 1 and "Traceback" not in err
     [line] = err.strip().splitlines()
     assert line.startswith(f"tamp: error: family {family!r} ({DIST}) {reason}")
+
+
+@pytest.fixture(scope="module")
+def op3_grounded(op3):
+    """A skeleton of OP-3 and its grounding, as the real loop gives them."""
+    from tamp_core.domains import ground
+
+    plan = solve(op3, "smp2")
+    task = ground(op3)
+    skeleton = Skeleton.from_actions(task, [a.name for a in plan.actions])
+    steps = tuple(a.grounded() for a in plan.actions)
+    return skeleton, Grounding(steps, objective=1.0)
+
+
+@pytest.mark.parametrize(
+    ("objective", "bound", "reason"),
+    [
+        (1.0, 1.5, "exceeds its objective"),
+        (None, 0.5, "a bound but no objective"),
+        (1.0, float("nan"), "expected a finite number"),
+        (1.0, "0.5", "expected a finite number"),
+    ],
+)
+def test_a_grounding_bound_above_its_objective_or_alone_breaks_the_contract(
+    op3, op3_grounded, objective, bound, reason
+):
+    skeleton, grounding = op3_grounded
+    bad = replace(grounding, objective=objective, bound=bound)
+    with pytest.raises(ContractError, match=reason):
+        check_grounding(bad, skeleton, op3)
+    check_grounding(replace(grounding, bound=0.5), skeleton, op3)  # a bound below is fine

@@ -414,6 +414,24 @@ def test_objective_optimal_needs_an_objective(one_box: Problem) -> None:
     assert rules(one_box, plan) == [("stats", 2, ())]
 
 
+def test_objective_bound_needs_an_objective(one_box: Problem) -> None:
+    plan = plan_of(one_box, pick_place())
+    plan.stats.objective_bound = 0.1
+    assert rules(one_box, plan) == [("stats", 2, ())]
+
+
+@pytest.mark.parametrize(
+    ("bound", "ok"), [(0.4, True), (0.5 + 1.4e-9, True), (0.5 + 1.6e-9, False)]
+)
+def test_objective_bound_is_at_most_the_objective(one_box: Problem, bound: float, ok) -> None:
+    """Within 1e-9 relative, plus 1e-9 absolute (1.5e-9 here): both are written to nine
+    decimals."""
+    plan = plan_of(one_box, pick_place())
+    plan.stats.objective, plan.stats.objective_optimal = 0.5, False
+    plan.stats.objective_bound = bound
+    assert rules(one_box, plan) == ([] if ok else [("stats", 2, ())])
+
+
 @pytest.mark.parametrize(("recorded", "ok"), [(QUARTER, True), (QUARTER + 1.8 * TOL, False)])
 def test_hand_turns_count_as_whole_quarter_turns(one_box: Problem, recorded: float, ok) -> None:
     """Found by the fuzz suite: hand thetas each within tolerance (-0.9e-6 at the grasp, pi/2 +
