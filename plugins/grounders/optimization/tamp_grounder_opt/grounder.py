@@ -9,6 +9,7 @@ under the validator's rules before it is returned.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import replace
 from typing import ClassVar, Literal
@@ -144,7 +145,8 @@ class _OptimizationGrounder(Grounder):
                     return self._stopped(outcome)
                 optimal = outcome.status == "optimal"
                 self._polish(gm, deadline)
-                result = self._grounding(skeleton, gm, outcome.objective, optimal)
+                bound = None if optimal else outcome.bound
+                result = self._grounding(skeleton, gm, outcome.objective, optimal, bound)
                 # why a grounding is not proven optimal (a time limit; optimal on a lattice only)
                 return replace(result, reason=outcome.reason) if result.grounding else result
             # infeasible over the whole table: a relaxation over a buffer or two may say why
@@ -262,7 +264,12 @@ class _OptimizationGrounder(Grounder):
             for group in violated:
                 gm.groups[group].activate()
 
-    def _grounding(self, skeleton, gm: GroundingModel, objective, optimal) -> GroundingResult:
+    def _grounding(
+        self, skeleton, gm: GroundingModel, objective, optimal, bound: float | None = None
+    ) -> GroundingResult:
+        """The solution in ``gm`` as a grounding, replayed under the validator's rules; its
+        objective is the whole path's. ``bound``, a lower bound on the program's optimum, is
+        reported on the same scale: plus the moves the program leaves out (constants)."""
         world = World.initial(self.problem)
         steps = []
         for sk in skeleton.steps:
@@ -282,9 +289,12 @@ class _OptimizationGrounder(Grounder):
             steps.append(step)
         # the reported objective is the whole path's, the constant moves included
         cost = path_cost([s.hand_pose for s in steps], self.options.objective)
+        if bound is not None:
+            constant = cost - pyo.value(gm.model.objective)
+            bound = min(math.floor((bound + constant) * 1e9) / 1e9, round(cost, 9))
         return GroundingResult(
             GroundingStatus.GROUNDED,
-            Grounding(tuple(steps), objective=round(cost, 9), optimal=optimal),
+            Grounding(tuple(steps), objective=round(cost, 9), optimal=optimal, bound=bound),
         )
 
     def _explain(self, gm: GroundingModel, deadline: float, groups: list[Group]) -> GroundingResult:

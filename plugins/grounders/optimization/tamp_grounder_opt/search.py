@@ -11,6 +11,7 @@ the optimum over the whole table, since anything cheaper would lie within them.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import replace
 from typing import TYPE_CHECKING
@@ -70,8 +71,25 @@ class ConfinedSearch:
         deadline: float,
     ) -> None:
         self.g, self.skeleton, self.whole, self.deadline = grounder, skeleton, whole, deadline
+        self.lower = 0.0
+        """The best lower bound on the program's optimum proven so far."""
 
     def run(self) -> Found:
+        """The search's result (:meth:`_search`); a grounding not proven optimal carries, as
+        its outcome's ``bound``, the best lower bound on the optimum that the search proved:
+        what the guesses shown to be too cheap, the relaxations and the solvers' own bounds
+        say, whichever is highest."""
+        gm, outcome = self._search()
+        if outcome.status == "feasible":
+            outcome = replace(outcome, bound=self.lower)
+        return gm, outcome
+
+    def _learn(self, bound: float | None) -> None:
+        """Keep ``bound`` if it is a better lower bound on the optimum."""
+        if bound is not None and math.isfinite(bound):
+            self.lower = max(self.lower, _safe(bound))
+
+    def _search(self) -> Found:
         """Solve within the bounds guessed costs imply, so the programs stay small, and prove
         the result optimal for the whole table (see :mod:`bounds`).
 
@@ -86,7 +104,7 @@ class ConfinedSearch:
         """
         g, skeleton, whole, deadline = self.g, self.skeleton, self.whole, self.deadline
         if not g.options.confine:
-            return whole, g.solve_lazily(whole, deadline)
+            return self._whole()
         objective = g.options.objective
         bounds = Bounds(
             g.builder.hand_path(skeleton),
@@ -96,20 +114,37 @@ class ConfinedSearch:
         )
         cuts = [Cut(frozenset([k]), moves, _safe(least)) for k, moves, least in bounds.singles()]
         least = bounds.least_total()
+        self._learn(least)
         slack = GUESS_SLACK * least + GUESS_MIN[objective]
         for _ in range(GUESSES):
             guess = least + slack
             slack *= GUESS_GROWTH
             boxes = bounds.implied(guess)
             if boxes is None:
+                self._learn(guess)
                 continue  # nothing costs that little
             gm, outcome = g.solve_within(skeleton, boxes, cuts, deadline)
             if outcome.status == "infeasible":
+                self._learn(guess)
                 continue  # no grounding costs at most the guess
             if outcome.status != "optimal" or outcome.objective <= guess:
+                self._learn_within(outcome, guess)
                 return gm, outcome  # anything cheaper would lie within the bounds
             return self._prove(bounds, cuts, (gm, outcome))
-        return whole, g.solve_lazily(whole, deadline)
+        return self._whole()
+
+    def _whole(self) -> Found:
+        """The program over the whole table: its solver's bound is one on the optimum."""
+        outcome = self.g.solve_lazily(self.whole, self.deadline)
+        self._learn(outcome.bound)
+        return self.whole, outcome
+
+    def _learn_within(self, outcome: Outcome, cost: float) -> None:
+        """What a program confined to the bounds of ``cost`` (or costing at most ``cost``),
+        not solved to the end, proves: the optimum is no cheaper than the solver's bound, or
+        dearer than ``cost`` (it then lies outside)."""
+        if outcome.bound is not None:
+            self._learn(min(outcome.bound, cost))
 
     def _prove(self, bounds: Bounds, cuts: list[Cut], found: Found) -> Found:
         """Prove the grounding ``found`` (a model and its outcome) optimal, or find a better
@@ -131,6 +166,7 @@ class ConfinedSearch:
         gm = g.builder.build(skeleton, boxes)
         if len(coupled(gm)) <= QUICK_PROOF_RELAXATIONS:
             outcome = g.solve_model(gm, cuts, deadline, nodes=PROOF_TRY_NODES)
+            self._learn_within(outcome, cost)
             if outcome.status in ("optimal", "infeasible") or time.monotonic() >= deadline:
                 return self._proven(*found, gm, outcome)
         screening = cuts_of(gm, lambda m: g.solve_once(m, deadline, kind="relax"), deadline)
@@ -140,24 +176,29 @@ class ConfinedSearch:
         cuts = [*cuts, *screening.cuts]
         others = others_bounds(gm, cuts)
         least = lower_bound(len(gm.moves), cuts)
+        self._learn(least)
         slack = RUNG_SLACK * least + GUESS_MIN[g.options.objective]
         while least + slack < cost:
             guess = least + slack
             slack *= GUESS_GROWTH
             tight = bounds.implied(guess, others=others)
             if tight is None:
+                self._learn(guess)
                 continue
             gm, outcome = g.solve_within(
                 skeleton, tight, cuts, deadline, budget=guess, nodes=RUNG_NODES
             )
             if outcome.status == "infeasible":
+                self._learn(guess)
                 continue  # nothing costs at most the guess
+            self._learn_within(outcome, guess)
             if outcome.status == "optimal" or time.monotonic() >= deadline:
                 return self._proven(*found, gm, outcome)
             break  # a hard guess: as hard as the proof itself, which follows
         tight = bounds.implied(cost, others=others) or boxes
         proof = g.options.proof_solver
         gm, outcome = g.solve_within(skeleton, tight, cuts, deadline, solver=proof)
+        self._learn_within(outcome, cost)
         return self._proven(*found, gm, outcome)
 
     @staticmethod
