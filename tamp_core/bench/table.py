@@ -10,8 +10,8 @@ from tamp_core.bench.suites import PAPER_METHODS, parse_suite
 
 HEADER = (
     "| Problem | Method | Source | Total (s) mean ± std | median | TP | GD | IIS | MP "
-    "| Makespan | EE disp. (m) | Success |\n"
-    "|---|---|---|---|---|---|---|---|---|---|---|---|"
+    "| Makespan | EE disp. (m) | Success | Optimal |\n"
+    "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 )
 
 
@@ -47,6 +47,34 @@ def _pct(shares: dict[str, float], col: str) -> str:
     return f"{shares[col]:.0f}%" if col in shares else "-"
 
 
+def optimality(solved: list[dict]) -> str:
+    """How many solved runs have an objective proven optimal, of those with an objective, and
+    the widest relative gap to a proven bound among the others ("-": no objectives, the
+    samplers)."""
+    with_objective = [r for r in solved if r.get("objective") is not None]
+    if not with_objective:
+        return "-"
+    proven = sum(1 for r in with_objective if r.get("objective_optimal"))
+    cell = f"{proven}/{len(with_objective)}"
+    unproven = [r for r in with_objective if not r.get("objective_optimal")]
+    if unproven:
+        gaps = [_gap(r) for r in unproven]
+        known = [g for g in gaps if g is not None]
+        if len(known) == len(gaps):
+            cell += f", gap ≤ {max(known):.1%}"
+        else:
+            cell += ", gap unknown"
+    return cell
+
+
+def _gap(record: dict) -> float | None:
+    """A run's objective over its proven bound, as a share of the objective."""
+    bound, objective = record.get("objective_bound"), record["objective"]
+    if bound is None or objective <= 0:
+        return None
+    return (objective - bound) / objective
+
+
 def summarize(records: list[dict]) -> dict[tuple[str, str], dict]:
     """Per (suite, method): counts and the statistics of successful runs."""
     groups: dict[tuple[str, str], list[dict]] = defaultdict(list)
@@ -70,6 +98,7 @@ def summarize(records: list[dict]) -> dict[tuple[str, str], dict]:
             "mp": _pct(shares, "mp"),
             "makespan": _mean_std([r["makespan"] for r in ok]),
             "ee": _mean_std([r["ee_displacement_m"] for r in ok]),
+            "optimal": optimality(ok),
         }
     return out
 
@@ -91,6 +120,7 @@ def _paper_cells(row: PaperRow) -> list[str]:
         ms(row.makespan),
         ms(row.ee),
         f"{row.success:.0f}%",
+        "-",
     ]
 
 
@@ -133,6 +163,7 @@ def table_markdown(records: list[dict]) -> str:
             s["makespan"],
             s["ee"],
             f"{s['success']:.0f}% ({s['solved']}/{s['runs']})",
+            s["optimal"],
         ]
         lines.append(f"| {key[0]} | {key[1]} | ours | " + " | ".join(ours) + " |")
         paper = TABLE_I.get((key[0], paper_method(key[1])))
@@ -157,6 +188,7 @@ def summary_csv(records: list[dict]) -> str:
         "mp",
         "makespan",
         "ee",
+        "optimal",
     ]
     lines = ["suite,method," + ",".join(cols)]
     for key in sorted(summary, key=_order):

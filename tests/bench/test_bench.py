@@ -17,7 +17,7 @@ def test_bench_records_tabulates_and_resumes(tmp_path, capsys):
     assert all(r["status"] == "solved" and r["makespan"] >= 6 for r in records)
     table = (out / "table.md").read_text()
     assert "| op-3 | smp2 | ours |" in table and "| op-3 | smp2 | paper |" in table
-    assert "100% (2/2)" in table
+    assert "100% (2/2) | - |" in table  # the sampler proves no objective
     for png in ("success.png", "median_time.png", "phases.png"):
         assert f"]({png})" in table and (out / png).read_bytes()[:4] == b"\x89PNG"
     assert all(r["timeout_s"] == 60 and r["host"] and r["wall_s"] > 0 for r in records)
@@ -50,3 +50,16 @@ def test_a_sapien_method_stands_beside_the_papers_row_of_its_method():
         ["opt-iis-sapien", "ours"],
         ["opt-iis-sapien", "paper"],
     ]
+
+
+def test_the_optimal_column_counts_proofs_and_the_widest_gap():
+    from tamp_core.bench.table import optimality
+
+    def run(objective, optimal, bound):
+        return {"objective": objective, "objective_optimal": optimal, "objective_bound": bound}
+
+    proven = run(1.0, True, 1.0)
+    assert optimality([proven, proven]) == "2/2"
+    assert optimality([proven, run(2.0, False, 1.9), run(1.0, False, 0.98)]) == "1/3, gap ≤ 5.0%"
+    assert optimality([proven, run(2.0, False, None)]) == "1/2, gap unknown"
+    assert optimality([{"objective": None}]) == "-"
