@@ -42,7 +42,14 @@ def _bounded_plan(problem, nodes: int):
 
 
 def _check(problem, nodes: int) -> bool:
-    """The capped plan's bound against the optimum; whether the cap left it unproven."""
+    """The capped plan's bound against the optimum; whether the cap left it unproven.
+
+    HiGHS sizes one thread scheduler per process at its first run, and a one-thread
+    scheduler (``compare.highs`` leaves one behind) settles more in one node: restarting it
+    gives every test the scheduler of a fresh ``tamp solve``."""
+    import highspy
+
+    highspy.Highs.resetGlobalScheduler(True)
     optimum = solve(problem, "opt-iis", timeout_s=300).stats
     assert optimum.objective_optimal is True
     assert optimum.objective_bound == optimum.objective
