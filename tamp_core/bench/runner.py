@@ -12,11 +12,13 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import os
+import signal
 import socket
 import threading
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -204,14 +206,36 @@ def run_local(
     pool = ThreadPoolExecutor(max_workers=jobs, thread_name_prefix="tamp-bench")
     futures: set[Future] = {pool.submit(run_isolated, spec) for spec in specs}
     try:
-        while futures:
-            done, futures = wait(futures, timeout=0.5, return_when=FIRST_COMPLETED)
-            for future in done:
-                record = future.result()
-                append_record(runs, record)
-                on_done(record)
+        with _interrupt_flag() as interrupted:
+            while futures:
+                done, futures = wait(futures, timeout=0.5, return_when=FIRST_COMPLETED)
+                for future in done:
+                    record = future.result()
+                    append_record(runs, record)
+                    on_done(record)
+                if interrupted.is_set():
+                    raise KeyboardInterrupt
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)
         kill_running()
         raise
     pool.shutdown()
+
+
+@contextmanager
+def _interrupt_flag() -> Iterator[threading.Event]:
+    """An event that Ctrl-C (SIGINT) sets, for the loop to act on between waits.
+
+    Python's own handler raises KeyboardInterrupt wherever the main thread is, and where that
+    is a finalizer (a pipe or a process being collected) the exception is printed and dropped:
+    the benchmark then ran on to the end and exited 0. A flag cannot be dropped. Off the main
+    thread, where no handler can be installed, Python's stays."""
+    interrupted = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        yield interrupted
+        return
+    previous = signal.signal(signal.SIGINT, lambda _signum, _frame: interrupted.set())
+    try:
+        yield interrupted
+    finally:
+        signal.signal(signal.SIGINT, previous)
