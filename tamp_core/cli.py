@@ -291,8 +291,10 @@ def _gap(s) -> str:
     """How far an objective not proven optimal may be from the optimum, when a bound says."""
     if s.objective_optimal is not False or s.objective_bound is None:
         return ""
-    gap = s.objective - s.objective_bound
-    share = f" ({gap / s.objective:.1%})" if s.objective > 0 else ""
+    from tamp_core.plan import relative_gap
+
+    gap, share = s.objective - s.objective_bound, relative_gap(s.objective, s.objective_bound)
+    share = f" ({share:.1%})" if share is not None else ""
     return f", at most {gap:.4g}{share} above the optimum (bound {s.objective_bound:.6g})"
 
 

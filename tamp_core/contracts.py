@@ -19,13 +19,13 @@ from collections.abc import Sequence
 from tamp_core.constraints import Constraint
 from tamp_core.domains import GroundedTask
 from tamp_core.grounding import (
-    BOUND_TOLERANCE,
     Conflict,
     GroundedStep,
     Grounding,
     GroundingResult,
     GroundingStatus,
     World,
+    bound_exceeds,
     same_place,
 )
 from tamp_core.model import Problem
@@ -206,7 +206,7 @@ def _check_bound(grounding: Grounding) -> None:
         raise ContractError(f"the grounding's bound is {bound!r}, expected a finite number")
     if objective is None:
         raise ContractError("the grounding has a bound but no objective")
-    if bound > objective + BOUND_TOLERANCE * (1 + abs(objective)):
+    if bound_exceeds(bound, objective):
         raise ContractError(
             f"the grounding's bound {bound:.9g} exceeds its objective {objective:.9g}: a lower "
             "bound on the optimum is at most the cost of any grounding"

@@ -39,6 +39,12 @@ BOUND_TOLERANCE = 1e-9
 rounded to nine decimals."""
 
 
+def bound_exceeds(bound: float, objective: float) -> bool:
+    """Whether ``bound`` is above ``objective`` by more than :data:`BOUND_TOLERANCE`: then it
+    cannot be a lower bound on an optimum that ``objective`` is the cost of a grounding for."""
+    return bound > objective + BOUND_TOLERANCE * (1 + abs(objective))
+
+
 @dataclass(frozen=True)
 class Grounding:
     steps: tuple[GroundedStep, ...]

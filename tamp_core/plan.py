@@ -104,6 +104,14 @@ class Stats(_Strict):
     )
 
 
+def relative_gap(objective: float, bound: float | None) -> float | None:
+    """How far above the optimum ``objective`` may be, as a share of it, by ``bound`` (a proven
+    lower bound); None without a bound or a positive objective."""
+    if bound is None or objective <= 0:
+        return None
+    return (objective - bound) / objective
+
+
 class Plan(_Strict):
     format: Literal["tamp-plan/1"] = FORMAT
     problem: str = Field(description="the problem's name")

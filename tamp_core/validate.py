@@ -17,9 +17,9 @@ from dataclasses import replace
 from tamp_core.domains import GroundedTask, ground, interpret, parse, pddl_name
 from tamp_core.errors import shown
 from tamp_core.grounding import (
-    BOUND_TOLERANCE,
     GroundedStep,
     World,
+    bound_exceeds,
     ee_displacement,
     same_place,
     support_in,
@@ -84,7 +84,7 @@ def _stats(plan: Plan) -> list[Violation]:
     if s.objective_bound is not None:
         if s.objective is None:
             out.append(Violation("stats", n, (), "objective_bound is set without an objective"))
-        elif s.objective_bound > s.objective + BOUND_TOLERANCE * (1 + abs(s.objective)):
+        elif bound_exceeds(s.objective_bound, s.objective):
             out.append(
                 Violation(
                     "stats",
