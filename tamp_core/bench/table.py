@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import csv
+import io
 import statistics
 from collections import defaultdict
 
 from tamp_core.bench.paper import TABLE_I, PaperRow
 from tamp_core.bench.suites import PAPER_METHODS, parse_suite
+from tamp_core.plan import relative_gap
 
 HEADER = (
     "| Problem | Method | Source | Total (s) mean ± std | median | TP | GD | IIS | MP "
@@ -58,21 +61,13 @@ def optimality(solved: list[dict]) -> str:
     cell = f"{proven}/{len(with_objective)}"
     unproven = [r for r in with_objective if not r.get("objective_optimal")]
     if unproven:
-        gaps = [_gap(r) for r in unproven]
+        gaps = [relative_gap(r["objective"], r.get("objective_bound")) for r in unproven]
         known = [g for g in gaps if g is not None]
         if len(known) == len(gaps):
             cell += f", gap ≤ {max(known):.1%}"
         else:
             cell += ", gap unknown"
     return cell
-
-
-def _gap(record: dict) -> float | None:
-    """A run's objective over its proven bound, as a share of the objective."""
-    bound, objective = record.get("objective_bound"), record["objective"]
-    if bound is None or objective <= 0:
-        return None
-    return (objective - bound) / objective
 
 
 def summarize(records: list[dict]) -> dict[tuple[str, str], dict]:
@@ -190,8 +185,10 @@ def summary_csv(records: list[dict]) -> str:
         "ee",
         "optimal",
     ]
-    lines = ["suite,method," + ",".join(cols)]
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")  # quotes a cell with a comma ("9/10, gap ...")
+    writer.writerow(["suite", "method", *cols])
     for key in sorted(summary, key=_order):
         s = summary[key]
-        lines.append(",".join([key[0], key[1], *(str(s[c]) for c in cols)]))
-    return "\n".join(lines) + "\n"
+        writer.writerow([key[0], key[1], *(s[c] for c in cols)])
+    return out.getvalue()

@@ -63,3 +63,18 @@ def test_the_optimal_column_counts_proofs_and_the_widest_gap():
     assert optimality([proven, run(2.0, False, 1.9), run(1.0, False, 0.98)]) == "1/3, gap ≤ 5.0%"
     assert optimality([proven, run(2.0, False, None)]) == "1/2, gap unknown"
     assert optimality([{"objective": None}]) == "-"
+
+
+def test_summary_csv_keeps_a_cell_with_a_comma_whole():
+    """The Optimal cell of an unproven run holds a comma ("0/1, gap ≤ 5.0%"): one column."""
+    import csv
+
+    from tamp_core.bench.table import summary_csv
+
+    record = {"suite": "op-12", "method": "opt-iis", "trial": 0, "status": "solved"}
+    record |= {"total_s": 10.0, "task_planning_s": 1.0, "grounding_s": 9.0, "iis_s": 0.0}
+    record |= {"motion_planning_s": 0.0, "makespan": 24, "ee_displacement_m": 1.7}
+    record |= {"objective": 2.0, "objective_optimal": False, "objective_bound": 1.9}
+    header, row = csv.reader(summary_csv([record]).splitlines())
+    assert len(row) == len(header)
+    assert dict(zip(header, row, strict=True))["optimal"] == "0/1, gap ≤ 5.0%"
