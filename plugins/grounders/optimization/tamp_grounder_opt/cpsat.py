@@ -20,10 +20,16 @@ What is reported, and why it is honest:
 
 from __future__ import annotations
 
+import threading
+import time
+from collections.abc import Callable
+
 import numpy as np
 from ortools.sat.python import cp_model
 
 from tamp_grounder_opt.lattice import Lattice, LatticeError, translate
+from tamp_grounder_opt.model import Placed
+from tamp_grounder_opt.packing import MIN_SIZE, Box, lattice_box
 from tamp_grounder_opt.program import LinearProgram, from_pyomo
 from tamp_grounder_opt.solve import Outcome
 
@@ -39,6 +45,11 @@ class CpSatSolver:
     def __init__(self, lattice_m: float = LATTICE_M, workers: int = WORKERS) -> None:
         self.lattice_m, self.workers = lattice_m, workers
         self.rows: dict = {}
+        self.packings: Callable[[], list[list[Placed]]] | None = None
+        """The sets of boxes the model keeps pairwise apart, as its groups are now set
+        (:func:`packing.cliques`); none: the rows alone."""
+        self.stall = False
+        """Stop once the solutions stop improving (:class:`_Stall`), not at a proof."""
 
     def solve(self, model, time_limit: float, gap: float = 0.0) -> Outcome:
         """As :func:`solve.run`."""
@@ -47,14 +58,22 @@ class CpSatSolver:
             lat = translate(lp, self.lattice_m, self.rows)
         except (LatticeError, ValueError) as err:
             return Outcome("error", reason=f"cpsat: {err}")
-        outcome, z = solve_lattice(lp, lat, time_limit, self.workers, gap)
+        packings = []
+        if self.packings is not None:
+            column = {id(v): j for j, v in enumerate(lp.columns)}
+            for clique in self.packings():
+                boxes = [lattice_box(p, column, lat.step) for p in clique]
+                packings.append([b for b in boxes if b is not None])
+        outcome, z = solve_lattice(
+            lp, lat, time_limit, self.workers, gap, packings, stall=self.stall
+        )
         if z is not None:
             for var, value in zip(lp.columns, lat.values(z), strict=True):
                 var.set_value(round(value) if var.is_integer() else value, skip_validation=True)
         return outcome
 
 
-def build(lat: Lattice) -> tuple[cp_model.CpModel, list]:
+def build(lat: Lattice, packings: list[list[Box]] = ()) -> tuple[cp_model.CpModel, list]:
     cp = cp_model.CpModel()
     z = [
         cp.new_int_var(int(a), int(b), f"z{j}")
@@ -66,28 +85,103 @@ def build(lat: Lattice) -> tuple[cp_model.CpModel, list]:
         if row.literal is not None:
             col, value = row.literal
             ct.only_enforce_if(z[col] if value == 1 else ~z[col])
+    for boxes in packings:
+        if len(boxes) >= MIN_SIZE:
+            xs, ys = zip(*(_intervals(cp, z, box) for box in boxes), strict=True)
+            cp.add_no_overlap_2d(xs, ys)
     if lat.objective:
         cols = list(lat.objective)
-        cp.minimize(
-            cp_model.LinearExpr.weighted_sum([z[c] for c in cols], list(lat.objective.values()))
-        )
+        cost = cp_model.LinearExpr.weighted_sum([z[c] for c in cols], list(lat.objective.values()))
+        if lat.cap is not None:
+            cp.add(cost <= lat.cap)
+        cp.minimize(cost)
     return cp, z
 
 
+def _intervals(cp: cp_model.CpModel, z: list, box: Box) -> list:
+    """A box's interval on each axis: low side, size and high side, each linear in the box's
+    position column and its turn (CP-SAT takes an affine expression of one variable for the
+    size, so the two sides are variables of their own)."""
+    turn = z[box.turn] if box.turn is not None else 0
+    out = []
+    for low, high in zip(box.low, box.high, strict=True):
+        sides = []
+        for side in (low, high):
+            expr = side.const + side.per_turn * turn + (0 if side.base is None else z[side.base])
+            if side.base is None:
+                sides.append(expr)
+                continue
+            v = cp.new_int_var(-(2**40), 2**40, "")
+            cp.add(v == expr)
+            sides.append(v)
+        size = (high.const - low.const) + (high.per_turn - low.per_turn) * turn
+        out.append(cp.new_interval_var(sides[0], size, sides[1], ""))
+    return out
+
+
+STALL_MIN_S = 2.0
+STALL_FRACTION = 0.5
+"""A search stopped for stalling has found no better solution for ``STALL_FRACTION`` of the
+time it took to find its best one, and at least ``STALL_MIN_S``: on OP-12 seed 8's last
+program, capped at 1.79, CP-SAT finds the optimum at 21 s and then needs 164 s more to prove
+it, while a fresh search for anything cheaper takes 80 s."""
+
+
+class _Stall(cp_model.CpSolverSolutionCallback):
+    """Stops a CP-SAT search once its solutions stop improving (from a watching thread: a
+    stall has no event of its own)."""
+
+    def __init__(self, solver: cp_model.CpSolver) -> None:
+        super().__init__()
+        self.solver = solver
+        self.start = self.last = time.monotonic()
+        self.found = False
+        self.done = threading.Event()
+
+    def on_solution_callback(self) -> None:
+        self.last, self.found = time.monotonic(), True
+
+    def __enter__(self) -> _Stall:
+        threading.Thread(target=self._watch, daemon=True).start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.done.set()
+
+    def _watch(self) -> None:
+        while not self.done.wait(0.2):
+            quiet = time.monotonic() - self.last
+            if self.found and quiet >= max(STALL_MIN_S, STALL_FRACTION * (self.last - self.start)):
+                self.solver.stop_search()
+                return
+
+
 def solve_lattice(
-    lp: LinearProgram, lat: Lattice, time_limit: float, workers: int, gap: float = 0.0
+    lp: LinearProgram,
+    lat: Lattice,
+    time_limit: float,
+    workers: int,
+    gap: float = 0.0,
+    packings: list[list[Box]] = (),
+    stall: bool = False,
 ) -> tuple[Outcome, np.ndarray | None]:
-    """Solve the lattice program; the outcome in the continuous program's terms, and the
-    lattice point found (None without one)."""
+    """Solve the lattice program, with ``packings`` (boxes its rows keep pairwise apart) as
+    NoOverlap2D constraints, to the end or (``stall``) until its solutions stop improving;
+    the outcome in the continuous program's terms, and the lattice point found (None
+    without one)."""
     if time_limit <= 0:
         return Outcome("timeout", reason="no time left"), None
-    cp, z = build(lat)
+    cp, z = build(lat, packings)
     solver = cp_model.CpSolver()
     solver.parameters.max_time_in_seconds = float(time_limit)
     solver.parameters.num_workers = int(workers)
     if gap > 0:
         solver.parameters.relative_gap_limit = float(gap)
-    status = solver.solve(cp)
+    if stall:
+        with _Stall(solver) as watch:
+            status = solver.solve(cp, watch)
+    else:
+        status = solver.solve(cp)
     where = f"the {lat.step:g} m lattice"
     if status == cp_model.MODEL_INVALID:
         return Outcome("error", reason=f"cpsat: invalid model: {cp.validate()}"), None
@@ -111,4 +205,6 @@ def solve_lattice(
             "feasible", objective, None, f"optimal on {where} only ({lat.why_not_exact()})"
         ), values
     reason = "time limit" if status == cp_model.FEASIBLE else f"relative gap {gap:g}"
+    if stall and status == cp_model.FEASIBLE:
+        reason = "no better solution found for a while"
     return Outcome("feasible", objective, bound if lat.exact else None, reason), values

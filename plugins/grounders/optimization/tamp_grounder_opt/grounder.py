@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import replace
+from functools import partial
 from typing import ClassVar, Literal
 
 import pyomo.environ as pyo
@@ -33,6 +34,7 @@ from tamp_grounder_opt.export import ProgramExport
 from tamp_grounder_opt.freespace import free_space
 from tamp_grounder_opt.iis import SEARCHES, IisTimeout, deletion_filter
 from tamp_grounder_opt.model import GroundingModel, Group, ModelBuilder, Shape, path_cost
+from tamp_grounder_opt.packing import cliques
 from tamp_grounder_opt.relax import (
     NO_BUFFER,
     Screening,
@@ -59,6 +61,12 @@ class OptOptions(BaseModel):
         default=None,
         description="the solver of the last, hardest program of a skeleton (the proof of its "
         "optimum after the pairs' relaxations); none: the solver",
+    )
+    decide: Literal["cpsat"] | None = Field(
+        default="cpsat",
+        description="the guesses of a cost that the solver does not settle in a few thousand "
+        "nodes, near the optimum of a hard skeleton, decided one by one by CP-SAT with its "
+        "packing constraint (see search.py); none: the proof_solver proves the optimum",
     )
     lattice_m: float = Field(
         default=1e-5, gt=0, description="cpsat: the lattice step in metres (see cpsat.py)"
@@ -188,6 +196,26 @@ class _OptimizationGrounder(Grounder):
         options = self.options
         return make_solver(name or options.solver, options.lattice_m, options.workers)
 
+    def decides(self) -> bool:
+        """Whether hard guesses go to CP-SAT (option ``decide``): it needs the AABB model,
+        the L1 objective and OR-Tools."""
+        if self.options.decide != "cpsat" or self.shape != "aabb":
+            return False
+        if self.options.objective != "l1":
+            return False
+        try:
+            self._make_solver("cpsat")
+        except ValueError:
+            return False
+        return True
+
+    def solver_for(self, gm: GroundingModel, name: str):
+        """A solver kept for ``gm``: CP-SAT gets the packings of its boxes (:mod:`packing`)."""
+        solver = self._make_solver(name)
+        if name == "cpsat":
+            solver.packings = partial(cliques, gm)
+        return solver
+
     def solve_once(
         self, gm: GroundingModel, deadline: float, nodes: int | None = None, kind: str = "table"
     ) -> Outcome:
@@ -196,7 +224,7 @@ class _OptimizationGrounder(Grounder):
         ``export_programs``, the program is written first, named by ``kind`` (:mod:`export`)."""
         name = gm.solver_name or self.options.solver
         if gm.solver is None:
-            gm.solver = self._make_solver(name)
+            gm.solver = self.solver_for(gm, name)
         if self.export is not None:
             return self.export.run(kind, gm.solver, name, gm.model, deadline, nodes)
         left = deadline - time.monotonic()

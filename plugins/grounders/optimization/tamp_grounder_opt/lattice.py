@@ -62,6 +62,15 @@ valid inequalities (:func:`tamp_grounder_opt.program.mark_valid`: cuts that ever
 satisfies) leave the argument alone: without them the continuous optimum is the same, and, since
 lattice points of the program are feasible points, they cut off none of those either.
 
+**A cap on the cost.** A row ``c·x <= B`` whose coefficients are the objective's (the row
+"costs at most the budget" that the grounder's guesses add) is not translated as a row: it
+becomes ``Σ objective·z <= floor(B / scale)`` in the objective's lattice units. Without it the
+lattice optimum is the continuous one (above), and both programs then say the same thing: some
+point costs at most ``B`` exactly when the optimum does, and the lattice optimum, an integer
+number of units, is at most ``B`` exactly when it is at most the floor. So a capped program is
+exact when the uncapped one is, and an infeasible capped program proves that nothing costs
+that little.
+
 Grounding programs of problems whose sizes, offsets and poses are multiples of the lattice
 (generated problems: 0.1 mm, half sizes 0.05 mm; the margin is 1e-5 m) satisfy all of this on
 the default 1e-5 m lattice. When they do not, the lattice program is still solved, and its
@@ -71,7 +80,7 @@ optimum is only *optimal on the lattice*: never reported as proven.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -120,6 +129,8 @@ class Lattice:
     """Why the lattice optimum may differ from the continuous one (empty: it is the same)."""
     indicators: int = 0
     widened: int = 0
+    cap: int | None = None
+    """The objective, in its lattice units, is at most this (none: no cap)."""
 
     @property
     def exact(self) -> bool:
@@ -157,6 +168,13 @@ def translate(lp: LinearProgram, step: float, cache: Cache | None = None) -> Lat
     """``lp`` on the lattice of ``step`` (see the module docstring); raises LatticeError."""
     if not step > 0:
         raise LatticeError(f"the lattice step must be positive (got {step})")
+    caps = _caps(lp)
+    if caps:
+        keep = np.ones(lp.shape[0], dtype=bool)
+        keep[caps] = False
+        lat = translate(_rows(lp, keep), step, cache)
+        lat.cap = _floor(float(np.min(lp.row_hi[caps])) / lat.objective_scale)
+        return lat
     m, n = lp.shape
     cont = ~lp.integer
     unit = np.where(cont, step, 1.0)
@@ -214,6 +232,36 @@ def translate(lp: LinearProgram, step: float, cache: Cache | None = None) -> Lat
             lat.inexact.append(f"column {lp.names[j] if lp.names else j}: {why}")
     _objective(lp, lat)
     return lat
+
+
+def _caps(lp: LinearProgram) -> list[int]:
+    """The rows ``c·x <= B`` whose coefficients are exactly the objective's."""
+    if not lp.has_objective:
+        return []
+    nz = np.flatnonzero(lp.c)
+    out = []
+    for i in range(lp.shape[0]):
+        start, end = lp.A.indptr[i], lp.A.indptr[i + 1]
+        if end - start != len(nz) or np.isfinite(lp.row_lo[i]) or not np.isfinite(lp.row_hi[i]):
+            continue
+        order = np.argsort(lp.A.indices[start:end])
+        cols, vals = lp.A.indices[start:end][order], lp.A.data[start:end][order]
+        if np.array_equal(cols, nz) and np.array_equal(vals, lp.c[nz]):
+            out.append(i)
+    return out
+
+
+def _rows(lp: LinearProgram, keep: np.ndarray) -> LinearProgram:
+    """``lp`` with only the rows ``keep`` (a mask)."""
+    names = [n for n, k in zip(lp.row_names, keep, strict=True) if k] if lp.row_names else []
+    return replace(
+        lp,
+        A=lp.A[np.flatnonzero(keep)],
+        row_lo=lp.row_lo[keep],
+        row_hi=lp.row_hi[keep],
+        valid=None if lp.valid is None else lp.valid[keep],
+        row_names=names,
+    )
 
 
 def _epigraph_columns(lp: LinearProgram, csc) -> set[int]:

@@ -188,6 +188,9 @@ class GroundingModel:
     empty: list[Group] = field(default_factory=list)
     """Groups that no values within the buffers' bounds satisfy (bounds tighter than the
     table's only: over the whole table they are constant conflicts)."""
+    apart: dict[Group, tuple[Placed, Placed]] = field(default_factory=dict)
+    """Groups over a variable position that keep exactly two boxes apart, with the boxes:
+    what CP-SAT's packings are made of (:mod:`tamp_grounder_opt.packing`)."""
     lazy: dict[Group, list[tuple[Placed, Placed]]] = field(default_factory=dict)
     """Groups over variable positions, with their primitive pairs: they can start inactive and
     be switched on when a solution violates them (see :meth:`violated`)."""
@@ -465,6 +468,8 @@ class ModelBuilder:
         buffers = {p.base.buffer for a, b in pairs for p in (a, b) if p.base.buffer is not None}
         block = self._group(gm, group, buffers)
         gm.lazy[group] = pairs
+        if len(pairs) == 1 and self.shape == "aabb":
+            gm.apart[group] = pairs[0]
         block.cons = pyo.ConstraintList()
         for i, (a, b, sides) in enumerate(needed):
             if self.shape == "circle":

@@ -26,7 +26,7 @@ from tamp_grounder_opt.relax import (
     lower_bound,
     others_bounds,
 )
-from tamp_grounder_opt.solve import Outcome
+from tamp_grounder_opt.solve import PROOF_GAP, Outcome
 
 if TYPE_CHECKING:
     from tamp_core.skeleton import Skeleton
@@ -194,12 +194,56 @@ class ConfinedSearch:
             self._learn_within(outcome, guess)
             if outcome.status == "optimal" or time.monotonic() >= deadline:
                 return self._proven(*found, gm, outcome)
+            if g.decides():
+                # a hard guess: the optimum is near, and CP-SAT decides from here
+                decided = self._decide(bounds, cuts, others, found)
+                if decided is not None:
+                    return decided
             break  # a hard guess: as hard as the proof itself, which follows
         tight = bounds.implied(cost, others=others) or boxes
         proof = g.options.proof_solver
         gm, outcome = g.solve_within(skeleton, tight, cuts, deadline, solver=proof)
         self._learn_within(outcome, cost)
         return self._proven(*found, gm, outcome)
+
+    def _decide(self, bounds: Bounds, cuts: list[Cut], others, found: Found) -> Found | None:
+        """Is anything cheaper than the incumbent? Asked of CP-SAT with its packing constraint
+        (:mod:`packing`), again after each better grounding it finds; None if CP-SAT cannot
+        answer (a program off its lattice), and the proof is left to the proof solver.
+
+        Each round solves the program within the bounds of the incumbent's cost with the row
+        "costs less than it" (by the proof gap), until its solutions stop improving: a round
+        that finds nothing proves the incumbent optimal, one that proves its own optimum has
+        the optimum, one that stalls gives the next incumbent. On OP-12 seed 8's last program
+        a search to the end took 185 s, where a round that finds the optimum (21 s, stopped
+        at 31 s) and one that finds nothing cheaper (80 s) take 111 s together.
+        """
+        g, skeleton, deadline = self.g, self.skeleton, self.deadline
+        best_gm, best = found
+        while True:
+            cost = best.objective
+            below = cost - PROOF_GAP * max(1.0, abs(cost))
+            tight = bounds.implied(below, others=others)
+            if tight is None:
+                return best_gm, replace(best, status="optimal", reason="")  # nothing cheaper
+            gm = g.builder.build(skeleton, tight)
+            gm.solver_name, gm.solver = "cpsat", g.solver_for(gm, "cpsat")
+            gm.solver.stall = True
+            outcome = g.solve_model(gm, cuts, deadline, budget=below)
+            gm.solver.stall = False
+            if outcome.status == "infeasible":
+                return best_gm, replace(best, status="optimal", reason="")  # nothing cheaper
+            if outcome.status == "optimal":
+                return gm, outcome  # the cheapest of all that cost less than the incumbent
+            if outcome.status == "error":
+                return None
+            self._learn_within(outcome, cost)
+            better = outcome.status == "feasible" and outcome.objective < cost
+            if better:
+                best_gm, best = gm, outcome
+            if not better or time.monotonic() >= deadline:
+                reason = outcome.reason or "time limit"
+                return best_gm, replace(best, status="feasible", reason=reason)
 
     @staticmethod
     def _proven(

@@ -93,6 +93,39 @@ def test_on_the_lattice_the_optimum_is_the_continuous_one(data):
 
 
 @settings(max_examples=40, deadline=None)
+@given(data=tension_data(), below=st.integers(0, 3))
+def test_a_cap_on_the_cost_says_whether_anything_is_that_cheap(data, below):
+    """The row "costs at most B" (the objective's own coefficients) is a cap on the lattice
+    objective, and keeps the program exact: CP-SAT finds the optimum under a cap at it, and
+    nothing under a cap ``below`` steps lower (less by a thousandth of a step at ``below``
+    0)."""
+    model = tension_program(data)
+    a = _highs(model)
+    if a.status != "optimal":
+        return
+    cap = a.objective - (below * STEP if below else STEP / 1000)
+    for limit, feasible in ((a.objective + STEP / 1000, True), (cap, False)):
+        model.budget = pyo.Constraint(expr=sum(model.u.values()) <= limit)
+        lat = translate(from_pyomo(model), STEP)
+        assert lat.exact and lat.cap is not None
+        b = _cpsat(model)
+        if feasible:
+            assert b.status == "optimal"
+            assert b.objective == pytest.approx(a.objective, abs=HIGHS_TOL)
+        else:
+            assert b.status == "infeasible"
+        model.del_component(model.budget)
+
+
+def test_a_row_like_the_objective_but_not_it_stays_a_row():
+    """Only a row with exactly the objective's coefficients is a cap."""
+    model = tension_program((2, 0, 40, [], [], [0, 1, (5,)], 0.0))
+    model.budget = pyo.Constraint(expr=2 * model.u[0] + model.u[1] <= 1.0)
+    with pytest.raises(LatticeError, match="no finite bounds"):
+        translate(from_pyomo(model), STEP)
+
+
+@settings(max_examples=40, deadline=None)
 @given(
     data=tension_data(off=st.just(0.0)),
     step=st.sampled_from([3e-3, 7e-3, 2.5e-2]),

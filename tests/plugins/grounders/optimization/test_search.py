@@ -14,6 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tamp_core.loop import solve
+from tamp_core.pipeline import PipelineSpec
 from tamp_core.validate import validate
 from tests.conftest import op_problem
 
@@ -35,10 +36,22 @@ def _capped(monkeypatch: pytest.MonkeyPatch, nodes: int) -> None:
     monkeypatch.setattr(solve_module, "_options", capped)
 
 
+HIGHS_ONLY = PipelineSpec.model_validate(
+    {
+        "task_planner": {"name": "smt", "options": {"max_horizon": 40}},
+        "grounder": {"name": "opt", "options": {"decide": None}},
+        "feedback": "iis",
+        "motion": {"name": "planar"},
+    }
+)
+"""opt-iis with every proof left to HiGHS: CP-SAT would decide the guesses the cap leaves
+unsettled (``decide``, tested in ``test_packing.py``)."""
+
+
 def _bounded_plan(problem, nodes: int):
     with pytest.MonkeyPatch.context() as monkeypatch:
         _capped(monkeypatch, nodes)
-        return solve(problem, "opt-iis", timeout_s=300)
+        return solve(problem, HIGHS_ONLY, timeout_s=300)
 
 
 def _check(problem, nodes: int) -> bool:
