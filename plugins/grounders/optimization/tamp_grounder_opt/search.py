@@ -53,6 +53,9 @@ PROOF_TRY_NODES = 1000
 """How many branch-and-bound nodes a proof is tried for before the relaxations over pairs of
 buffers are computed, when those are few (``QUICK_PROOF_RELAXATIONS``): then they would
 cost about as much as the proof. Nodes, not seconds, so that every run ends the same."""
+DECIDE_CLOSE = 0.01
+"""A lower bound within this fraction of the incumbent: CP-SAT's next round is the proof (see
+:meth:`ConfinedSearch._decide`)."""
 QUICK_PROOF_RELAXATIONS = 22
 """No more relaxations than this (one over no buffer, six single buffers, fifteen pairs: up to
 OP-7) and a proof is tried first; with more, the relaxations come first (measured on OP-7 and
@@ -208,39 +211,47 @@ class ConfinedSearch:
 
     def _decide(self, bounds: Bounds, cuts: list[Cut], others, found: Found) -> Found | None:
         """Is anything cheaper than the incumbent? Asked of CP-SAT with its packing constraint
-        (:mod:`packing`), again after each better grounding it finds; None if CP-SAT cannot
-        answer (a program off its lattice), and the proof is left to the proof solver.
+        (:mod:`packing`), in rounds, each with a cap on the cost; None if CP-SAT cannot answer
+        (a program off its lattice), and the proof is left to the proof solver.
 
-        Each round solves the program within the bounds of the incumbent's cost with the row
-        "costs less than it" (by the proof gap), until its solutions stop improving: a round
-        that finds nothing proves the incumbent optimal, one that proves its own optimum has
-        the optimum, one that stalls gives the next incumbent. On OP-12 seed 8's last program
-        a search to the end took 185 s, where a round that finds the optimum (21 s, stopped
-        at 31 s) and one that finds nothing cheaper (80 s) take 111 s together.
+        Each round solves the program within the bounds of its cap, with the row "costs at
+        most the cap", until its solutions stop improving. Until a round finds a grounding, and
+        while the proven lower bound is more than ``DECIDE_CLOSE`` below the incumbent, the cap
+        halves the gap between them (a tight cap helps CP-SAT find the cheap groundings); then
+        it is just below the incumbent (by the proof gap), and a round that finds nothing there proves the incumbent optimal. A
+        round that proves its own optimum has the optimum. On OP-12 seed 8's last program,
+        capped at 1.79, CP-SAT finds the optimum at 21 s and needs 164 s more to prove it,
+        while a fresh round below it finds nothing in 80 s.
         """
         g, skeleton, deadline = self.g, self.skeleton, self.deadline
         best_gm, best = found
+        found_one = False
         while True:
             cost = best.objective
             below = cost - PROOF_GAP * max(1.0, abs(cost))
-            tight = bounds.implied(below, others=others)
-            if tight is None:
-                return best_gm, replace(best, status="optimal", reason="")  # nothing cheaper
-            gm = g.builder.build(skeleton, tight)
-            gm.solver_name, gm.solver = "cpsat", g.solver_for(gm, "cpsat")
-            gm.solver.stall = True
-            outcome = g.solve_model(gm, cuts, deadline, budget=below)
-            gm.solver.stall = False
+            close = cost - self.lower <= DECIDE_CLOSE * abs(cost)
+            cap = below if found_one or close else min((self.lower + cost) / 2, below)
+            tight = bounds.implied(cap, others=others)
+            outcome = Outcome("infeasible")
+            if tight is not None:
+                gm = g.builder.build(skeleton, tight)
+                gm.solver_name, gm.solver = "cpsat", g.solver_for(gm, "cpsat")
+                gm.solver.stall = True
+                outcome = g.solve_model(gm, cuts, deadline, budget=cap)
+                gm.solver.stall = False
             if outcome.status == "infeasible":
-                return best_gm, replace(best, status="optimal", reason="")  # nothing cheaper
+                self._learn(cap)
+                if cap >= below:
+                    return best_gm, replace(best, status="optimal", reason="")  # none cheaper
+                continue
             if outcome.status == "optimal":
-                return gm, outcome  # the cheapest of all that cost less than the incumbent
+                return gm, outcome  # the cheapest of all that cost at most the cap
             if outcome.status == "error":
                 return None
-            self._learn_within(outcome, cost)
+            self._learn_within(outcome, cap)
             better = outcome.status == "feasible" and outcome.objective < cost
             if better:
-                best_gm, best = gm, outcome
+                best_gm, best, found_one = gm, outcome, True
             if not better or time.monotonic() >= deadline:
                 reason = outcome.reason or "time limit"
                 return best_gm, replace(best, status="feasible", reason=reason)
