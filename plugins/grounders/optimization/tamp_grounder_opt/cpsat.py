@@ -107,13 +107,13 @@ def _intervals(cp: cp_model.CpModel, z: list, box: Box) -> list:
     for low, high in zip(box.low, box.high, strict=True):
         sides = []
         for side in (low, high):
-            expr = side.const + side.per_turn * turn + (0 if side.base is None else z[side.base])
+            offset = side.const + side.per_turn * turn
             if side.base is None:
-                sides.append(expr)
-                continue
-            v = cp.new_int_var(-(2**40), 2**40, "")
-            cp.add(v == expr)
-            sides.append(v)
+                sides.append(offset)
+            else:
+                v = cp.new_int_var(-(2**40), 2**40, "")
+                cp.add(v == z[side.base] + offset)
+                sides.append(v)
         size = (high.const - low.const) + (high.per_turn - low.per_turn) * turn
         out.append(cp.new_interval_var(sides[0], size, sides[1], ""))
     return out
@@ -204,7 +204,8 @@ def solve_lattice(
         return Outcome(
             "feasible", objective, None, f"optimal on {where} only ({lat.why_not_exact()})"
         ), values
-    reason = "time limit" if status == cp_model.FEASIBLE else f"relative gap {gap:g}"
-    if stall and status == cp_model.FEASIBLE:
-        reason = "no better solution found for a while"
+    if status == cp_model.FEASIBLE:
+        reason = "no better solution found for a while" if stall else "time limit"
+    else:
+        reason = f"relative gap {gap:g}"
     return Outcome("feasible", objective, bound if lat.exact else None, reason), values

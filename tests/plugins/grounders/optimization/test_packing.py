@@ -113,7 +113,8 @@ def test_a_crowded_program_has_packings_of_its_buffers():
     assert len(buffers) == sum(1 for s in skeleton.steps if s.role.location == "buffer")
 
 
-def _pipeline(**options) -> PipelineSpec:
+def opt_iis_with(**options) -> PipelineSpec:
+    """OPT-IIS with these options of its grounder."""
     return PipelineSpec.model_validate(
         {
             "task_planner": {"name": "smt", "options": {"max_horizon": 40}},
@@ -130,7 +131,7 @@ def test_cpsat_decisions_prove_the_optimum_highs_proves(size, seed, monkeypatch)
     leaves one unsettled), the guesses go to CP-SAT: the plan is the one HiGHS proves without
     the cap, proven too."""
     problem = op_problem(size, seed)
-    reference = solve(problem, _pipeline(decide=None), timeout_s=300)
+    reference = solve(problem, opt_iis_with(decide=None), timeout_s=300)
     assert reference.stats.objective_optimal
     decided = []
     real = search_module.ConfinedSearch._decide
@@ -143,7 +144,7 @@ def test_cpsat_decisions_prove_the_optimum_highs_proves(size, seed, monkeypatch)
     monkeypatch.setattr(search_module, "RUNG_NODES", 0)
     monkeypatch.setattr(search_module, "PROOF_TRY_NODES", 1)
     monkeypatch.setattr(search_module.ConfinedSearch, "_decide", counted)
-    plan = solve(problem, _pipeline(), timeout_s=300)
+    plan = solve(problem, opt_iis_with(), timeout_s=300)
     assert plan.status == "solved" and validate(problem, plan) == []
     assert any(decided), "no guess went to CP-SAT"
     assert plan.stats.objective_optimal is True

@@ -14,9 +14,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tamp_core.loop import solve
-from tamp_core.pipeline import PipelineSpec
 from tamp_core.validate import validate
 from tests.conftest import op_problem
+from tests.plugins.grounders.optimization.test_packing import opt_iis_with
 
 TOLERANCE = 1e-6
 """Between two runs' objectives: each optimum is proven to the solvers' tolerances (a path
@@ -36,14 +36,7 @@ def _capped(monkeypatch: pytest.MonkeyPatch, nodes: int) -> None:
     monkeypatch.setattr(solve_module, "_options", capped)
 
 
-HIGHS_ONLY = PipelineSpec.model_validate(
-    {
-        "task_planner": {"name": "smt", "options": {"max_horizon": 40}},
-        "grounder": {"name": "opt", "options": {"decide": None}},
-        "feedback": "iis",
-        "motion": {"name": "planar"},
-    }
-)
+HIGHS_ONLY = opt_iis_with(decide=None)
 """opt-iis with every proof left to HiGHS: CP-SAT would decide the guesses the cap leaves
 unsettled (``decide``, tested in ``test_packing.py``)."""
 
