@@ -124,7 +124,9 @@ STALL_FRACTION = 0.5
 """A search stopped for stalling has found no better solution for ``STALL_FRACTION`` of the
 time it took to find its best one, and at least ``STALL_MIN_S``: on OP-12 seed 8's last
 program, capped at 1.79, CP-SAT finds the optimum at 21 s and then needs 164 s more to prove
-it, while a fresh search for anything cheaper takes 80 s."""
+it, while a fresh search for anything cheaper takes 80 s. Watching costs: with the
+callback attached, CP-SAT needed over 420 s to show a cap impossible that it showed in 183 s
+without (same model and seed), so a round meant to prove runs unwatched."""
 
 
 class _Stall(cp_model.CpSolverSolutionCallback):

@@ -13,9 +13,12 @@ On OP-12 seed 8's last program (11 buffers), showing that nothing costs at most 
 (just below its optimum, 1.78044) took CP-SAT 226 s with the pairwise rows alone and 80 s with
 two packings of ten buffers each (docs/design-notes.md).
 
-An *item* is one box: a primitive of one object (or of the hand) at one position, turned by
-an integer or by one binary. Edges come from groups that keep exactly one pair of boxes apart
-(objects of one box each, AABB model), and between fixed boxes that stand apart anyway.
+An *item* is one box that moves: a primitive of one object (or of the hand) at a buffer,
+turned by an integer or by one binary. Edges come from groups that keep exactly one pair of
+them apart (objects of one box each, AABB model). Fixed boxes stay out: a buffer's rule
+against a fixed box is a row of its own that CP-SAT propagates directly, and packings that
+also held the fixed boxes (64 of them, 4 to 13 boxes each, 1 to 11 of them moving) made the
+proof above 2-3× slower than packings of the moving boxes alone (design-notes.md).
 """
 
 from __future__ import annotations
@@ -60,38 +63,21 @@ def _key(p: Placed) -> tuple:
 
 
 def cliques(gm: GroundingModel) -> list[list[Placed]]:
-    """Sets of boxes that the active groups of ``gm`` keep pairwise apart (maximal cliques of
-    at least ``MIN_SIZE`` boxes with one at a buffer at least, the largest first)."""
+    """Sets of moving boxes that the active groups of ``gm`` keep pairwise apart (maximal
+    cliques of at least ``MIN_SIZE`` boxes, the largest first)."""
     items: dict[tuple, Placed] = {}
     edges: dict[tuple, set[tuple]] = {}
     for group, (a, b) in gm.apart.items():
-        if not gm.groups[group].active:
+        if not gm.groups[group].active or a.base.fixed or b.base.fixed:
             continue
         ka, kb = _key(a), _key(b)
         items.setdefault(ka, a)
         items.setdefault(kb, b)
         edges.setdefault(ka, set()).add(kb)
         edges.setdefault(kb, set()).add(ka)
-    fixed = [k for k, p in items.items() if p.base.fixed and isinstance(p.turn, int)]
-    for i, ka in enumerate(fixed):
-        for kb in fixed[i + 1 :]:
-            if _apart_fixed(items[ka], items[kb]):
-                edges[ka].add(kb)
-                edges[kb].add(ka)
-    found = [
-        c
-        for c in _maximal_cliques(edges)
-        if len(c) >= MIN_SIZE and any(not items[k].base.fixed for k in c)
-    ]
+    found = [c for c in _maximal_cliques(edges) if len(c) >= MIN_SIZE]
     found.sort(key=len, reverse=True)
     return [[items[k] for k in c] for c in found[:MAX_CLIQUES]]
-
-
-def _apart_fixed(a: Placed, b: Placed) -> bool:
-    """Two fixed boxes at least the margin apart on some axis."""
-    (ax0, ay0, ax1, ay1) = a.numeric(int).bounds()
-    (bx0, by0, bx1, by1) = b.numeric(int).bounds()
-    return max(bx0 - ax1, ax0 - bx1, by0 - ay1, ay0 - by1) >= MARGIN_M
 
 
 def _maximal_cliques(edges: dict[tuple, set[tuple]]) -> Iterable[list[tuple]]:

@@ -219,7 +219,8 @@ class ConfinedSearch:
         while the proven lower bound is more than ``DECIDE_CLOSE`` below the incumbent, the cap
         halves the gap between them (a tight cap helps CP-SAT find the cheap groundings); then
         it is just below the incumbent (by the proof gap), and a round that finds nothing
-        there proves the incumbent optimal. A round that proves its own optimum has the
+        there proves the incumbent optimal. That last round runs unwatched, to its end: CP-SAT
+        with a solution callback took over twice as long to show the same cap impossible. A round that proves its own optimum has the
         optimum. On OP-12 seed 8's last program, capped at 1.79, CP-SAT finds the optimum at
         21 s and needs 164 s more to prove it, while a fresh round below it finds nothing in
         80 s.
@@ -231,13 +232,14 @@ class ConfinedSearch:
             cost = best.objective
             below = cost - PROOF_GAP * max(1.0, abs(cost))
             close = cost - self.lower <= DECIDE_CLOSE * abs(cost)
-            cap = below if found_one or close else min((self.lower + cost) / 2, below)
+            proof = found_one or close
+            cap = below if proof else min((self.lower + cost) / 2, below)
             tight = bounds.implied(cap, others=others)
             outcome = Outcome("infeasible")
             if tight is not None:
                 gm = g.builder.build(skeleton, tight)
                 gm.solver_name, gm.solver = "cpsat", g.solver_for(gm, "cpsat")
-                gm.solver.stall = True
+                gm.solver.stall = not proof  # a watched search is slower (STALL_FRACTION)
                 outcome = g.solve_model(gm, cuts, deadline, budget=cap)
                 gm.solver.stall = False
             if outcome.status == "infeasible":

@@ -104,11 +104,14 @@ def test_every_optimum_keeps_the_packed_boxes_apart(size, seed):
 
 
 def test_a_crowded_program_has_packings_of_its_buffers():
-    """OP-7 seed 8107's last skeleton: its seven buffers stand on the table together."""
+    """OP-7 seed 8107's last skeleton: six of its seven buffers stand on the table together,
+    every buffer is in a packing, and the packings hold moving boxes only (fixed ones slow
+    CP-SAT down and add nothing)."""
     problem, task, skeleton = _final(7, 8107)
     gm = ModelBuilder(problem, "aabb", "l1").build(skeleton)
     found = cliques(gm)
-    assert found and max(len(c) for c in found) >= 7
+    assert found and max(len(c) for c in found) >= 6
+    assert all(not p.base.fixed for c in found for p in c)
     buffers = {p.base.buffer for c in found for p in c if p.base.buffer is not None}
     assert len(buffers) == sum(1 for s in skeleton.steps if s.role.location == "buffer")
 
