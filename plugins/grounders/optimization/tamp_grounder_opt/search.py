@@ -220,10 +220,10 @@ class ConfinedSearch:
         halves the gap between them (a tight cap helps CP-SAT find the cheap groundings); then
         it is just below the incumbent (by the proof gap), and a round that finds nothing
         there proves the incumbent optimal. That last round runs unwatched, to its end: CP-SAT
-        with a solution callback took over twice as long to show the same cap impossible. A round that proves its own optimum has the
-        optimum. On OP-12 seed 8's last program, capped at 1.79, CP-SAT finds the optimum at
-        21 s and needs 164 s more to prove it, while a fresh round below it finds nothing in
-        80 s.
+        with a solution callback took over twice as long to show the same cap impossible. A
+        round that proves its own optimum has the optimum. On OP-12 seed 8's last program,
+        capped at 1.79, CP-SAT finds the optimum at 21 s and needs 164 s more to prove it,
+        while a fresh round below it finds nothing in 80 s.
         """
         g, skeleton, deadline = self.g, self.skeleton, self.deadline
         best_gm, best = found

@@ -10,12 +10,13 @@ from tamp_grounder_opt.grounder import AabbMipGrounder, CircleMiqcpGrounder, Opt
 from tamp_core.domains import ground
 from tamp_core.grounding import GroundingStatus
 from tamp_core.loop import solve
-from tamp_core.pipeline import PipelineSpec, load_pipeline
+from tamp_core.pipeline import load_pipeline
 from tamp_core.plugins import load_registry
 from tamp_core.roles import OptionError
 from tamp_core.skeleton import Skeleton
 from tamp_core.validate import validate
 from tests.conftest import op_problem
+from tests.plugins.grounders.optimization.pipelines import opt_iis_with
 from tests.plugins.grounders.optimization.test_grounder import TOY_PLAN, cramped, toy
 
 FAR = 1e9
@@ -51,14 +52,7 @@ def test_cpsat_proves_highs_optimum_on_final_skeletons(size, seed):
 
 def test_opt_iis_on_cpsat_solves_and_validates():
     problem = op_problem(4, 1)
-    spec = PipelineSpec.model_validate(
-        {
-            "task_planner": {"name": "smt"},
-            "grounder": {"name": "opt", "options": {"solver": "cpsat", "workers": 1}},
-            "feedback": "iis",
-            "motion": {"name": "planar"},
-        }
-    )
+    spec = opt_iis_with(solver="cpsat", workers=1)
     plan = solve(problem, spec, load_registry(), "cpsat", timeout_s=120)
     assert plan.status == "solved" and validate(problem, plan) == []
     assert plan.stats.objective_optimal is True and plan.message == ""

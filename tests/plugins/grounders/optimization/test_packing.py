@@ -24,11 +24,12 @@ from tamp_grounder_opt.program import from_pyomo
 from tamp_core.domains import ground
 from tamp_core.loop import solve
 from tamp_core.model.geometry import Rect
-from tamp_core.pipeline import PipelineSpec, load_pipeline
+from tamp_core.pipeline import load_pipeline
 from tamp_core.plugins import load_registry
 from tamp_core.skeleton import Skeleton
 from tamp_core.validate import validate
 from tests.conftest import op_problem
+from tests.plugins.grounders.optimization.pipelines import opt_iis_with
 
 STEP = 1e-5
 FAR = 1e9
@@ -114,18 +115,6 @@ def test_a_crowded_program_has_packings_of_its_buffers():
     assert all(not p.base.fixed for c in found for p in c)
     buffers = {p.base.buffer for c in found for p in c if p.base.buffer is not None}
     assert len(buffers) == sum(1 for s in skeleton.steps if s.role.location == "buffer")
-
-
-def opt_iis_with(**options) -> PipelineSpec:
-    """OPT-IIS with these options of its grounder."""
-    return PipelineSpec.model_validate(
-        {
-            "task_planner": {"name": "smt", "options": {"max_horizon": 40}},
-            "grounder": {"name": "opt", "options": options},
-            "feedback": "iis",
-            "motion": {"name": "planar"},
-        }
-    )
 
 
 @pytest.mark.parametrize("size, seed", [(6, 3), (7, 8107)])

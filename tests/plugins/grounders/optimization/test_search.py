@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from tamp_core.loop import solve
 from tamp_core.validate import validate
 from tests.conftest import op_problem
-from tests.plugins.grounders.optimization.test_packing import opt_iis_with
+from tests.plugins.grounders.optimization.pipelines import opt_iis_with
 
 TOLERANCE = 1e-6
 """Between two runs' objectives: each optimum is proven to the solvers' tolerances (a path
