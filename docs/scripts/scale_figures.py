@@ -52,7 +52,7 @@ def time_vs_x(folders: list[Path], path: Path) -> None:
     ax.set_xticks(xs)
     ax.set_xlabel("X (objects to move in OP-X)")
     ax.set_ylabel("total time of a solved run (s)")
-    ax.set_title("OPT-IIS (aabb-mip on HiGHS), 10 seeds per X")
+    ax.set_title("OPT-IIS (HiGHS, CP-SAT decisions), 10 seeds per X")
     ax.grid(True, alpha=0.3)
     ax.legend()
     fig.savefig(path, dpi=120)
