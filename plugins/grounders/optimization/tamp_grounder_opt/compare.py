@@ -9,7 +9,9 @@ the minimisation programs of its index are taken; ``--final`` keeps those of the
 SCIP read the MPS file themselves, Gurobi too (when gurobipy and a licence are here), and CP-SAT
 solves the file's program through the grounder's own lattice translation (``--lattice-m``), once
 per ``--workers`` value. Times are wall-clock seconds of the solve alone (for CP-SAT: the
-translation and the solve), not counting reading the file.
+translation and the solve), not counting reading the file. A program that the grounder
+solved from a start (the incumbent, for a proof) has it beside it (``.mst``): HiGHS, SCIP and
+Gurobi get the same start (``--no-starts``: none), CP-SAT none, as in the grounder.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from pathlib import Path
 from tamp_grounder_opt.cpsat import LATTICE_M, solve_lattice
 from tamp_grounder_opt.export import INDEX
 from tamp_grounder_opt.lattice import LatticeError, translate
-from tamp_grounder_opt.program import from_file
+from tamp_grounder_opt.program import START_SUFFIX, from_file, read_start
 from tamp_grounder_opt.solve import GUROBI_LIMIT, quiet_highs
 
 
@@ -51,8 +53,13 @@ class Result:
         return text
 
 
-def highs(path: Path, limit: float) -> Result:
+Start = dict[str, float] | None
+"""Values of integer variables by name, to start from (None: no start)."""
+
+
+def highs(path: Path, limit: float, start: Start = None) -> Result:
     import highspy
+    import numpy as np
 
     # HiGHS sizes one scheduler per process at its first run: restart it with one thread
     highspy.Highs.resetGlobalScheduler(True)
@@ -60,6 +67,10 @@ def highs(path: Path, limit: float) -> Result:
     h.readModel(str(path))
     for option, value in (("threads", 1), ("mip_rel_gap", 0.0), ("time_limit", limit)):
         h.setOptionValue(option, value)
+    if start:  # a partial solution: HiGHS completes the continuous values
+        names = list(h.getLp().col_names_)
+        index = np.array([names.index(n) for n in start], dtype=np.int32)
+        h.setSolution(len(index), index, np.array(list(start.values()), dtype=float))
     started = time.monotonic()
     h.run()
     seconds = time.monotonic() - started
@@ -72,12 +83,18 @@ def highs(path: Path, limit: float) -> Result:
     return Result(state, objective, seconds, int(info.mip_node_count), bound=info.mip_dual_bound)
 
 
-def scip(path: Path, limit: float) -> Result:
+def scip(path: Path, limit: float, start: Start = None) -> Result:
     import pyscipopt
 
     m = pyscipopt.Model()
     m.hideOutput()
     m.readProblem(str(path))
+    if start:  # a partial solution: SCIP completes the continuous values
+        by_name = {v.name: v for v in m.getVars()}
+        sol = m.createPartialSol()
+        for name, value in start.items():
+            m.setSolVal(sol, by_name[name], value)
+        m.addSol(sol)
     m.setParam("limits/time", limit)
     m.setParam("limits/gap", 0.0)
     m.setParam("numerics/feastol", 1e-9)  # as the grounder sets it (solve.py)
@@ -92,7 +109,7 @@ def scip(path: Path, limit: float) -> Result:
     return Result(state, objective, seconds, int(m.getNNodes()), bound=m.getDualbound())
 
 
-def gurobi(path: Path, limit: float) -> Result:
+def gurobi(path: Path, limit: float, start: Start = None) -> Result:
     try:
         import gurobipy
     except ImportError:
@@ -106,6 +123,10 @@ def gurobi(path: Path, limit: float) -> Result:
         return Result("error", note=f"licence: {err}")
     for param, value in (("Threads", 1), ("MIPGap", 0.0), ("TimeLimit", limit)):
         m.setParam(param, value)
+    if start:
+        m.update()
+        for name, value in start.items():
+            m.getVarByName(name).Start = value
     started = time.monotonic()
     try:
         m.optimize()
@@ -123,8 +144,9 @@ def gurobi(path: Path, limit: float) -> Result:
     return Result(state, objective, seconds, int(m.NodeCount), bound=m.ObjBound)
 
 
-def cpsat(workers: int, lattice_m: float) -> Callable[[Path, float], Result]:
-    def solve(path: Path, limit: float) -> Result:
+def cpsat(workers: int, lattice_m: float) -> Solve:
+    def solve(path: Path, limit: float, start: Start = None) -> Result:
+        """Without the start: the grounder hands CP-SAT none either."""
         lp = from_file(path)
         started = time.monotonic()
         try:
@@ -139,7 +161,8 @@ def cpsat(workers: int, lattice_m: float) -> Callable[[Path, float], Result]:
     return solve
 
 
-SOLVERS = {"highs": highs, "scip": scip, "gurobi": gurobi}
+Solve = Callable[[Path, float, Start], Result]
+SOLVERS: dict[str, Solve] = {"highs": highs, "scip": scip, "gurobi": gurobi}
 
 
 def programs(folder: Path, final: bool) -> list[Path]:
@@ -157,10 +180,16 @@ def programs(folder: Path, final: bool) -> list[Path]:
 
 
 def compare(
-    files: list[Path], solvers: list[str], limit: float, workers: list[int], lattice_m: float
+    files: list[Path],
+    solvers: list[str],
+    limit: float,
+    workers: list[int],
+    lattice_m: float,
+    starts: bool = True,
 ) -> list[str]:
-    """A Markdown table: a row per program, a column per solver."""
-    columns: list[tuple[str, Callable[[Path, float], Result]]] = []
+    """A Markdown table: a row per program, a column per solver. With ``starts``, a program
+    the grounder solved from a start (a ``.mst`` file beside it) is solved from it too."""
+    columns: list[tuple[str, Solve]] = []
     for name in solvers:
         if name == "cpsat":
             columns += [
@@ -178,11 +207,13 @@ def compare(
     for path in files:
         lp = from_file(path)
         rows, cols = lp.shape
-        results = [solve(path, limit) for _, solve in columns]
+        start_file = path.with_suffix(START_SUFFIX)
+        start = read_start(start_file) if starts and start_file.exists() else None
+        results = [solve(path, limit, start) for _, solve in columns]
         proven = [r.objective for r in results if r.status == "optimal" and not r.note]
         optimum = f"{min(proven):.6f}" if proven else "?"
         lines.append(
-            f"| {path.name} | {cols} / {rows} / {int(lp.binaries().sum())} | {optimum} | "
+            f"| {path.name}{' (start)' if start else ''} | {cols} / {rows} / {int(lp.binaries().sum())} | {optimum} | "
             + " | ".join(r.cell() + _disagree(r, proven) for r in results)
             + " |"
         )
@@ -205,6 +236,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--time-limit", type=float, default=600.0)
     p.add_argument("--workers", default="1,2", help="CP-SAT workers, one column each")
     p.add_argument("--lattice-m", type=float, default=LATTICE_M)
+    p.add_argument(
+        "--no-starts", action="store_true", help="ignore the programs' starts (.mst files)"
+    )
     args = p.parse_args(argv)
     if not (args.folder / INDEX).exists():
         print(f"compare: error: {args.folder}: no {INDEX} (not an export folder)", file=sys.stderr)
@@ -216,7 +250,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     files = [args.folder / f for f in args.files] or programs(args.folder, args.final)
     workers = [int(w) for w in args.workers.split(",")]
-    print("\n".join(compare(files, solvers, args.time_limit, workers, args.lattice_m)))
+    table = compare(files, solvers, args.time_limit, workers, args.lattice_m, not args.no_starts)
+    print("\n".join(table))
     return 0
 
 

@@ -14,7 +14,9 @@ cost implies), ``proof`` (a guess after the relaxations over pairs, with the row
 most the guess"), ``table`` (over the whole table), ``relax`` (a relaxation over a buffer or
 two, :mod:`relax`), ``iis`` (a check of the IIS search) or ``polish`` (the solution's binaries
 fixed, a linear program that returns its exact vertex); a lazy solve's rounds each add a
-program of the same kind. ``index.csv`` gets one row per program once it is solved, so a run stopped by its
+program of the same kind. A program solved from a start (a proof, from the incumbent:
+:mod:`warmstart`) also gets ``….mst``: the start's integer values, one ``name value`` line each,
+as Gurobi's MIP-start files have them. ``index.csv`` gets one row per program once it is solved, so a run stopped by its
 timeout still leaves a valid index.
 """
 
@@ -28,7 +30,7 @@ import pyomo.environ as pyo
 from pyomo.common.errors import InvalidExpressionError
 from pyomo.core.expr.visitor import identify_variables
 
-from tamp_grounder_opt.program import from_pyomo, write
+from tamp_grounder_opt.program import START_SUFFIX, from_pyomo, write, write_start
 from tamp_grounder_opt.solve import Outcome, run
 
 INDEX = "index.csv"
@@ -70,15 +72,16 @@ class ProgramExport:
         model,
         deadline: float,
         nodes: int | None = None,
+        start: bool = False,
     ) -> Outcome:
         """Write the program, then solve it as :func:`solve.run` does until ``deadline`` (the
         writing is not counted in the solve time it records). A node limit given to the solver
         is not part of the file."""
         self.solves += 1
         stem = f"s{self.skeleton:03d}-n{self.solves:03d}-a{self.actions}-{kind}"
-        file, sense, size = _write(model, self.folder, stem)
+        file, sense, size = _write(model, self.folder, stem, start)
         started = time.monotonic()
-        outcome = run(solver, name, model, deadline - started, nodes=nodes)
+        outcome = run(solver, name, model, deadline - started, nodes=nodes, start=start)
         seconds = time.monotonic() - started
         objective = "" if outcome.objective is None else repr(outcome.objective)
         with self.index.open("a", newline="") as f:
@@ -92,8 +95,9 @@ class ProgramExport:
 Size = tuple[int, int, int]
 
 
-def _write(model, folder: Path, stem: str) -> tuple[str, str, Size]:
-    """Write ``model``'s active program; its file, its sense and (variables, rows, binaries)."""
+def _write(model, folder: Path, stem: str, start: bool = False) -> tuple[str, str, Size]:
+    """Write ``model``'s active program (and, with ``start``, its integer variables' values
+    as the start it is solved from); its file, its sense and (variables, rows, binaries)."""
     try:
         lp = from_pyomo(model)
     except InvalidExpressionError:  # quadratic: Pyomo's LP writer
@@ -101,6 +105,8 @@ def _write(model, folder: Path, stem: str) -> tuple[str, str, Size]:
     sense = "min" if lp.has_objective else "feas"
     for suffix in (".mps", ".lp"):
         write(lp, folder / f"{stem}-{sense}{suffix}")
+    if start:
+        write_start(lp, folder / f"{stem}-{sense}{START_SUFFIX}")
     rows, columns = lp.shape
     return f"{stem}-{sense}.mps", sense, (columns, rows, int(lp.binaries().sum()))
 

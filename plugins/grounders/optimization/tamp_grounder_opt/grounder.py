@@ -44,6 +44,7 @@ from tamp_grounder_opt.relax import (
 )
 from tamp_grounder_opt.search import ConfinedSearch
 from tamp_grounder_opt.solve import Outcome, make_solver, run
+from tamp_grounder_opt.warmstart import carry_over
 
 BUDGET_SLACK = 1e-9
 """Added to a budget, so that a grounding that costs exactly that much is not cut off."""
@@ -217,18 +218,26 @@ class _OptimizationGrounder(Grounder):
         return solver
 
     def solve_once(
-        self, gm: GroundingModel, deadline: float, nodes: int | None = None, kind: str = "table"
+        self,
+        gm: GroundingModel,
+        deadline: float,
+        nodes: int | None = None,
+        kind: str = "table",
+        start: bool = False,
     ) -> Outcome:
         """One solve of ``gm`` as its groups are set, by a solver kept for this model (a
-        persistent interface then updates, instead of rebuilding, between solves). With
-        ``export_programs``, the program is written first, named by ``kind`` (:mod:`export`)."""
+        persistent interface then updates, instead of rebuilding, between solves), from the
+        grounding of ``gm.start`` with ``start``. With ``export_programs``, the program is
+        written first, named by ``kind`` (:mod:`export`)."""
         name = gm.solver_name or self.options.solver
         if gm.solver is None:
             gm.solver = self.solver_for(gm, name)
+        if start:
+            carry_over(gm.start, gm)
         if self.export is not None:
-            return self.export.run(kind, gm.solver, name, gm.model, deadline, nodes)
+            return self.export.run(kind, gm.solver, name, gm.model, deadline, nodes, start)
         left = deadline - time.monotonic()
-        return run(gm.solver, name, gm.model, left, nodes=nodes)
+        return run(gm.solver, name, gm.model, left, nodes=nodes, start=start)
 
     def free_space_of(self, skeleton: Skeleton, turns=None):
         return free_space(self.problem, skeleton, turns) if self.shape == "aabb" else {}
@@ -242,11 +251,12 @@ class _OptimizationGrounder(Grounder):
         budget: float | None = None,
         nodes: int | None = None,
         solver: str | None = None,
+        start: GroundingModel | None = None,
     ):
         """The program within ``boxes`` and its outcome (:meth:`solve_model`), solved by
-        ``solver`` (none: the grounder's)."""
+        ``solver`` (none: the grounder's), from the grounding in ``start`` if given."""
         gm = self.builder.build(skeleton, boxes)
-        gm.solver_name = solver
+        gm.solver_name, gm.start = solver, start
         return gm, self.solve_model(gm, cuts, deadline, budget, nodes)
 
     def solve_model(
@@ -283,7 +293,8 @@ class _OptimizationGrounder(Grounder):
             for group in gm.lazy:
                 gm.groups[group].deactivate()
         while True:
-            outcome = self.solve_once(gm, deadline, nodes, kind)
+            # each round from the start: it satisfies every group, the round's solution not
+            outcome = self.solve_once(gm, deadline, nodes, kind, start=gm.start is not None)
             if outcome.status not in ("optimal", "feasible"):
                 return outcome
             violated = gm.violated()

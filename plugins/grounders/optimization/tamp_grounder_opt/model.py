@@ -164,6 +164,9 @@ class GroundingModel:
     """Which solver that is (None: the grounder's ``solver`` option)."""
     hand_at: dict[int, int | None] = field(default_factory=dict)
     """Per step, the buffer placement whose variables decide the hand's position (or None)."""
+    start: GroundingModel | None = None
+    """A solved model of the same skeleton whose grounding every solve of this one starts
+    from (:mod:`tamp_grounder_opt.warmstart`)."""
     forbids: dict[tuple[int, int], Group] = field(default_factory=dict)
     """(binary's id, value) -> a group that forbids that value of that binary by itself."""
 

@@ -164,6 +164,31 @@ def write(lp: LinearProgram, path: Path) -> None:
         raise OSError(f"HiGHS could not write {path}")
 
 
+START_SUFFIX = ".mst"
+"""A program's start beside it: ``name value`` per integer variable (Gurobi's MIP-start form)."""
+
+
+def write_start(lp: LinearProgram, path: Path) -> None:
+    """Write the current values of ``lp``'s integer columns (read from a model) as a start."""
+    names = _unique(lp.names)
+    lines = [
+        f"{names[j]} {round(v.value)}"
+        for j, v in enumerate(lp.columns)
+        if lp.integer[j] and v.value is not None
+    ]
+    path.write_text("# MIP start\n" + "".join(f"{line}\n" for line in lines))
+
+
+def read_start(path: Path) -> dict[str, float]:
+    """A start written by :func:`write_start`: value by variable name."""
+    values = {}
+    for line in path.read_text().splitlines():
+        if line.strip() and not line.startswith("#"):
+            name, value = line.split()
+            values[name] = float(value)
+    return values
+
+
 def from_file(path: Path) -> LinearProgram:
     """A program from an MPS (or LP) file, read by HiGHS; rows named ``valid_...`` (as
     :func:`write` names marked ones) are marked valid inequalities."""

@@ -167,6 +167,7 @@ class ConfinedSearch:
         if boxes is None:
             return found
         gm = g.builder.build(skeleton, boxes)
+        gm.start = found[0]
         if len(coupled(gm)) <= QUICK_PROOF_RELAXATIONS:
             outcome = g.solve_model(gm, cuts, deadline, nodes=PROOF_TRY_NODES)
             self._learn_within(outcome, cost)
@@ -205,7 +206,7 @@ class ConfinedSearch:
             break  # a hard guess: as hard as the proof itself, which follows
         tight = bounds.implied(cost, others=others) or boxes
         proof = g.options.proof_solver
-        gm, outcome = g.solve_within(skeleton, tight, cuts, deadline, solver=proof)
+        gm, outcome = g.solve_within(skeleton, tight, cuts, deadline, solver=proof, start=found[0])
         self._learn_within(outcome, cost)
         return self._proven(*found, gm, outcome)
 

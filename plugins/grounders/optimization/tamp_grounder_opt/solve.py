@@ -110,13 +110,15 @@ def run(
     time_limit: float,
     gap: float = 0.0,
     nodes: int | None = None,
+    start: bool = False,
 ) -> Outcome:
     """Solve ``model`` within ``time_limit`` seconds, to a relative ``gap`` (0: proven
     optimal); load the solution when there is one. Only gap 0 can report ``optimal``.
 
     ``nodes``: a limit on branch-and-bound nodes, a measure of effort that, unlike time,
     gives the same outcome on every run (HiGHS and SCIP; CP-SAT has no nodes, Gurobi is not
-    given it)."""
+    given it). ``start``: the integer variables' current values are a solution to start from
+    (ignored by CP-SAT)."""
     if time_limit <= 0:
         return Outcome("timeout", reason="no time left")
     if _unconstrained(model):
@@ -133,6 +135,7 @@ def run(
             load_solutions=False,
             raise_exception_on_nonoptimal_result=False,
             solver_options=_options(name, gap, nodes),
+            warmstart_discrete_vars=start,
         )
     except Exception as err:  # noqa: BLE001 - e.g. HiGHS refusing a MIQP: a reported outcome
         if "size-limited" in str(err):

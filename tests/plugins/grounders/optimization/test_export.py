@@ -11,7 +11,7 @@ import pytest
 from tamp_grounder_opt import compare
 from tamp_grounder_opt.export import INDEX, ProgramExport
 from tamp_grounder_opt.grounder import AabbMipGrounder, OptOptions
-from tamp_grounder_opt.program import from_file
+from tamp_grounder_opt.program import START_SUFFIX, from_file, read_start
 from tamp_grounder_opt.solve import make_solver
 
 from tamp_core.cli import main
@@ -70,6 +70,26 @@ def test_the_files_are_the_programs_solved(exported):
         assert compare.highs(path, 60).objective == pytest.approx(
             float(rows[path.name]["objective"]), abs=1e-7
         )
+
+
+def test_a_proof_is_written_with_the_start_it_is_solved_from(exported):
+    """OP-5 seed 2's proof starts from the incumbent: its ``.mst`` gives a value to integer
+    columns of the program only, and each solver started from it reaches the same optimum."""
+    folder = exported / "programs"
+    rows = {r["file"]: r for r in _index(folder)}
+    starts = sorted(folder.glob("*" + START_SUFFIX))
+    assert starts, "no program was solved from a start"
+    for start_file in starts:
+        path = start_file.with_suffix(".mps")
+        lp = from_file(path)
+        start = read_start(start_file)
+        integer = {n for n, i in zip(lp.names, lp.integer, strict=True) if i}
+        assert start and set(start) <= integer
+        optimum = float(rows[path.name]["objective"])
+        for solve in (compare.highs, compare.scip, compare.gurobi):
+            result = solve(path, 60, start)
+            if result.status != "skipped":
+                assert result.objective == pytest.approx(optimum, abs=1e-7)
 
 
 def test_compare_prints_one_row_per_program(exported, capsys):

@@ -72,8 +72,9 @@ def _check(problem, nodes: int) -> bool:
 
 
 def test_a_proof_cut_short_reports_a_bound_below_the_optimum() -> None:
-    """OP-7 seed 8107's last program needs some 250 nodes: one node leaves it unproven."""
-    problem = op_problem(7, 8107)
+    """One node per program leaves OP-7 seed 0 unproven. (Seed 8107's, which needed some 250
+    nodes, is now proven at the root: its proof starts from the incumbent.)"""
+    problem = op_problem(7, 0)
     assert _check(problem, nodes=1)
     plan = _bounded_plan(problem, nodes=1)
     assert plan.stats.objective_bound < plan.stats.objective
