@@ -68,8 +68,8 @@ def highs(path: Path, limit: float, start: Start = None) -> Result:
     for option, value in (("threads", 1), ("mip_rel_gap", 0.0), ("time_limit", limit)):
         h.setOptionValue(option, value)
     if start:  # a partial solution: HiGHS completes the continuous values
-        names = list(h.getLp().col_names_)
-        index = np.array([names.index(n) for n in start], dtype=np.int32)
+        column = {name: j for j, name in enumerate(h.getLp().col_names_)}
+        index = np.array([column[n] for n in start], dtype=np.int32)
         h.setSolution(len(index), index, np.array(list(start.values()), dtype=float))
     started = time.monotonic()
     h.run()
@@ -209,11 +209,15 @@ def compare(
         rows, cols = lp.shape
         start_file = path.with_suffix(START_SUFFIX)
         start = read_start(start_file) if starts and start_file.exists() else None
+        strangers = sorted(set(start or ()) - lp.integer_names())
+        if strangers:
+            raise ValueError(f"{start_file}: not integer variables of its program: {strangers}")
         results = [solve(path, limit, start) for _, solve in columns]
         proven = [r.objective for r in results if r.status == "optimal" and not r.note]
         optimum = f"{min(proven):.6f}" if proven else "?"
+        name = f"{path.name} (start)" if start else path.name
         lines.append(
-            f"| {path.name}{' (start)' if start else ''} | {cols} / {rows} / {int(lp.binaries().sum())} | {optimum} | "
+            f"| {name} | {cols} / {rows} / {int(lp.binaries().sum())} | {optimum} | "
             + " | ".join(r.cell() + _disagree(r, proven) for r in results)
             + " |"
         )
@@ -250,7 +254,13 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     files = [args.folder / f for f in args.files] or programs(args.folder, args.final)
     workers = [int(w) for w in args.workers.split(",")]
-    table = compare(files, solvers, args.time_limit, workers, args.lattice_m, not args.no_starts)
+    try:
+        table = compare(
+            files, solvers, args.time_limit, workers, args.lattice_m, not args.no_starts
+        )
+    except ValueError as err:  # a program or start file that cannot be read
+        print(f"compare: error: {err}", file=sys.stderr)
+        return 2
     print("\n".join(table))
     return 0
 

@@ -15,9 +15,9 @@ most the guess"), ``table`` (over the whole table), ``relax`` (a relaxation over
 two, :mod:`relax`), ``iis`` (a check of the IIS search) or ``polish`` (the solution's binaries
 fixed, a linear program that returns its exact vertex); a lazy solve's rounds each add a
 program of the same kind. A program solved from a start (a proof, from the incumbent:
-:mod:`warmstart`) also gets ``….mst``: the start's integer values, one ``name value`` line each,
-as Gurobi's MIP-start files have them. ``index.csv`` gets one row per program once it is solved, so a run stopped by its
-timeout still leaves a valid index.
+:mod:`warmstart`) also gets ``….mst``: the start's integer values, one ``name value`` line
+each, as Gurobi's MIP-start files have them. ``index.csv`` gets one row per program once it
+is solved, so a run stopped by its timeout still leaves a valid index.
 """
 
 from __future__ import annotations

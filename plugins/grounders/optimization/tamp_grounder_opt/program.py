@@ -57,6 +57,10 @@ class LinearProgram:
     def binaries(self) -> np.ndarray:
         return self.integer & (self.col_lo >= 0) & (self.col_hi <= 1)
 
+    def integer_names(self) -> set[str]:
+        """The names of the integer columns: the variables a start gives values to."""
+        return {n for n, i in zip(self.names, self.integer, strict=True) if i}
+
     def is_valid(self, row: int) -> bool:
         return self.valid is not None and bool(self.valid[row])
 
@@ -180,12 +184,20 @@ def write_start(lp: LinearProgram, path: Path) -> None:
 
 
 def read_start(path: Path) -> dict[str, float]:
-    """A start written by :func:`write_start`: value by variable name."""
+    """A start written by :func:`write_start`: value by variable name (ValueError naming the
+    file and line when a line is not ``name value``)."""
     values = {}
-    for line in path.read_text().splitlines():
-        if line.strip() and not line.startswith("#"):
-            name, value = line.split()
+    for number, line in enumerate(path.read_text().splitlines(), start=1):
+        if not line.strip() or line.startswith("#"):
+            continue
+        fields = line.split()
+        try:
+            name, value = fields
             values[name] = float(value)
+        except ValueError:
+            raise ValueError(
+                f"{path}: line {number}: expected 'name value', got {line!r}"
+            ) from None
     return values
 
 

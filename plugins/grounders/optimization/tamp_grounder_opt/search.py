@@ -167,8 +167,8 @@ class ConfinedSearch:
         if boxes is None:
             return found
         gm = g.builder.build(skeleton, boxes)
-        gm.start = found[0]
         if len(coupled(gm)) <= QUICK_PROOF_RELAXATIONS:
+            gm.start = found[0]
             outcome = g.solve_model(gm, cuts, deadline, nodes=PROOF_TRY_NODES)
             self._learn_within(outcome, cost)
             if outcome.status in ("optimal", "infeasible") or time.monotonic() >= deadline:

@@ -33,8 +33,8 @@ def carry_over(found: GroundingModel, gm: GroundingModel) -> None:
                     data.set_value(source[index].value, skip_validation=True)
     for group, block in gm.groups.items():
         theirs = found.groups.get(group)
-        parity = block.component("k")
-        if parity is not None and theirs is not None and theirs.component("k") is not None:
+        parity = block.component("k")  # a goal's parity: the same group in both programs
+        if parity is not None and theirs is not None:
             parity.set_value(theirs.k.value, skip_validation=True)
         if block.component("cons") is not None:
             _choose_sides(block)
@@ -55,7 +55,4 @@ def _choose_sides(block: pyo.Block) -> None:
 
 
 def _holds(con: pyo.ConstraintData) -> bool:
-    body = pyo.value(con.body)
-    low = con.lower is None or body >= pyo.value(con.lower) - HOLDS
-    high = con.upper is None or body <= pyo.value(con.upper) + HOLDS
-    return low and high
+    return min(con.lslack(), con.uslack()) >= -HOLDS

@@ -83,13 +83,31 @@ def test_a_proof_is_written_with_the_start_it_is_solved_from(exported):
         path = start_file.with_suffix(".mps")
         lp = from_file(path)
         start = read_start(start_file)
-        integer = {n for n, i in zip(lp.names, lp.integer, strict=True) if i}
-        assert start and set(start) <= integer
+        assert start and set(start) <= lp.integer_names()
         optimum = float(rows[path.name]["objective"])
         for solve in (compare.highs, compare.scip, compare.gurobi):
             result = solve(path, 60, start)
             if result.status != "skipped":
                 assert result.objective == pytest.approx(optimum, abs=1e-7)
+
+
+@pytest.mark.parametrize(
+    "line,expected",
+    [("b(0)\n", "line 2: expected 'name value'"), ("nobody 1\n", "not integer variables")],
+)
+def test_a_bad_start_file_is_one_line_of_error(exported, tmp_path, capsys, line, expected):
+    import shutil
+
+    folder = tmp_path / "programs"
+    shutil.copytree(exported / "programs", folder)
+    start_file = sorted(folder.glob("*" + START_SUFFIX))[0]
+    start_file.write_text("# MIP start\n" + line)
+    program = start_file.with_suffix(".mps").name
+    assert compare.main([str(folder), program, "--solvers", "highs"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"compare: error: {start_file}") and expected in err
+    assert len(err.splitlines()) == 1
+    assert compare.main([str(folder), program, "--solvers", "highs", "--no-starts"]) == 0
 
 
 def test_compare_prints_one_row_per_program(exported, capsys):

@@ -67,7 +67,6 @@ def test_the_solver_starts_from_the_carried_grounding():
     reports a solution no dearer than the start's."""
     g, skeleton, found, cost = _found_within_a_guess(7, 2)
     wide = g.builder.build(skeleton)
-    wide.start = found
     carry_over(found, wide)
     solver = g.solver_for(wide, "highs")
     outcome = run(solver, "highs", wide.model, 60, nodes=1, start=True)
