@@ -74,7 +74,24 @@ def make_solver(name: str, lattice_m: float = 1e-5, workers: int = 2):
         if name == "gurobi" and available is not None and available.name == "BadLicense":
             raise ValueError("solver 'gurobi' is not available: gurobipy found no valid licence")
         raise ValueError(f"solver {name!r} is not available ({INSTALL[name]})")
+    if name == "gurobi":
+        _hold_gurobi_environment(solver)
     return solver
+
+
+def _hold_gurobi_environment(solver) -> None:
+    """Count ``solver`` once more among the clients of Pyomo's shared Gurobi environment.
+
+    Pyomo 6.11's persistent Gurobi interface releases each instance once more than it
+    registers it when the instance never solves (as the one that answers ``available()``), so
+    the count of clients falls below zero: the shared environment is then closed while other
+    instances still hold models, and every later release warns on stdout ("Call to
+    GurobiDirectBase.release_license() with -3 remaining environment clients"). One more
+    registration per instance keeps the count from falling below one: the environment, and
+    the licence, stay open until the process ends."""
+    register = getattr(type(solver), "_register_env_client", None)
+    if register is not None:
+        register()
 
 
 def _options(name: str, gap: float, nodes: int | None) -> dict:

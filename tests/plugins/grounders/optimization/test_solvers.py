@@ -115,6 +115,36 @@ def test_gurobi_finds_the_iis_highs_finds():
 
 
 @needs_gurobi
+def test_gurobi_stays_quiet_through_a_whole_solve(capfd, caplog):
+    """Solvers made and dropped unused (as the grounder's check that Gurobi is there) once
+    drove Pyomo's count of Gurobi clients below zero: the solvers' ends then warned on stdout
+    ("Call to GurobiDirectBase.release_license() with -3 remaining environment clients"),
+    and the shared environment was closed under the models still open. (Under pytest the
+    warning is a log record, which pytest keeps from stdout.)"""
+    import gc
+    import logging
+
+    from tamp_core.loop import solve
+    from tamp_core.pipeline import PipelineSpec
+
+    spec = PipelineSpec.model_validate(
+        {
+            "task_planner": {"name": "smt"},
+            "grounder": {"name": "opt", "options": {"solver": "gurobi"}},
+            "feedback": "iis",
+            "motion": {"name": "planar"},
+        }
+    )
+    capfd.readouterr()
+    plan = solve(op_problem(5, 0), spec, timeout_s=300)
+    gc.collect()
+    out, err = capfd.readouterr()
+    assert plan.status == "solved" and plan.stats.objective_optimal
+    assert out == "" and err == ""
+    assert [r.getMessage() for r in caplog.records if r.levelno >= logging.WARNING] == []
+
+
+@needs_gurobi
 def test_the_size_limited_licence_is_a_reported_error():
     if GUROBI != "LimitedLicense":
         pytest.skip("a full Gurobi licence")
