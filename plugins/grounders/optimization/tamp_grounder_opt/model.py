@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import pyomo.environ as pyo
+from pyomo.core.expr.numeric_expr import LinearExpression, MonomialTermExpression
 
 from tamp_core.grounding import Conflict, support_in
 from tamp_core.model import Problem
@@ -112,10 +113,63 @@ class Placed:
         lo, hi = min(p.w, p.d) / 2, max(p.w, p.d) / 2
         return (lo, hi), (lo, hi)
 
+    def edges(self) -> tuple[Affine, Affine, Affine, Affine]:
+        """The box's low and high x, low and high y, each affine in the base's position and
+        the turn: the centre turns by ``t`` quarter turns and the extents swap."""
+        p, t = self.local, self.turn
+        assert isinstance(p, Rect)
+        hw, hd = p.w / 2, p.d / 2
+        x, y = Affine.of(self.base.x), Affine.of(self.base.y)
+        turn_x, swap = -p.cx - p.cy, hd - hw  # what a quarter turn adds to x, to the x half
+        turn_y = p.cx - p.cy
+        return (
+            x.plus(t, turn_x - swap, p.cx - hw),
+            x.plus(t, turn_x + swap, p.cx + hw),
+            y.plus(t, turn_y + swap, p.cy - hd),
+            y.plus(t, turn_y - swap, p.cy + hd),
+        )
+
     def half_extents(self) -> tuple[Scalar, Scalar]:
         p, t = self.local, self.turn
         assert isinstance(p, Rect)
         return ((1 - t) * p.w / 2 + t * p.d / 2, (1 - t) * p.d / 2 + t * p.w / 2)
+
+
+@dataclass(frozen=True)
+class Affine:
+    """``const + Σ coefficient · variable``, kept in numbers until it becomes a row: Pyomo's
+    operators build an expression tree node by node, which made the pairs' half-planes
+    most of a program's build time."""
+
+    const: float
+    terms: tuple[tuple[pyo.Var, float], ...] = ()
+
+    @staticmethod
+    def of(value: float | pyo.Var) -> Affine:
+        if isinstance(value, int | float):
+            return Affine(float(value))
+        return Affine(0.0, ((value, 1.0),))
+
+    def plus(self, var: int | pyo.Var, coefficient: float, const: float = 0.0) -> Affine:
+        """This plus ``coefficient · var`` (a 0/1 constant or a variable) plus ``const``."""
+        if isinstance(var, int):
+            return Affine(self.const + const + coefficient * var, self.terms)
+        return Affine(self.const + const, (*self.terms, (var, coefficient)))
+
+    def minus(self, other: Affine) -> Affine:
+        negated = tuple((v, -c) for v, c in other.terms)
+        return Affine(self.const - other.const, self.terms + negated)
+
+    def expression(self):
+        """The linear expression, a variable that appears twice counted once."""
+        merged: dict[int, list] = {}
+        for var, c in self.terms:
+            entry = merged.setdefault(id(var), [var, 0.0])
+            entry[1] += c
+        args = [self.const] + [
+            MonomialTermExpression((c, var)) for var, c in merged.values() if c != 0.0
+        ]
+        return LinearExpression(args)
 
 
 def place_at(local: Primitive, x: float, y: float, turn: int) -> Primitive:
@@ -514,27 +568,28 @@ class ModelBuilder:
     def _sides(self, a: Placed, b: Placed) -> list | None:
         """What keeps ``a`` and ``b`` apart within the variables' bounds: None when nothing
         can, an empty list when they are apart whatever the values, else the separating
-        half-planes that some values satisfy (for boxes, Eq. 2: as ``(gap, least gap)``)."""
+        half-planes that some values satisfy (for boxes, Eq. 2: as ``(gap, least gap)``, the
+        gap an :class:`Affine`)."""
         (axr, ayr), (bxr, byr) = a.centre_range(), b.centre_range()
         if self.shape == "circle":
             reach = a.local.r + b.local.r + MARGIN_M
             apart = max(axr[0] - bxr[1], bxr[0] - axr[1], ayr[0] - byr[1], byr[0] - ayr[1])
             return [] if apart >= reach else [True]
-        (ax, ay), (bx, by) = a.centre(), b.centre()
-        (ahx, ahy), (bhx, bhy) = a.half_extents(), b.half_extents()
         (ahxr, ahyr), (bhxr, bhyr) = a.half_range(), b.half_range()
-        sides = [
-            (ax - ahx - (bx + bhx), _gap_range(axr, ahxr, bxr, bhxr)),
-            (bx - bhx - (ax + ahx), _gap_range(bxr, bhxr, axr, ahxr)),
-            (ay - ahy - (by + bhy), _gap_range(ayr, ahyr, byr, bhyr)),
-            (by - bhy - (ay + ahy), _gap_range(byr, bhyr, ayr, ahyr)),
+        ranges = [
+            _gap_range(axr, ahxr, bxr, bhxr),
+            _gap_range(bxr, bhxr, axr, ahxr),
+            _gap_range(ayr, ahyr, byr, bhyr),
+            _gap_range(byr, bhyr, ayr, ahyr),
         ]
-        possible = [(gap, lo) for gap, (lo, hi) in sides if hi >= MARGIN_M]
+        possible = [k for k, (lo, hi) in enumerate(ranges) if hi >= MARGIN_M]
         if not possible:
             return None
-        if any(lo >= MARGIN_M for _, lo in possible):
+        if any(ranges[k][0] >= MARGIN_M for k in possible):
             return []  # some half-plane holds whatever the values: always separated
-        return possible
+        (a_x0, a_x1, a_y0, a_y1), (b_x0, b_x1, b_y0, b_y1) = a.edges(), b.edges()
+        gaps = (a_x0.minus(b_x1), b_x0.minus(a_x1), a_y0.minus(b_y1), b_y0.minus(a_y1))
+        return [(gaps[k], ranges[k][0]) for k in possible]
 
     def _big_m(self, block, i: int, possible: list) -> None:
         """Eq. 2: one of the separating half-planes holds, chosen by binaries.
@@ -546,7 +601,8 @@ class ModelBuilder:
         d = pyo.Var(range(len(possible)), domain=pyo.Binary)
         block.add_component(f"d{i}", d)
         for k, (gap, lo) in enumerate(possible):
-            block.cons.add(gap >= MARGIN_M - (MARGIN_M - lo) * (1 - d[k]))
+            # gap >= MARGIN_M when d[k] is 1, gap >= lo (true within the bounds) when it is 0
+            block.cons.add(gap.plus(d[k], lo - MARGIN_M).expression() >= lo)
         block.cons.add(sum(d[k] for k in range(len(possible))) >= 1)
 
     def _circles(self, block, a: Placed, b: Placed) -> None:
