@@ -139,7 +139,7 @@ class Placed:
 class Affine:
     """``const + Σ coefficient · variable``, kept in numbers until it becomes a row: Pyomo's
     operators build an expression tree node by node, which made the pairs' half-planes
-    most of a program's build time."""
+    much of a program's build time."""
 
     const: float
     terms: tuple[tuple[pyo.Var, float], ...] = ()
