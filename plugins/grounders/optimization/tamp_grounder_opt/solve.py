@@ -87,8 +87,8 @@ def _hold_gurobi_environment(solver) -> None:
     the count of clients falls below zero: the shared environment is then closed while other
     instances still hold models, and every later release warns on stdout ("Call to
     GurobiDirectBase.release_license() with -3 remaining environment clients"). One more
-    registration per instance keeps the count from falling below one: the environment, and
-    the licence, stay open until the process ends."""
+    registration per instance keeps the count from falling below zero, and once a solver
+    has solved, the environment (and the licence) stays open until the process ends."""
     register = getattr(type(solver), "_register_env_client", None)
     if register is not None:
         register()
