@@ -8,26 +8,16 @@ from pathlib import Path
 import pytest
 
 from tamp_core.testing import solve_and_validate
+from tests.plugins.grounders.optimization.test_solvers import needs_gurobi
 
 PIPELINES = sorted((Path(__file__).parents[1] / "examples" / "pipelines").glob("*.yaml"))
-
-
-def _gurobi_missing() -> bool:
-    from tamp_grounder_opt.solve import make_solver
-
-    try:
-        make_solver("gurobi")
-    except ValueError:
-        return True
-    return False
 
 
 def _param(path: Path):
     """A pipeline on the optional Gurobi runs only where gurobipy and a licence are."""
     if "solver: gurobi" not in path.read_text():
         return path
-    reason = "gurobipy or its licence is missing"
-    return pytest.param(path, marks=pytest.mark.skipif(_gurobi_missing(), reason=reason))
+    return pytest.param(path, marks=needs_gurobi)
 
 
 def test_there_are_example_pipelines():
