@@ -129,11 +129,6 @@ class Placed:
             y.plus(t, turn_y - swap, p.cy + hd),
         )
 
-    def half_extents(self) -> tuple[Scalar, Scalar]:
-        p, t = self.local, self.turn
-        assert isinstance(p, Rect)
-        return ((1 - t) * p.w / 2 + t * p.d / 2, (1 - t) * p.d / 2 + t * p.w / 2)
-
 
 @dataclass(frozen=True)
 class Affine:
@@ -428,15 +423,15 @@ class ModelBuilder:
 
     def _inside(self, placed: Placed) -> Iterator:
         x0, y0, x1, y1 = self.region.bounds()
-        cx, cy = placed.centre()
         if isinstance(placed.local, Circle):
-            hx = hy = placed.local.r
+            (cx, cy), r = placed.centre(), placed.local.r
+            low_x, high_x, low_y, high_y = cx - r, cx + r, cy - r, cy + r
         else:
-            hx, hy = placed.half_extents()
-        yield cx - hx >= x0 + MARGIN_M
-        yield cx + hx <= x1 - MARGIN_M
-        yield cy - hy >= y0 + MARGIN_M
-        yield cy + hy <= y1 - MARGIN_M
+            low_x, high_x, low_y, high_y = (e.expression() for e in placed.edges())
+        yield low_x >= x0 + MARGIN_M
+        yield high_x <= x1 - MARGIN_M
+        yield low_y >= y0 + MARGIN_M
+        yield high_y <= y1 - MARGIN_M
 
     # ------------------------------------------------------------------ groups
     def _group(self, gm: GroundingModel, group: Group, buffers: Iterable[int] = ()) -> pyo.Block:
