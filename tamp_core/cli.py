@@ -7,10 +7,12 @@ invalid plan, 2 bad input. Bad input is one line on stderr naming the file and t
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import sys
 import traceback
 from collections.abc import Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 from tamp_core.errors import InputError
@@ -97,7 +99,13 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument(
         "--execute", action="store_true", help="replay the plan in the motion backend's physics"
     )
-    s.add_argument("-v", "--verbose", action="store_true", help="print every skeleton tried")
+    s.add_argument(
+        "-v",
+        "--verbose",
+        action="count",
+        default=0,
+        help="print every skeleton tried; -vv also every program a grounder solves",
+    )
     s.add_argument(
         "--export-programs",
         type=Path,
@@ -218,7 +226,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         spec = with_grounder_option(
             spec, registry, problem, "export_programs", folder, "--export-programs"
         )
-    with _progress(args.verbose) as say:
+    with _progress(args.verbose) as say, _component_log(args.verbose >= 2):
         plan = solve(problem, spec, registry, label, args.timeout, say, source=args.pipeline)
     save_plan(plan, args.out / "plan.json")
     print(_summary(plan, args.out / "plan.json"))
@@ -317,6 +325,32 @@ def _summary(plan, path: Path) -> str:
     lines.append(f"  {s.skeletons} skeletons, {s.constraints_added} constraints added")
     lines.append(f"  plan: {path}")
     return "\n".join(lines)
+
+
+COMPONENT_LOG = "tamp"
+"""The logger whose records ``-vv`` prints: components log under ``tamp.<role>.<name>``
+(the optimization grounder, for one, a line per program it solves)."""
+
+
+@contextmanager
+def _component_log(on: bool):
+    """Components' debug records on stderr while the block runs, if ``on``."""
+    if not on:
+        yield
+        return
+    logger = logging.getLogger(COMPONENT_LOG)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("    %(message)s"))
+    level, propagate = logger.level, logger.propagate
+    logger.addHandler(handler)
+    logger.setLevel(logging.DEBUG)
+    logger.propagate = False
+    try:
+        yield
+    finally:
+        logger.removeHandler(handler)
+        logger.setLevel(level)
+        logger.propagate = propagate
 
 
 class _progress:

@@ -9,6 +9,7 @@ under the validator's rules before it is returned.
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from dataclasses import replace
@@ -17,6 +18,7 @@ from typing import ClassVar, Literal
 
 import pyomo.environ as pyo
 from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pyomo.core.expr.visitor import identify_variables
 
 from tamp_core.domains import GroundedTask
 from tamp_core.grounding import (
@@ -45,6 +47,10 @@ from tamp_grounder_opt.relax import (
 from tamp_grounder_opt.search import ConfinedSearch
 from tamp_grounder_opt.solve import Outcome, make_solver, run
 from tamp_grounder_opt.warmstart import carry_over
+
+log = logging.getLogger("tamp.grounder.opt")
+"""One debug record per program solved (``tamp solve -vv`` prints them): where a grounding
+spends its time, program by program."""
 
 BUDGET_SLACK = 1e-9
 """Added to a budget, so that a grounding that costs exactly that much is not cut off."""
@@ -234,10 +240,14 @@ class _OptimizationGrounder(Grounder):
             gm.solver = self.solver_for(gm, name)
         if start:
             carry_over(gm.start, gm)
+        began = time.monotonic()
         if self.export is not None:
-            return self.export.run(kind, gm.solver, name, gm.model, deadline, nodes, start)
-        left = deadline - time.monotonic()
-        return run(gm.solver, name, gm.model, left, nodes=nodes, start=start)
+            outcome = self.export.run(kind, gm.solver, name, gm.model, deadline, nodes, start)
+        else:
+            outcome = run(gm.solver, name, gm.model, deadline - began, nodes=nodes, start=start)
+        if log.isEnabledFor(logging.DEBUG):
+            log.debug(_solved(kind, name, gm, outcome, time.monotonic() - began, nodes, start))
+        return outcome
 
     def free_space_of(self, skeleton: Skeleton, turns=None):
         return free_space(self.problem, skeleton, turns) if self.shape == "aabb" else {}
@@ -395,6 +405,38 @@ def scip_iis_groups(gm: GroundingModel, solver) -> list[Group]:
         if group is not None and group not in found:
             found.append(group)
     return found
+
+
+def _solved(
+    kind: str,
+    solver: str,
+    gm: GroundingModel,
+    outcome: Outcome,
+    seconds: float,
+    nodes: int | None,
+    start: bool,
+) -> str:
+    """One line on a program solved: what it asked, of which solver, and the answer."""
+    model = gm.model
+    seen, rows = set(), 0
+    for row in model.component_data_objects(pyo.Constraint, active=True):
+        free = {id(v) for v in identify_variables(row.body, include_fixed=False)}
+        seen |= free
+        rows += bool(free)  # a row over fixed variables only is no row to the solver
+    asked = [f"{len(seen)} variables, {rows} rows"]
+    budget = model.component("budget")
+    if budget is not None and budget.active:
+        asked.append(f"cost <= {pyo.value(budget.upper):.6g}")
+    if nodes is not None:
+        asked.append(f"{nodes} nodes")
+    if start:
+        asked.append("from a start")
+    answer = outcome.status
+    if outcome.objective is not None:
+        answer += f" {outcome.objective:.6g}"
+    if outcome.reason:
+        answer += f" ({outcome.reason})"
+    return f"{kind} program, {solver} ({', '.join(asked)}): {answer} in {seconds:.2f} s"
 
 
 def _describe(g: Group) -> str:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import logging
 import re
 import time
 
@@ -153,3 +154,38 @@ def test_export_programs_needs_an_optimization_grounder(tmp_path, capsys):
         "tamp: error: tamp solve: --export-programs: grounder 'sampling' has no option "
         "'export_programs' (the optimization grounders do: opt, aabb-mip, circle-miqcp)"
     )
+
+
+PROGRAM_LINE = re.compile(
+    r"    (\w+) program, (\w+) \((\d+) variables, (\d+) rows[^)]*\): (\w+)( [-\d.e+]+)?"
+)
+
+
+def test_vv_prints_every_program_solved(tmp_path, capsys):
+    """``tamp solve -vv`` prints a line per program the grounder solves, on stderr: the same
+    programs, in the same order, as the export writes (its kind, solver, size and answer);
+    ``-v`` prints none of them, and stdout is the summary either way."""
+    problem = tmp_path / "op.yaml"
+    assert main(["generate", "op", "--size", "5", "--seed", "2", "-o", str(problem)]) == 0
+    capsys.readouterr()
+    args = ["solve", str(problem), "--pipeline", "opt-iis"]
+    assert main([*args, "--out", str(tmp_path / "a"), "-v"]) == 0
+    quiet = capsys.readouterr()
+    assert not PROGRAM_LINE.search(quiet.err)
+    programs = tmp_path / "programs"
+    assert (
+        main([*args, "--out", str(tmp_path / "b"), "-vv", "--export-programs", str(programs)]) == 0
+    )
+    loud = capsys.readouterr()
+    # stdout: the same summary, nothing logged there
+    assert loud.out.splitlines()[0] == quiet.out.splitlines()[0]
+    assert not PROGRAM_LINE.search(loud.out)
+    lines = [m.groups() for m in map(PROGRAM_LINE.match, loud.err.splitlines()) if m]
+    index = _index(programs)
+    assert len(lines) == len(index) > 0
+    for (kind, solver, variables, rows, status, objective), row in zip(lines, index, strict=True):
+        assert (kind, solver, status) == (row["kind"], row["solver"], row["status"])
+        assert (int(variables), int(rows)) == (int(row["variables"]), int(row["rows"]))
+        if objective is not None:
+            assert float(objective) == pytest.approx(float(row["objective"]), rel=1e-5)
+    assert not logging.getLogger("tamp").handlers  # the CLI's handler is gone again
