@@ -328,8 +328,8 @@ def _summary(plan, path: Path) -> str:
 
 
 COMPONENT_LOG = "tamp"
-"""The logger whose records ``-vv`` prints: components log under ``tamp.<role>.<name>``
-(the optimization grounder, for one, a line per program it solves)."""
+"""The logger whose records ``-vv`` prints: components log under it (the optimization
+grounders under ``tamp.grounder.opt``, a line per program they solve)."""
 
 
 @contextmanager
