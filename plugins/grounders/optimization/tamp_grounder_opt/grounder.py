@@ -178,7 +178,14 @@ class _OptimizationGrounder(Grounder):
         """Solve once more with every binary fixed where the solution has it: a solver's
         optimum may sit within its feasibility tolerance (1e-6) off the exact vertex, and the
         program left over is a linear one whose vertex it then returns exactly. The values
-        are kept only when that solve is optimal (else the solution stands as it was)."""
+        are kept only when that solve is optimal (else the solution stands as it was).
+
+        A CP-SAT solution needs none: it is a point of the lattice, exact, not within a
+        tolerance of one. (With the binaries fixed, some rows are no longer difference rows
+        on the lattice, so CP-SAT could only call the polish "optimal on the lattice only",
+        and the solution stood anyway.)"""
+        if (gm.solver_name or self.options.solver) == "cpsat":
+            return
         binaries = [
             v for v in gm.model.component_data_objects(pyo.Var) if v.is_binary() and not v.fixed
         ]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import time
 
 import pytest
@@ -48,6 +49,24 @@ def test_cpsat_proves_highs_optimum_on_final_skeletons(size, seed):
     assert result.status == GroundingStatus.GROUNDED, result.reason
     assert result.grounding.optimal and result.reason == ""
     assert result.grounding.objective == pytest.approx(objective, abs=1e-6)
+
+
+def test_a_cpsat_grounding_is_not_polished(caplog):
+    """A CP-SAT solution is a lattice point, exact already: it gets no polish solve (which
+    CP-SAT could only call optimal on the lattice), and keeps its proven optimum; a HiGHS
+    grounding of the same skeleton is polished."""
+    problem = op_problem(3, 0)
+    names, objective = _final_skeleton(problem)
+    polishes = {}
+    for solver in ("cpsat", "highs"):
+        caplog.clear()
+        with caplog.at_level(logging.DEBUG, logger="tamp.grounder.opt"):
+            result = _ground(problem, names, solver=solver)
+        assert result.grounding.optimal and result.reason == ""
+        assert result.grounding.objective == pytest.approx(objective, abs=1e-6)
+        polishes[solver] = [m for m in caplog.messages if m.startswith("polish program")]
+    assert polishes["cpsat"] == []
+    assert len(polishes["highs"]) == 1 and "optimal" in polishes["highs"][0]
 
 
 def test_opt_iis_on_cpsat_solves_and_validates():
