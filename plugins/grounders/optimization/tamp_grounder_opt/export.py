@@ -93,6 +93,27 @@ class ProgramExport:
 
 
 Size = tuple[int, int, int]
+"""A program's variables, rows and binaries, as a solver is given them."""
+
+
+def program_size(model) -> Size:
+    """``model``'s active program's :data:`Size`, counted as its export counts it."""
+    try:
+        return _size(from_pyomo(model))
+    except InvalidExpressionError:  # quadratic
+        return _quadratic_size(model)
+
+
+def _size(lp) -> Size:
+    rows, columns = lp.shape
+    return columns, rows, int(lp.binaries().sum())
+
+
+def _quadratic_size(model) -> Size:
+    cons = list(model.component_data_objects(pyo.Constraint, active=True))
+    used = {id(v): v for c in cons for v in identify_variables(c.body)}
+    binaries = sum(v.is_binary() for v in used.values())
+    return len(used), len(cons), binaries
 
 
 def _write(model, folder: Path, stem: str, start: bool = False) -> tuple[str, str, Size]:
@@ -107,8 +128,7 @@ def _write(model, folder: Path, stem: str, start: bool = False) -> tuple[str, st
         write(lp, folder / f"{stem}-{sense}{suffix}")
     if start:
         write_start(lp, folder / f"{stem}-{sense}{START_SUFFIX}")
-    rows, columns = lp.shape
-    return f"{stem}-{sense}.mps", sense, (columns, rows, int(lp.binaries().sum()))
+    return f"{stem}-{sense}.mps", sense, _size(lp)
 
 
 def _write_quadratic(model, folder: Path, stem: str) -> tuple[str, str, Size]:
@@ -119,7 +139,4 @@ def _write_quadratic(model, folder: Path, stem: str) -> tuple[str, str, Size]:
     if active is None:
         copy.add_component("zero_objective", pyo.Objective(expr=0.0))
     copy.write(str(folder / f"{stem}.lp"), io_options={"symbolic_solver_labels": True})
-    cons = list(model.component_data_objects(pyo.Constraint, active=True))
-    used = {id(v): v for c in cons for v in identify_variables(c.body)}
-    binaries = sum(v.is_binary() for v in used.values())
-    return f"{stem}.lp", sense, (len(used), len(cons), binaries)
+    return f"{stem}.lp", sense, _quadratic_size(model)

@@ -18,7 +18,6 @@ from typing import ClassVar, Literal
 
 import pyomo.environ as pyo
 from pydantic import BaseModel, ConfigDict, Field, model_validator
-from pyomo.core.expr.visitor import identify_variables
 
 from tamp_core.domains import GroundedTask
 from tamp_core.grounding import (
@@ -32,7 +31,7 @@ from tamp_core.model import Problem
 from tamp_core.roles import Grounder, OptionError, StepCheck
 from tamp_core.rules import check_world_step
 from tamp_core.skeleton import Skeleton
-from tamp_grounder_opt.export import ProgramExport
+from tamp_grounder_opt.export import ProgramExport, program_size
 from tamp_grounder_opt.freespace import free_space
 from tamp_grounder_opt.iis import SEARCHES, IisTimeout, deletion_filter
 from tamp_grounder_opt.model import GroundingModel, Group, ModelBuilder, Shape, path_cost
@@ -425,12 +424,8 @@ def _solved(
 ) -> str:
     """One line on a program solved: what it asked, of which solver, and the answer."""
     model = gm.model
-    seen, rows = set(), 0
-    for row in model.component_data_objects(pyo.Constraint, active=True):
-        free = {id(v) for v in identify_variables(row.body, include_fixed=False)}
-        seen |= free
-        rows += bool(free)  # a row over fixed variables only is no row to the solver
-    asked = [f"{len(seen)} variables, {rows} rows"]
+    variables, rows, _ = program_size(model)
+    asked = [f"{variables} variables, {rows} rows"]
     budget = model.component("budget")
     if budget is not None and budget.active:
         asked.append(f"cost <= {pyo.value(budget.upper):.6g}")
