@@ -1,11 +1,13 @@
 """Solve exported grounding programs with every solver here and print one table.
 
-    python -m tamp_grounder_opt.compare DIR [--final] [--solvers highs,scip,cpsat,gurobi]
+    python -m tamp_grounder_opt.compare DIR [--final]
+                                            [--solvers highs,highs-defaults,scip,cpsat,gurobi]
                                             [--time-limit S] [--workers 1,2] [FILE ...]
 
 ``DIR`` is a folder written by ``tamp solve --export-programs DIR``. Without ``FILE`` names,
 the minimisation programs of its index are taken; ``--final`` keeps those of the last skeleton
-(the one the plan grounds). Each solver gets one thread and a relative gap of 0: HiGHS and
+(the one the plan grounds). Each solver gets one thread and a relative gap of 0: HiGHS (with
+the grounder's search settings, :data:`solve.HIGHS_SEARCH`; ``highs-defaults``: its own) and
 SCIP read the MPS file themselves, Gurobi too (when gurobipy and a licence are here), and CP-SAT
 solves the file's program through the grounder's own lattice translation (``--lattice-m``), once
 per ``--workers`` value. Times are wall-clock seconds of the solve alone (for CP-SAT: the
@@ -22,13 +24,14 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 from tamp_grounder_opt.cpsat import LATTICE_M, solve_lattice
 from tamp_grounder_opt.export import INDEX
 from tamp_grounder_opt.lattice import LatticeError, translate
 from tamp_grounder_opt.program import START_SUFFIX, from_file, read_start
-from tamp_grounder_opt.solve import GUROBI_LIMIT, quiet_highs
+from tamp_grounder_opt.solve import GUROBI_LIMIT, HIGHS_SEARCH, quiet_highs
 
 
 @dataclass(frozen=True)
@@ -57,7 +60,8 @@ Start = dict[str, float] | None
 """Values of integer variables by name, to start from (None: no start)."""
 
 
-def highs(path: Path, limit: float, start: Start = None) -> Result:
+def highs(path: Path, limit: float, start: Start = None, search: bool = True) -> Result:
+    """HiGHS as the grounder runs it (``search``: :data:`HIGHS_SEARCH`), or with its defaults."""
     import highspy
     import numpy as np
 
@@ -65,7 +69,8 @@ def highs(path: Path, limit: float, start: Start = None) -> Result:
     highspy.Highs.resetGlobalScheduler(True)
     h = quiet_highs()
     h.readModel(str(path))
-    for option, value in (("threads", 1), ("mip_rel_gap", 0.0), ("time_limit", limit)):
+    options = {**(HIGHS_SEARCH if search else {}), "threads": 1, "mip_rel_gap": 0.0}
+    for option, value in {**options, "time_limit": limit}.items():
         h.setOptionValue(option, value)
     if start:  # a partial solution: HiGHS completes the continuous values
         column = {name: j for j, name in enumerate(h.getLp().col_names_)}
@@ -162,7 +167,12 @@ def cpsat(workers: int, lattice_m: float) -> Solve:
 
 
 Solve = Callable[[Path, float, Start], Result]
-SOLVERS: dict[str, Solve] = {"highs": highs, "scip": scip, "gurobi": gurobi}
+SOLVERS: dict[str, Solve] = {
+    "highs": highs,
+    "highs-defaults": partial(highs, search=False),
+    "scip": scip,
+    "gurobi": gurobi,
+}
 
 
 def programs(folder: Path, final: bool) -> list[Path]:
@@ -196,7 +206,12 @@ def compare(
                 (f"CP-SAT, {w} worker{'s' if w > 1 else ''}", cpsat(w, lattice_m)) for w in workers
             ]
         else:
-            label = {"highs": "HiGHS, 1 thread", "scip": "SCIP", "gurobi": "Gurobi, 1 thread"}
+            label = {
+                "highs": "HiGHS, 1 thread",
+                "highs-defaults": "HiGHS's defaults, 1 thread",
+                "scip": "SCIP",
+                "gurobi": "Gurobi, 1 thread",
+            }
             columns.append((label[name], SOLVERS[name]))
     lines = [
         "| program | variables / rows / binaries | optimum | "

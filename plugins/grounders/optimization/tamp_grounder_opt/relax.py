@@ -31,7 +31,7 @@ from pyomo.core.expr.visitor import identify_variables
 
 from tamp_grounder_opt.model import GroundingModel, Group
 from tamp_grounder_opt.program import mark_valid
-from tamp_grounder_opt.solve import Outcome, quiet_highs
+from tamp_grounder_opt.solve import HIGHS_SEARCH, Outcome, quiet_highs
 
 Solve = Callable[[GroundingModel], Outcome]
 """Solves the model as its groups and weights are set (the grounder's solver and deadline)."""
@@ -179,8 +179,8 @@ class Rows:
         lp.a_matrix_.value_ = csc.data
         lp.integrality_ = [highspy.HighsVarType(int(k)) for k in self.integer]
         h = quiet_highs()  # highspy.Highs() prints a banner on stdout
-        h.setOptionValue("mip_rel_gap", 0.0)
-        h.setOptionValue("time_limit", left)
+        for option, value in {**HIGHS_SEARCH, "mip_rel_gap": 0.0, "time_limit": left}.items():
+            h.setOptionValue(option, value)
         h.passModel(lp)
         h.run()
         status = h.getModelStatus()

@@ -34,6 +34,20 @@ PROOF_GAP = 1e-7
 solvers' own tolerances (1e-7 … 1e-6) make a smaller one meaningless; it is 0.1 µm on a path
 of a metre, far below the validator's 1e-6 m."""
 
+HIGHS_SEARCH = {
+    "mip_allow_cut_separation_at_nodes": False,
+    "mip_find_analytic_centre": False,
+    "mip_heuristic_run_rins": False,
+    "mip_heuristic_run_rens": False,
+}
+"""HiGHS's branch and bound as the grounder runs it: cuts at the root only, no analytic centre,
+no RINS or RENS sub-MIPs. A grounding program's nodes cost HiGHS 4-6 ms each by default, while
+Gurobi, which needs as many nodes or more without its cuts, spends under 1 ms on each: most of
+HiGHS's time goes to separating cuts in the tree and to sub-MIP heuristics, which a program
+with a start (the incumbent, for a proof) or a cap does not need. With these four switched off
+the same programs take 1.5-2.5x less time over HiGHS's random seeds (docs/design-notes.md,
+"Kept: HiGHS's search without its node cuts and sub-MIPs")."""
+
 Status = Literal["optimal", "feasible", "infeasible", "timeout", "error"]
 
 
@@ -107,7 +121,7 @@ def _options(name: str, gap: float, nodes: int | None) -> dict:
     # hands HiGHS an objective between solves (an IIS check deactivates it), and then HiGHS
     # prints "Hessian has dimension ... but no nonzeros" on stdout; the option persists
     options: dict = {"mip_rel_gap": gap, "mip_abs_gap": PROOF_GAP if gap == 0 else 1e-6}
-    options["output_flag"] = False
+    options.update(HIGHS_SEARCH, output_flag=False)
     if nodes is not None:
         options["mip_max_nodes"] = nodes
     return options

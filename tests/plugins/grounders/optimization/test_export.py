@@ -86,8 +86,8 @@ def test_a_proof_is_written_with_the_start_it_is_solved_from(exported):
         start = read_start(start_file)
         assert start and set(start) <= lp.integer_names()
         optimum = float(rows[path.name]["objective"])
-        for solve in (compare.highs, compare.scip, compare.gurobi):
-            result = solve(path, 60, start)
+        for name in ("highs", "highs-defaults", "scip", "gurobi"):
+            result = compare.SOLVERS[name](path, 60, start)
             if result.status != "skipped":
                 assert result.objective == pytest.approx(optimum, abs=1e-7)
 
@@ -113,9 +113,11 @@ def test_a_bad_start_file_is_one_line_of_error(exported, tmp_path, capsys, line,
 
 def test_compare_prints_one_row_per_program(exported, capsys):
     folder = exported / "programs"
-    assert compare.main([str(folder), "--final", "--solvers", "highs,scip,cpsat"]) == 0
+    solvers = "highs,highs-defaults,scip,cpsat"
+    assert compare.main([str(folder), "--final", "--solvers", solvers]) == 0
     table = capsys.readouterr().out.splitlines()
     assert table[0].startswith("| program |") and "CP-SAT, 2 workers" in table[0]
+    assert "HiGHS's defaults, 1 thread" in table[0]
     assert len(table) == 2 + len(compare.programs(folder, final=True))
     assert "!" not in "\n".join(table) and "error" not in "\n".join(table)
 

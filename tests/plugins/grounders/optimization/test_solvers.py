@@ -174,3 +174,24 @@ def test_a_proof_solver_proves_the_same_optimum(proof_solver):
 def test_a_proof_solver_without_quadratic_objectives_is_a_configuration_error():
     with pytest.raises(ValueError, match="CP-SAT cannot solve"):
         OptOptions(solver="scip", proof_solver="cpsat", objective="squared")
+
+
+def test_highs_searches_as_the_grounder_sets_it():
+    """Every setting of HIGHS_SEARCH is an option of this HiGHS and reaches the solver: a
+    renamed option would otherwise leave HiGHS's own search running, unnoticed (HiGHS only
+    logs an unknown name)."""
+    import highspy
+    from tamp_grounder_opt.solve import HIGHS_SEARCH, quiet_highs
+
+    h = quiet_highs()
+    for name, value in HIGHS_SEARCH.items():
+        assert h.setOptionValue(name, value) == highspy.HighsStatus.kOk, name
+    m = pyo.ConcreteModel()
+    m.x = pyo.Var(domain=pyo.Binary)
+    m.y = pyo.Var(domain=pyo.Binary)
+    m.c = pyo.Constraint(expr=m.x + m.y >= 1)
+    m.objective = pyo.Objective(expr=m.x + 2 * m.y)
+    solver = make_solver("highs")
+    assert run(solver, "highs", m, 60).objective == pytest.approx(1.0)
+    for name, value in HIGHS_SEARCH.items():
+        assert solver._solver_model.getOptionValue(name) == (highspy.HighsStatus.kOk, value)
