@@ -45,8 +45,9 @@ no RINS or RENS sub-MIPs. A grounding program's nodes cost HiGHS 4-6 ms each by 
 Gurobi, which needs as many nodes or more without its cuts, spends under 1 ms on each: most of
 HiGHS's time goes to separating cuts in the tree and to sub-MIP heuristics, which a program
 with a start (the incumbent, for a proof) or a cap does not need. With these four switched off
-the same programs take 1.5-2.5x less time over HiGHS's random seeds (docs/design-notes.md,
-"Kept: HiGHS's search without its node cuts and sub-MIPs")."""
+the proofs of OP-7 and OP-12 take 1.4-2.2x less time over HiGHS's random seeds, and whole
+groundings 1.1-1.4x (docs/design-notes.md, "Kept: HiGHS's search without its node cuts and
+sub-MIPs")."""
 
 Status = Literal["optimal", "feasible", "infeasible", "timeout", "error"]
 
