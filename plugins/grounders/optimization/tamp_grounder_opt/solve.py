@@ -8,7 +8,9 @@ with a reason, never an exception and never a grounding presented as optimal.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Literal
 
 import pyomo.environ as pyo  # noqa: F401 - must precede the solver factory (else it returns None)
@@ -34,12 +36,14 @@ PROOF_GAP = 1e-7
 solvers' own tolerances (1e-7 … 1e-6) make a smaller one meaningless; it is 0.1 µm on a path
 of a metre, far below the validator's 1e-6 m."""
 
-HIGHS_SEARCH = {
-    "mip_allow_cut_separation_at_nodes": False,
-    "mip_find_analytic_centre": False,
-    "mip_heuristic_run_rins": False,
-    "mip_heuristic_run_rens": False,
-}
+HIGHS_SEARCH: Mapping[str, bool] = MappingProxyType(
+    {
+        "mip_allow_cut_separation_at_nodes": False,
+        "mip_find_analytic_centre": False,
+        "mip_heuristic_run_rins": False,
+        "mip_heuristic_run_rens": False,
+    }
+)
 """HiGHS's branch and bound as the grounder runs it: cuts at the root only, no analytic centre,
 no RINS or RENS sub-MIPs. A grounding program's nodes cost HiGHS 4-6 ms each by default, while
 Gurobi, which needs as many nodes or more without its cuts, spends under 1 ms on each: most of
