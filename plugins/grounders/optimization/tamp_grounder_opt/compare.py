@@ -69,8 +69,8 @@ def highs(path: Path, limit: float, start: Start = None, search: bool = True) ->
     highspy.Highs.resetGlobalScheduler(True)
     h = quiet_highs()
     h.readModel(str(path))
-    options = {**(HIGHS_SEARCH if search else {}), "threads": 1, "mip_rel_gap": 0.0}
-    for option, value in {**options, "time_limit": limit}.items():
+    own = {"threads": 1, "mip_rel_gap": 0.0, "time_limit": limit}
+    for option, value in {**(HIGHS_SEARCH if search else {}), **own}.items():
         h.setOptionValue(option, value)
     if start:  # a partial solution: HiGHS completes the continuous values
         column = {name: j for j, name in enumerate(h.getLp().col_names_)}
@@ -173,6 +173,13 @@ SOLVERS: dict[str, Solve] = {
     "scip": scip,
     "gurobi": gurobi,
 }
+LABELS = {
+    "highs": "HiGHS, 1 thread",
+    "highs-defaults": "HiGHS's defaults, 1 thread",
+    "scip": "SCIP",
+    "gurobi": "Gurobi, 1 thread",
+}
+"""Each solver's column heading."""
 
 
 def programs(folder: Path, final: bool) -> list[Path]:
@@ -206,13 +213,7 @@ def compare(
                 (f"CP-SAT, {w} worker{'s' if w > 1 else ''}", cpsat(w, lattice_m)) for w in workers
             ]
         else:
-            label = {
-                "highs": "HiGHS, 1 thread",
-                "highs-defaults": "HiGHS's defaults, 1 thread",
-                "scip": "SCIP",
-                "gurobi": "Gurobi, 1 thread",
-            }
-            columns.append((label[name], SOLVERS[name]))
+            columns.append((LABELS[name], SOLVERS[name]))
     lines = [
         "| program | variables / rows / binaries | optimum | "
         + " | ".join(c for c, _ in columns)
