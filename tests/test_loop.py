@@ -25,15 +25,15 @@ def _solve(problem, registry, method="smp2", timeout=60.0, **changes):
 @settings(max_examples=12, deadline=None)
 @given(size=st.integers(3, 4), seed=st.integers(0, 500), method=st.sampled_from(["smp1", "smp2"]))
 def test_every_solved_plan_validates(registry, size, seed, method):
-    """Whatever the loop calls solved passes the independent validator, with makespan >= 2X."""
+    """Every OP-3 and OP-4 draw is solved (each takes under a second of the 60 s), and the
+    plan passes the independent validator, with makespan >= 2X."""
     problem = op_problem(size, seed)
     plan = _solve(problem, registry, method, timeout=60.0)
-    assert plan.status in ("solved", "timeout")
-    if plan.status == "solved":
-        assert validate(problem, plan) == []
-        assert plan.stats.makespan == len(plan.actions) >= 2 * size
-        spent = sum(getattr(plan.stats, f"{p}_s") for p in PHASES)
-        assert spent <= plan.stats.total_s + 1e-3
+    assert plan.status == "solved", plan.message
+    assert validate(problem, plan) == []
+    assert plan.stats.makespan == len(plan.actions) >= 2 * size
+    spent = sum(getattr(plan.stats, f"{p}_s") for p in PHASES)
+    assert spent <= plan.stats.total_s + 1e-3
 
 
 def test_same_seed_same_plan(registry):
@@ -59,23 +59,42 @@ def test_exhausted_horizon_is_infeasible(registry):
     assert plan.stats.skeletons >= 1 and plan.stats.constraints_added >= 1
 
 
-def test_phase_clock_pauses_the_outer_phase():
+def test_phase_clock_pauses_the_outer_phase(monkeypatch):
+    """On a fake clock: 1 s outside any phase, 2 s in grounding, 4 s in motion planning
+    inside it (grounding paused), 8 s in grounding again, 16 s outside. Each phase is charged
+    exactly its own time, and the time outside phases is nobody's."""
+    import types
+
+    import tamp_core.loop
+
+    now = [0.0]
+    monkeypatch.setattr(tamp_core.loop, "time", types.SimpleNamespace(monotonic=lambda: now[0]))
+
+    def wait(seconds: float) -> None:
+        now[0] += seconds
+
     clock = PhaseClock()
-    with clock.phase("grounding"), clock.phase("motion_planning"):
-        pass
-    assert clock.spent["grounding"] >= 0 and clock.spent["motion_planning"] >= 0
-    assert sum(clock.spent.values()) <= clock.elapsed() + 1e-9
+    wait(1)
+    with clock.phase("grounding"):
+        wait(2)
+        with clock.phase("motion_planning"):
+            wait(4)
+        wait(8)
+    wait(16)
+    assert clock.spent == {**dict.fromkeys(PHASES, 0.0), "grounding": 10.0, "motion_planning": 4.0}
+    assert clock.elapsed() == 31.0
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", range(3))
-def test_op5_solved_by_smp2_or_reported(registry, seed):
-    """OP-5 with SMP2: either a valid 10+ action plan or an honest timeout."""
+def test_op5_solved_by_smp2(registry, seed):
+    """OP-5 with SMP2, seeds 0-2: a valid plan of at least 10 actions (each solve takes
+    about a second of the 120 s)."""
     problem = op_problem(5, seed)
     plan = _solve(problem, registry, timeout=120.0)
-    assert plan.status in ("solved", "timeout")
-    if plan.status == "solved":
-        assert validate(problem, plan) == []
+    assert plan.status == "solved", plan.message
+    assert validate(problem, plan) == []
+    assert len(plan.actions) >= 10
 
 
 _SOLVE_IN_ORDER = """
