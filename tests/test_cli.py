@@ -21,8 +21,8 @@ import pytest
 import yaml
 
 from tamp_core.cli import main
+from tests.installed import tamp_command
 
-TAMP = Path(sys.executable).with_name("tamp")
 Mutation = Callable[[dict[str, Any]], None]
 
 
@@ -91,8 +91,7 @@ def test_generate_solve_validate_with_the_installed_command(
     """The issue's acceptance check with the real executable: generate OP-4 seed 7 (the same
     file as generated in this process), solve it with smp2, validate the plan; each exits 0
     without a traceback and the plan has 8 actions."""
-    if not TAMP.exists():
-        pytest.skip(f"no tamp executable next to {sys.executable}")
+    tamp = tamp_command()
     problem, out = tmp_path / "p.yaml", tmp_path / "out"
     steps = [
         ["generate", "op", "--size", "4", "--seed", "7", "-o", problem],
@@ -102,7 +101,7 @@ def test_generate_solve_validate_with_the_installed_command(
     results = []
     for argv in steps:
         done = subprocess.run(
-            [TAMP, *map(str, argv)], capture_output=True, text=True, timeout=180, check=False
+            [tamp, *map(str, argv)], capture_output=True, text=True, timeout=180, check=False
         )
         assert "Traceback" not in done.stderr, done.stderr
         assert done.returncode == 0, (argv, done.stdout, done.stderr)
@@ -118,12 +117,11 @@ def test_generate_solve_validate_with_the_installed_command(
 
 def test_bad_input_with_the_installed_command(tmp_path: Path) -> None:
     """Through the real executable, malformed YAML is exit 2 and one stderr line, no traceback."""
-    if not TAMP.exists():
-        pytest.skip(f"no tamp executable next to {sys.executable}")
+    tamp = tamp_command()
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: x\n  table: [1, 2\n")
     done = subprocess.run(
-        [TAMP, "solve", str(bad)], capture_output=True, text=True, timeout=60, check=False
+        [tamp, "solve", str(bad)], capture_output=True, text=True, timeout=60, check=False
     )
     assert done.returncode == 2
     assert "Traceback" not in done.stderr
@@ -260,14 +258,18 @@ def test_validate_plan_schema_errors(
 def test_validate_rejects_nan_in_a_plan(
     capsys: pytest.CaptureFixture[str], tmp_path: Path, problem_file: Path, plan_file: Path
 ) -> None:
-    """A plan whose target pick has the hand at x = NaN is not a valid plan (exit 1 or 2)."""
+    """A plan whose target pick has the hand at x = NaN (``json.dumps`` writes ``NaN``, which
+    is not JSON) is bad input naming the file and the field: exit 2, never a replay of NaN."""
+
+    names = [a["name"] for a in json.loads(plan_file.read_text())["actions"]]
+    pick = names.index("pick(target)")
 
     def perturb(doc: dict[str, Any]) -> None:
-        pick = [a["name"] for a in doc["actions"]].index("pick(target)")
         doc["actions"][pick]["hand_pose"][0] = math.nan
 
     bad = write_plan(tmp_path / "nan.json", plan_file, perturb)
-    assert run(capsys, "validate", problem_file, bad)[0] in (1, 2)
+    line = bad_input(capsys, "validate", problem_file, bad)
+    assert f"{bad}: actions[{pick}].hand_pose[0]: " in line, line
 
 
 def test_validate_wrong_arity_action(

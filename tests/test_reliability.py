@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import math
 import subprocess
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -20,8 +19,8 @@ import pytest
 import yaml
 
 from tamp_core.cli import main
+from tests.installed import tamp_command
 
-TAMP = Path(sys.executable).with_name("tamp")
 MAX_LINE = 300
 
 
@@ -208,12 +207,19 @@ def test_e_generate_output_under_a_file(capsys, a_file: Path) -> None:
     assert "-o" in line and str(a_file) in line
 
 
-def test_e_solve_out_is_an_existing_file(capsys, a_file: Path, problem_file: Path) -> None:
-    """``--out FILE`` fails at once, before the solve (it used to fail after it)."""
-    started = time.monotonic()
+def test_e_solve_out_is_an_existing_file(
+    capsys, monkeypatch, a_file: Path, problem_file: Path
+) -> None:
+    """``--out FILE`` fails at once, before the solve (it used to fail after it): a solve that
+    would fail the test is never called."""
+    import tamp_core.loop
+
+    def solve_supervised(*_args, **_kwargs):
+        raise AssertionError("solved before --out was checked")
+
+    monkeypatch.setattr(tamp_core.loop, "solve_supervised", solve_supervised)
     line = bad_input(capsys, "solve", problem_file, "--pipeline", "smp2", "--out", a_file)
     assert "--out" in line and str(a_file) in line
-    assert time.monotonic() - started < 1.0
 
 
 def test_e_solve_out_under_a_file(capsys, a_file: Path, problem_file: Path) -> None:
@@ -297,9 +303,9 @@ def test_g_alias_bomb(capsys, tmp_path: Path, problem_text: str, plan_file: Path
         assert text != _bomb(9) + problem_text
     bad = tmp_path / "bomb.yaml"
     bad.write_text(text)
-    started = time.monotonic()
+    started = time.process_time()  # CPU time: what expanding the bomb would take
     line = bad_input(capsys, "validate", bad, plan_file)
-    assert time.monotonic() - started < 2.0
+    assert time.process_time() - started < 2.0
     assert str(bad) in line and "alias" in line
 
 
@@ -312,16 +318,33 @@ def test_g_recursive_alias(capsys, tmp_path: Path, plan_file: Path) -> None:
 # --------------------------------------------------------------------- H: large files
 
 
-def test_h_file_over_the_size_limit(capsys, tmp_path: Path, plan_file: Path) -> None:
-    """A 50 MB problem is refused at once for its size (1 MB for YAML), without being parsed."""
+def test_h_file_over_the_size_limit(capsys, monkeypatch, tmp_path: Path, plan_file: Path):
+    """A 50 MB problem is refused for its size (1 MB for YAML) without being parsed, or even
+    read whole: the YAML loader is never made, and the reader asks for 1 MB and a byte."""
+    import tamp_core.files
+
+    def never(*_args, **_kwargs):
+        raise AssertionError("the YAML parser was started on a file over the size limit")
+
+    asked: list[int] = []
+    real_open = Path.open
+
+    def spied_open(self, *args, **kwargs):
+        f = real_open(self, *args, **kwargs)
+        if self == bad:
+            real_read = f.read
+            f.read = lambda size=-1: asked.append(size) or real_read(size)
+        return f
+
+    monkeypatch.setattr(tamp_core.files, "_Loader", never)
+    monkeypatch.setattr(Path, "open", spied_open)
     bad = tmp_path / "big.yaml"
-    with bad.open("w") as f:
+    with real_open(bad, "w") as f:
         f.write("name: ")
         f.write("a" * 50_000_000)
-    started = time.monotonic()
     line = bad_input(capsys, "validate", bad, plan_file)
-    assert time.monotonic() - started < 2.0
-    assert "MB" in line
+    assert f"{bad}: larger than 1 MB" in line
+    assert asked == [tamp_core.files.MAX_YAML_BYTES + 1]
 
 
 def test_h_long_value_is_not_echoed_in_full(
@@ -331,10 +354,10 @@ def test_h_long_value_is_not_echoed_in_full(
     the line stays under 300 characters."""
     bad = tmp_path / "long.yaml"
     bad.write_text(problem_text.replace("name: op-4-seed7", "name: " + "a b" * 300_000))
-    started = time.monotonic()
+    started = time.process_time()  # CPU time, whatever else runs on the machine
     line = bad_input(capsys, "validate", bad, plan_file)
     assert f"{bad}: name: " in line
-    assert time.monotonic() - started < 5.0
+    assert time.process_time() - started < 5.0
 
 
 def test_h_long_unknown_key_is_cut(capsys, tmp_path: Path, problem_text: str, plan_file: Path):
@@ -455,11 +478,10 @@ def test_min_horizon_above_max_horizon(capsys, tmp_path: Path, problem_file: Pat
 
 def test_closed_stdout_is_not_a_traceback(tmp_path: Path, problem_file: Path) -> None:
     """``tamp solve ... | head -1``: the reader goes away; the command ends without a
-    BrokenPipeError traceback, its plan written."""
-    if not TAMP.exists():
-        pytest.skip(f"no tamp executable next to {sys.executable}")
+    BrokenPipeError traceback, with exit 141 (as a process ended by SIGPIPE), its plan
+    written."""
     proc = subprocess.Popen(
-        [TAMP, "solve", str(problem_file), "--out", str(tmp_path)],
+        [tamp_command(), "solve", str(problem_file), "--out", str(tmp_path)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )
@@ -467,6 +489,7 @@ def test_closed_stdout_is_not_a_traceback(tmp_path: Path, problem_file: Path) ->
     proc.stdout.close()  # nobody reads: the first print hits a broken pipe
     _, err = proc.communicate(timeout=120)
     assert b"Traceback" not in err, err.decode()
+    assert proc.returncode == 141, err.decode()
     assert json.loads((tmp_path / "plan.json").read_text())["status"] == "solved"
 
 
