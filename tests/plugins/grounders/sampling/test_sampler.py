@@ -67,37 +67,80 @@ def test_smp1_gives_up_after_one_sample():
 @settings(max_examples=20, deadline=None)
 @given(seed=st.integers(0, 10_000), mode=st.sampled_from(["smp1", "smp2"]))
 def test_groundings_satisfy_every_rule_and_are_reproducible(seed, mode):
-    """A returned grounding passes every geometry rule; the same seed gives the same one."""
+    """A returned grounding passes every geometry rule; the same seed gives the same one. A
+    failure (this fixed skeleton does not fit every OP-3 draw) is the check's: each step before
+    it kept the one candidate the check accepted, every candidate of the failed step was
+    refused (both grasps under SMP2, one under SMP1), and the reason is the last refusal's."""
     problem = op_problem(3, seed % 50)
     names = ["pick(b1)", "place-buffer(b1)", "pick(b2)", "place-buffer(b2)", *PICK_PLACE]
-    first, _ = _ground(problem, mode, seed, names)
-    again, _ = _ground(problem, mode, seed, names)
+    first, tried = _ground_recorded(problem, mode, seed, names)
+    again, _ = _ground_recorded(problem, mode, seed, names)
     assert first == again
-    if first.status != GroundingStatus.GROUNDED:
-        assert first.status == GroundingStatus.FAILED and first.failed_step is not None
-        return
+    accepted = [step for step, failure in tried if failure is None]
+    if first.status == GroundingStatus.FAILED:
+        k = first.failed_step
+        assert k is not None and [step.step for step in accepted] == list(range(k))
+        refused = [failure for step, failure in tried if step.step == k]
+        assert refused and None not in refused
+        if names[k].startswith("pick("):
+            assert len(refused) == (2 if mode == "smp2" else 1)
+        assert first.reason == f"step {k} ({names[k]}): {refused[-1].reason}"
+    else:
+        assert first.status == GroundingStatus.GROUNDED
+        assert list(first.grounding.steps) == accepted
     world = World.initial(problem)
-    for step in first.grounding.steps:
+    for step in accepted:
         assert not check_step(
             problem, world.poses, step.object, step.kind, step.hand_pose, step.object_pose, 0
         )
         world = world.apply(step)
-    assert world.poses["target"][:2] == problem.goal_of("target")[:2]
+    if first.status == GroundingStatus.GROUNDED:
+        assert world.poses["target"][:2] == problem.goal_of("target")[:2]
 
 
-def test_endless_buffer_draws_stop_at_the_deadline():
+def _ground_recorded(problem: Problem, mode: str, seed: int, names: list[str]):
+    """The grounding, and each candidate the grounder asked the planar check about with the
+    check's answer (None: accepted), in order."""
+    task = ground(problem)
+    grounder = SamplingGrounder(problem, task, SamplingOptions(mode=mode), seed)
+    backend = PlanarBackend(problem, task, None, seed)
+    tried = []
+
+    def check(world, step):
+        failure = backend.check_step(world, step)
+        tried.append((step, failure))
+        return failure
+
+    result = grounder.ground(Skeleton.from_actions(task, names), check, time.monotonic() + FAR)
+    return result, tried
+
+
+def test_endless_buffer_draws_stop_at_the_deadline(monkeypatch):
     """A billion buffer draws on a table where none can pass (every check fails) end at the
-    deadline, as a timeout, instead of running for days."""
+    deadline, as a timeout, instead of running for days. On a fake clock that each refused
+    draw moves by 1 ms: a deadline 0.5 s away stops the draws after about 500 of them."""
+    import types
+
+    import tamp_grounder_sampling.sampler
+
+    now = [0.0]
+    clock = types.SimpleNamespace(monotonic=lambda: now[0])
+    monkeypatch.setattr(tamp_grounder_sampling.sampler, "time", clock)
     problem = half_blocked()
     task = ground(problem)
     options = SamplingOptions(mode="smp2", buffer_samples=10**9)
     grounder = SamplingGrounder(problem, task, options, 0)
     skeleton = Skeleton.from_actions(task, ["pick(b1)", "place-buffer(b1)", *PICK_PLACE])
+    refused = [0]
 
     def refuse_buffers(world, step):
-        return StepFailure(step.step, "full") if step.location == "buffer" else None
+        if step.location != "buffer":
+            return None
+        refused[0] += 1
+        assert refused[0] < 10_000, "the draws went on past the deadline"
+        now[0] += 1e-3
+        return StepFailure(step.step, "full")
 
-    started = time.monotonic()
-    result = grounder.ground(skeleton, refuse_buffers, time.monotonic() + 0.5)
+    result = grounder.ground(skeleton, refuse_buffers, 0.5)
     assert result.status == GroundingStatus.TIMEOUT
-    assert time.monotonic() - started < 3.0
+    assert 490 <= refused[0] <= 510
