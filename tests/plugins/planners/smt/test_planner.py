@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from collections import deque
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from tamp_planner_smt.planner import SmtOptions, SmtPlanner
@@ -174,22 +175,69 @@ def test_horizon_scoped_block_expires_at_longer_horizons():
     assert longer and any(names[0] == "pick(target)" for names in longer)
 
 
-def test_a_huge_min_horizon_is_a_timeout_not_a_hang():
+def test_a_huge_min_horizon_is_a_timeout_not_a_hang(monkeypatch):
     """Encoding the longest horizon the options allow (10,000 steps, as many as a plan may
-    hold) takes long: the deadline is checked while encoding, so the planner gives up at its
-    deadline (the loop reports ``timeout``)."""
+    hold) takes long: the deadline is checked while encoding, before each step, so the planner
+    gives up at its deadline (the loop reports ``timeout``). On a fake clock that each encoded
+    step moves by 1 s, a deadline 5.5 s away stops the encoding after 6 of the 10,000 steps."""
+    import types
+
     import pytest
+    import tamp_planner_smt.planner
     from tamp_planner_smt.planner import MAX_HORIZON
 
     from tamp_core.roles import PlanningTimeout
 
+    now = [0.0]
+    clock = types.SimpleNamespace(monotonic=lambda: now[0])
+    monkeypatch.setattr(tamp_planner_smt.planner, "time", clock)
     problem, task = _task(("target",))
     options = SmtOptions(min_horizon=MAX_HORIZON, max_horizon=MAX_HORIZON)
     planner = SmtPlanner(problem, task, options, 0)
-    started = time.monotonic()
+    encode = planner._encode_step
+
+    def encode_for_a_second(t: int) -> None:
+        assert t < 100, "the encoding went on past the deadline"
+        encode(t)
+        now[0] += 1.0
+
+    monkeypatch.setattr(planner, "_encode_step", encode_for_a_second)
     with pytest.raises(PlanningTimeout):
-        planner.next_skeleton(time.monotonic() + 0.5)
-    assert time.monotonic() - started < 3.0
+        planner.next_skeleton(5.5)
+    assert planner._steps == 6
+
+
+@pytest.mark.parametrize(
+    ("remaining_s", "timeout_ms"),
+    [(1e9, 2**32 - 1), (2**32 / 1000 + 1, 2**32 - 1), (4294967.294, 2**32 - 2), (12.3456, 12345)],
+)
+def test_z3s_timeout_is_clamped_to_32_bit_milliseconds(monkeypatch, remaining_s, timeout_ms):
+    """z3's ``timeout`` is an unsigned 32-bit number of milliseconds: a deadline further than
+    its 49.7 days (a timeout of a billion seconds) is given as the largest it takes, and a
+    nearer one as the milliseconds left (on a fake clock, so exactly)."""
+    import types
+
+    import tamp_planner_smt.planner
+    from tamp_planner_smt.planner import Z3_MAX_TIMEOUT_MS
+
+    assert Z3_MAX_TIMEOUT_MS == 4_294_967_295
+    monkeypatch.setattr(
+        tamp_planner_smt.planner, "time", types.SimpleNamespace(monotonic=lambda: 0.0)
+    )
+    problem, task = _task(("target",))
+    planner = _planner(task, problem, max_horizon=4)
+    z3_solver = planner._solver.z3
+    given: list[tuple[str, object]] = []
+    real_set = z3_solver.set
+
+    def spy(*args):
+        given.append(args)
+        return real_set(*args)
+
+    monkeypatch.setattr(z3_solver, "set", spy)
+    assert len(planner.next_skeleton(remaining_s)) == 2
+    timeouts = [value for name, value in given if name == "timeout"]
+    assert timeouts and set(timeouts) == {timeout_ms}
 
 
 def test_min_horizon_above_max_horizon_names_the_option():
