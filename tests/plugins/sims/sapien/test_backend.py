@@ -68,15 +68,28 @@ def test_check_step_names_the_blocker_of_an_obstructed_grasp():
     assert "blocked" in failure.reason or "collision" in failure.reason
 
 
-def test_check_step_accepts_a_clear_grasp_in_a_few_ms():
+def test_check_step_accepts_a_clear_grasp_in_a_few_ms(monkeypatch):
+    """A check the backend has not made before (answers are remembered: the same step again
+    is a look-up, so each step here is new, and each reaches the motion check) takes about
+    3 ms of CPU on the 2-core machine; 50 ms is the bound, in CPU time (``time.process_time``,
+    every thread of this process), whatever else runs."""
+    from dataclasses import replace
+
     problem = target_and_blocker([0.05, 0.05, 0.15], [0.6, 0.2])
     b = backend(problem)
     grasp = _grasp(problem, "target", 0.0)
-    assert b.check_step(World.initial(problem), grasp) is None
-    t0 = time.perf_counter()
-    for _ in range(5):
-        b.check_step(World.initial(problem), grasp)
-    assert (time.perf_counter() - t0) / 5 < 0.5
+    assert b.check_step(World.initial(problem), grasp) is None  # the first one sets up
+    x, y, _ = grasp.hand_pose
+    steps = [replace(grasp, step=i, hand_pose=(x, y, (i % 2) * np.pi / 2)) for i in range(1, 6)]
+    approached = []
+    approach = b.motions.approach
+    monkeypatch.setattr(
+        b.motions, "approach", lambda step: approached.append(step) or approach(step)
+    )
+    started = time.process_time()
+    assert [b.check_step(World.initial(problem), step) for step in steps] == [None] * 5
+    assert (time.process_time() - started) / 5 < 0.05
+    assert approached == steps
 
 
 def test_unknown_planner_is_an_input_error_naming_the_option(registry):
