@@ -542,14 +542,14 @@ def test_action_not_in_the_domain(problem: Problem, plan: Plan, task: GroundedTa
     """An action name the domain does not have is one action violation at its step."""
     bad = plan.model_copy(deep=True)
     bad.actions[2].name = "fly(b2)"
-    assert [(v.rule, v.step) for v in _check(problem, bad, task)] == [("action", 2)]
+    assert _keys(_check(problem, bad, task)) == [("action", 2, ("b2",))]
 
 
 def test_action_with_an_unknown_object(problem: Problem, plan: Plan, task: GroundedTask) -> None:
     """pick(b9) names no object of the problem: an action violation, not a crash."""
     bad = plan.model_copy(deep=True)
     bad.actions[0].name = "pick(b9)"
-    assert [(v.rule, v.step) for v in _check(problem, bad, task)] == [("action", 0)]
+    assert _keys(_check(problem, bad, task)) == [("action", 0, ("b9",))]
 
 
 def test_action_fields_disagree_with_its_name(
@@ -567,7 +567,7 @@ def test_steps_must_be_numbered_in_order(problem: Problem, plan: Plan, task: Gro
     """An action whose ``step`` is not its index is an action violation at that index."""
     bad = plan.model_copy(deep=True)
     bad.actions[3].step = 4
-    assert [(v.rule, v.step) for v in _check(problem, bad, task)] == [("action", 3)]
+    assert _keys(_check(problem, bad, task)) == [("action", 3, ())]
 
 
 @pytest.mark.parametrize("arity", [0, 2])
@@ -577,24 +577,27 @@ def test_wrong_arity_is_an_action_violation(
     """An action name with too few or too many arguments is an 'action' violation at its step."""
     bad = plan.model_copy(deep=True)
     bad.actions[0].name = {0: "pick", 2: "pick(b3, b2)"}[arity]
-    assert [(v.rule, v.step) for v in _check(problem, bad, task)] == [("action", 0)]
+    expected = {0: (), 2: ("b3", "b2")}[arity]
+    assert _keys(_check(problem, bad, task)) == [("action", 0, expected)]
 
 
 def test_spaced_action_name_does_not_crash(
     problem: Problem, plan: Plan, task: GroundedTask
 ) -> None:
-    """'pick( x )' is either read as pick(x) (valid plan) or rejected as an 'action'
-    violation; it never raises."""
+    """'pick( x )' is the ground action pick(x): spaces around the arguments do not matter,
+    so the plan stays valid."""
     bad = plan.model_copy(deep=True)
     bad.actions[0].name = bad.actions[0].name.replace("(", "( ").replace(")", " )")
-    assert [v.rule for v in _check(problem, bad, task)] in ([], ["action"])
+    assert bad.actions[0].name.endswith(" )")
+    assert _check(problem, bad, task) == []
 
 
 def test_non_finite_hand_pose_is_rejected(
     problem: Problem, plan: Plan, task: GroundedTask, steps: Steps
 ) -> None:
-    """A grasp with the hand at x = NaN is not over the object and must be rejected."""
+    """A grasp with the hand at x = NaN is one action violation at that step, naming the
+    target, before anything is replayed (a NaN would compare as close to everything)."""
     bad = plan.model_copy(deep=True)
     _, y, theta = bad.actions[steps.target_pick].hand_pose
     bad.actions[steps.target_pick].hand_pose = (math.nan, y, theta)
-    assert _check(problem, bad, task) != []
+    assert _keys(_check(problem, bad, task)) == [("action", steps.target_pick, ("target",))]

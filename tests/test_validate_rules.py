@@ -3,7 +3,10 @@ small purpose-built scene that keeps the rule by the smallest margin, and one th
 
 The scenes use the OP hand (fingers 12 x 22 mm at x = +-48.5 mm, a 140 x 65 mm palm 55 mm above
 the fingertips, fingertips 20 mm below the grasped object's top) on the OP table (x 0.15..0.75,
-y -0.3..0.3). Tolerances are checked from both sides: 0.9 and 1.1 times the stated value.
+y -0.3..0.3). Tolerances are checked from both sides: 0.9 and 1.1 times the stated value;
+bounds (1e3 m, 1e6 rad) at the bound and at the next double beyond it. ``covered`` cannot be
+reached by a plan of the shipped domains (``clear`` refuses it first: ``symbolic``), so its
+two sides are also checked as the backends and grounders check it, with ``check_world_step``.
 ``tests/test_validate.py`` perturbs a real solver's plan; this file pins the letter of the docs.
 """
 
@@ -15,10 +18,11 @@ from typing import Any
 import pytest
 
 from tamp_core.domains import ground, interpret
-from tamp_core.grounding import GroundedStep, World, ee_displacement
+from tamp_core.grounding import GroundedStep, World, ee_displacement, on_location
 from tamp_core.model import Pose, Problem
 from tamp_core.model.problem import problem_from_dict
 from tamp_core.plan import Plan, PlanAction
+from tamp_core.rules import check_world_step
 from tamp_core.validate import validate
 from tests.conftest import op_problem
 
@@ -598,3 +602,281 @@ def test_whole_turns_within_the_bound_change_nothing(boxed_in, one_box, whole_tu
             boxed_in, plan_of(boxed_in, plain)
         )
         assert rules(one_box, plan_of(one_box, steps)) == []
+
+
+# --------------------------------------------------------------------- hand-orientation
+
+
+@pytest.mark.parametrize("step", [0, 1])
+@pytest.mark.parametrize(
+    ("off", "ok"), [(0.9 * TOL, True), (-0.9 * TOL, True), (1.1 * TOL, False), (-1.1 * TOL, False)]
+)
+def test_a_hand_theta_is_a_quarter_turn_within_1e_6(one_box, step: int, off: float, ok) -> None:
+    """A hand theta within 1e-6 rad of pi/2 (at the grasp or at the release) is that quarter
+    turn; 1.1e-6 off it is one hand-orientation violation at the step, and the replay stops."""
+    steps = [("pick(a)", (*A_START[:2], QUARTER)), ("place(a)", (*A_GOAL[:2], QUARTER))]
+    plan = _with_hand_theta(plan_of(one_box, steps), {step: QUARTER + off})
+    assert rules(one_box, plan) == ([] if ok else [("hand-orientation", step, ("a",))])
+
+
+# --------------------------------------------------------------------- recorded poses, x and y
+
+
+@pytest.mark.parametrize("step", [0, 1])
+@pytest.mark.parametrize("axis", [0, 1])
+@pytest.mark.parametrize(("offset", "ok"), [(0.9 * TOL, True), (-1.1 * TOL, False)])
+def test_a_recorded_object_pose_is_the_replayed_one_within_1e_6(
+    one_box: Problem, step: int, axis: int, offset: float, ok: bool
+) -> None:
+    """x and y of ``object_pose`` each within 1e-6 m of where the replay has the object: where
+    it stands at a grasp (grasp-pose), where the hand puts it at a release (release-pose)."""
+    plan = plan_of(one_box, pick_place())
+    pose = list(plan.actions[step].object_pose)
+    pose[axis] += offset
+    plan.actions[step].object_pose = tuple(pose)
+    rule = ("grasp-pose", "release-pose")[step]
+    assert rules(one_box, plan) == ([] if ok else [(rule, step, ("a",))])
+
+
+@pytest.mark.parametrize(("turn", "ok"), [(0.9 * TOL, True), (-1.1 * TOL, False)])
+def test_a_released_object_pose_theta_within_1e_6(one_box, turn: float, ok: bool) -> None:
+    plan = plan_of(one_box, pick_place())
+    x, y, theta = plan.actions[1].object_pose
+    plan.actions[1].object_pose = (x, y, theta + turn)
+    assert rules(one_box, plan) == ([] if ok else [("release-pose", 1, ("a",))])
+
+
+# --------------------------------------------------------------------- object-overlap, heights
+
+
+def overhang_release_scene(above: float) -> Problem:
+    """Tower domain: ``t2`` (40 mm wide, 20 mm tall) is stacked onto ``t1`` (20 mm wide, 30 mm
+    tall) at A_GOAL and overhangs it by 10 mm; ``n`` (10 mm) stands 0.5 mm beside ``t1``, under
+    that overhang, ``above`` higher than ``t1``'s top (``t2``'s base). Neither hand comes near
+    ``n``: the fingers are 48.5 mm to the sides, the palm 55 mm above the fingertips."""
+    return scene(
+        [
+            box("t1", (0.02, 0.02, 0.03), (0.3, -0.2, 0.0)),
+            box("t2", (0.04, 0.04, 0.02), A_START),
+            box("n", (0.01, 0.01, 0.03 + above), (0.45, A_GOAL[1] + 0.0155, 0.0)),
+        ],
+        [{"stack": ["t1", "t2"], "pose": list(A_GOAL)}],
+        domain="tower",
+    )
+
+
+@pytest.mark.parametrize(("above", "ok"), [(0.9 * TOL, True), (1.1 * TOL, False)])
+def test_a_released_object_clashes_with_a_top_more_than_1e_6_above_its_base(above, ok) -> None:
+    """The released object comes down from above: another object's footprint counts when its
+    top is more than 1e-6 m above the released object's base (here ``t2``'s, on ``t1``)."""
+    problem = overhang_release_scene(above)
+    plan = plan_of(problem, stack_steps(A_GOAL))
+    assert rules(problem, plan) == ([] if ok else [("object-overlap", 3, ("t2", "n"))])
+
+
+# --------------------------------------------------------------------- footprint depths, discs
+
+
+def disc(name: str, radius: float, start: Pose, height: float = 0.03) -> dict:
+    return {
+        "name": name,
+        "shape": {"type": "cylinder", "radius": radius, "height": height},
+        "start": list(start),
+    }
+
+
+@pytest.mark.parametrize(("depth", "ok"), [(0.9 * TOL, True), (1.1 * TOL, False)])
+@pytest.mark.parametrize("neighbour", ["disc", "box beside", "box corner"])
+def test_a_disc_overlaps_by_a_depth_of_more_than_1e_6(neighbour: str, depth, ok) -> None:
+    """A 15 mm disc ``c`` released at A_GOAL against ``n``: another disc (r1 + r2 - distance),
+    a box beside it (the radius minus the distance to the box's side) or a box whose corner
+    points at it (the radius minus the distance to the corner), ``depth`` deep."""
+    r = 0.015
+    if neighbour == "disc":
+        n = disc("n", 0.01, (A_GOAL[0], A_GOAL[1] + r + 0.01 - depth, 0.0))
+    elif neighbour == "box beside":
+        n = box("n", (0.02, 0.02, 0.03), (A_GOAL[0], A_GOAL[1] + r + 0.01 - depth, 0.0))
+    else:
+        d = (r - depth) / math.sqrt(2) + 0.01
+        n = box("n", (0.02, 0.02, 0.03), (A_GOAL[0] + d, A_GOAL[1] + d, 0.0))
+    problem = scene(
+        [disc("c", r, A_START), n], [{"object": "c", "pose": list(A_GOAL)}], domain="op"
+    )
+    plan = plan_of(problem, [("pick(c)", A_START), ("place(c)", A_GOAL)])
+    assert rules(problem, plan) == ([] if ok else [("object-overlap", 1, ("c", "n"))])
+
+
+@pytest.mark.parametrize(("depth", "ok"), [(0.9 * TOL, True), (1.1 * TOL, False)])
+def test_a_finger_intersects_an_object_by_a_depth_of_more_than_1e_6(depth, ok) -> None:
+    """The east finger of the hand grasping ``a`` (12 mm wide, its inner side at x + 42.5 mm)
+    against ``n``, 40 mm tall (above the fingertips, below the palm), ``depth`` under it."""
+    inner = A_START[0] + 0.0485 - 0.006
+    problem = scene(
+        [
+            box("a", (0.03, 0.03, 0.03), A_START),
+            box("n", (0.01, 0.01, 0.04), (inner - 0.005 + depth, 0.0, 0.0)),
+        ],
+        [{"object": "a", "pose": list(A_GOAL)}],
+    )
+    plan = plan_of(problem, pick_place())
+    assert rules(problem, plan) == ([] if ok else [("hand-clearance", 0, ("a", "n"))])
+
+
+# --------------------------------------------------------------------- covered
+
+
+def covered_scene() -> Problem:
+    """Tower domain: ``u`` (30 mm) stands on ``s`` (40 mm wide, 30 mm tall); the goal is the
+    tower ``s``, ``u`` at A_GOAL."""
+    return scene(
+        [box("s", (0.04, 0.04, 0.03), A_START), box("u", (0.03, 0.03, 0.03), on="s")],
+        [{"stack": ["s", "u"], "pose": list(A_GOAL)}],
+        domain="tower",
+    )
+
+
+BUFFER = (0.3, -0.2, 0.0)
+UNCOVER_FIRST = [
+    ("unstack(u, s)", A_START),
+    ("place-buffer(u)", BUFFER),
+    ("pick(s)", A_START),
+    ("place(s)", A_GOAL),
+    ("pick-buffer(u)", BUFFER),
+    ("stack(u, s)", A_GOAL),
+]
+
+
+def test_an_object_is_grasped_once_nothing_stands_on_it() -> None:
+    problem = covered_scene()
+    assert rules(problem, plan_of(problem, UNCOVER_FIRST)) == []
+
+
+def test_an_object_is_not_grasped_while_something_stands_on_it() -> None:
+    """``pick(s)`` with ``u`` on it. The tower domain's ``clear`` precondition refuses it
+    first (the symbolic check comes first, and alone); the geometric rule, as the backends and
+    grounders check it (:func:`tamp_core.rules.check_world_step`), is ``covered``, and only
+    it: the fingers close beside ``s``, below ``u``, and the palm is above ``u``'s top."""
+    problem = covered_scene()
+    plan = plan_of_unchecked(problem, [("pick(s)", A_START), ("place(s)", A_GOAL)])
+    assert rules(problem, plan) == [("symbolic", 0, ("s",))]
+    world = World.initial(problem)
+    pick = GroundedStep(0, "pick(s)", "s", "grasp", "start", A_START, A_START)
+    found = check_world_step(problem, world, pick)
+    assert [(v.rule, v.step, v.objects) for v in found] == [("covered", 0, ("s", "u"))]
+
+
+def test_nothing_is_stacked_onto_an_object_something_stands_on() -> None:
+    """``v`` stacked onto ``s`` while ``u`` stands on it: ``covered`` naming ``v`` and ``u``
+    (the domain cannot even express it: ``stack`` needs ``s`` clear), and ``v`` comes down
+    where ``u`` is (object-overlap); onto ``u``, on top, nothing is wrong."""
+    problem = scene(
+        [
+            box("s", (0.04, 0.04, 0.03), A_START),
+            box("u", (0.03, 0.03, 0.03), on="s"),
+            box("v", (0.02, 0.02, 0.02), (0.3, -0.2, 0.0)),
+        ],
+        [{"stack": ["s", "u", "v"], "pose": list(A_START)}],
+        domain="tower",
+    )
+    world = World.initial(problem)
+    grasp = GroundedStep(0, "pick(v)", "v", "grasp", "start", BUFFER, BUFFER)
+    assert check_world_step(problem, world, grasp) == []
+    world = world.apply(grasp)
+    for onto, expected in (
+        ("s", [("covered", 1, ("v", "u")), ("object-overlap", 1, ("v", "u"))]),
+        ("u", []),
+    ):
+        x, y, _ = world.poses[onto]
+        release = GroundedStep(
+            1, f"stack(v, {onto})", "v", "release", on_location(onto), (x, y, 0.0), (x, y, 0.0)
+        )
+        found = check_world_step(problem, world, release)
+        assert [(v.rule, v.step, v.objects) for v in found] == expected, onto
+
+
+# --------------------------------------------------------------------- action
+
+
+def test_steps_are_numbered_by_their_index(one_box: Problem) -> None:
+    plan = plan_of(one_box, pick_place())
+    plan.actions[1].step = 2
+    assert rules(one_box, plan) == [("action", 1, ())]
+
+
+@pytest.mark.parametrize(
+    ("name", "objects"),
+    [
+        ("fly(a)", ("a",)),  # no such action in the domain
+        ("pick(z)", ("z",)),  # no such object
+        ("pick(a, b)", ("a", "b")),  # too many arguments
+        ("pick", ()),  # too few
+        ("stack(a, b)", ("a", "b")),  # an action of another domain
+    ],
+)
+def test_a_name_that_is_no_ground_action_is_an_action_violation(one_box, name, objects) -> None:
+    plan = plan_of(one_box, pick_place())
+    plan.actions[0].name = name
+    assert rules(one_box, plan) == [("action", 0, objects)]
+
+
+def test_spaces_inside_an_action_name_do_not_matter(one_box: Problem) -> None:
+    """``pick( a )`` is the ground action ``pick(a)``."""
+    plan = plan_of(one_box, pick_place())
+    plan.actions[0].name = "pick( a )"
+    assert rules(one_box, plan) == []
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("object", "b"), ("kind", "release"), ("location", "goal"), ("location", "buffer")],
+)
+def test_fields_that_disagree_with_the_name_are_an_action_violation(one_box, field, value) -> None:
+    """``object``, ``kind`` and ``location`` are read off the domain; a plan that says
+    otherwise is wrong at that step, naming the object the action really moves."""
+    plan = plan_of(one_box, pick_place())
+    setattr(plan.actions[0], field, value)
+    assert rules(one_box, plan) == [("action", 0, ("a",))]
+
+
+@pytest.mark.parametrize("pose", ["hand_pose", "object_pose"])
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
+@pytest.mark.parametrize("index", [0, 1, 2])
+def test_a_pose_with_a_non_finite_number_is_an_action_violation(one_box, pose, value, index):
+    plan = plan_of(one_box, pick_place())
+    numbers = list(getattr(plan.actions[1], pose))
+    numbers[index] = value
+    setattr(plan.actions[1], pose, tuple(numbers))
+    assert rules(one_box, plan) == [("action", 1, ("a",))]
+
+
+LIMIT_M, LIMIT_RAD = 1e3, 1e6
+
+
+@pytest.mark.parametrize("index", [0, 1, 2])
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_poses_are_bounded_by_1e3_m_and_1e6_rad(one_box, index: int, sign: float) -> None:
+    """An x or y of at most 1e3 m in magnitude, a theta of at most 1e6 rad, are numbers the
+    replay takes (here a grasp's recorded pose, so only grasp-pose is wrong); the next double
+    beyond is an action violation."""
+    limit = LIMIT_RAD if index == 2 else LIMIT_M
+    for value, expected in (
+        (sign * limit, [("grasp-pose", 0, ("a",))]),
+        (sign * math.nextafter(limit, math.inf), [("action", 0, ("a",))]),
+    ):
+        plan = plan_of(one_box, pick_place())
+        numbers = list(plan.actions[0].object_pose)
+        numbers[index] = value
+        plan.actions[0].object_pose = tuple(numbers)
+        assert rules(one_box, plan) == expected, value
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_a_hand_theta_is_bounded_by_1e6_rad(one_box: Problem, sign: float) -> None:
+    """1e6 rad is no quarter turn (hand-orientation); the next double beyond is refused before
+    anything is replayed (action)."""
+    for theta, rule in (
+        (sign * LIMIT_RAD, "hand-orientation"),
+        (sign * 1.0000000000000002e6, "action"),
+    ):
+        plan = _with_hand_theta(plan_of(one_box, pick_place()), {1: theta})
+        assert rules(one_box, plan) == [(rule, 1, ("a",))], theta

@@ -10,12 +10,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tamp_core.cli import main
+from tamp_core.domains import GroundedTask, ground, problem_pddl
 from tamp_core.families.tower import SKELETON, TOWER, TowerFamily, certificate
 from tamp_core.model import Problem
 from tamp_core.model.geometry import intersects
 from tamp_core.model.problem import load_problem, stack_bases
-from tamp_core.plan import load_plan, solved_plan
-from tamp_core.rules import hand_clearance, in_tower_region
+from tamp_core.plan import load_plan, save_plan, solved_plan
+from tamp_core.rules import hand_clearance
 from tamp_core.validate import validate
 
 seeds = st.integers(0, 10_000)
@@ -70,26 +71,41 @@ def test_instances_are_well_formed(seed):
             ), o.name
 
 
-@settings(max_examples=25, deadline=None)
+@pytest.fixture(scope="module")
+def tower_task() -> GroundedTask:
+    """The ground task of every Tower instance: seeds change poses and sizes, never what the
+    PDDL problem says (checked per seed below), so one grounding serves them all."""
+    return ground(TowerFamily().generate(None, 0))
+
+
+@settings(max_examples=20, deadline=None)
 @given(seed=seeds)
-def test_the_certificate_passes_every_rule(seed):
-    """The generator's 14-action plan, buffers out of the tower's region."""
+def test_the_certificate_passes_every_rule(tower_task: GroundedTask, seed: int) -> None:
+    """The generator's 14-action plan, as a solved plan, is valid to the independent validator
+    (symbolic replay, every geometric rule, the stats) for any seed: no check of the
+    generator's own is trusted here."""
     p = TowerFamily().generate(None, seed)
+    renamed = problem_pddl(p).replace(p.name, "tower-seed0", 1)
+    assert renamed == problem_pddl(TowerFamily().generate(None, 0))
     steps = certificate(p, seed)
-    assert steps is not None and len(steps) == 14
-    for s in steps:
-        if s.kind == "release" and s.location == "buffer":
-            assert in_tower_region(p, s.object, s.object_pose) is None
+    assert steps is not None
+    plan = solved_plan(p.name, "certificate", steps)
+    assert [str(v) for v in validate(p, plan, tower_task)] == []
+    assert [a.name for a in plan.actions] == [name for name, *_ in SKELETON]
+    assert plan.stats.makespan == 14
 
 
 @pytest.mark.parametrize("seed", [0, 3, 11])
-def test_the_certificate_is_a_valid_plan(seed):
-    """The independent validator (symbolic replay included) accepts the 14-action plan."""
-    p = TowerFamily().generate(None, seed)
-    steps = certificate(p, seed)
-    plan = solved_plan(p.name, "certificate", steps)
-    assert [str(v) for v in validate(p, plan)] == []
-    assert [a.name for a in plan.actions] == [name for name, *_ in SKELETON]
+def test_tamp_validate_accepts_the_certificate(tmp_path: Path, seed: int, capsys) -> None:
+    """The same through the command: ``tamp generate`` writes the problem, the certificate is
+    saved as plan.json, and ``tamp validate`` (grounding the instance anew) exits 0."""
+    problem, plan_file = tmp_path / "tower.yaml", tmp_path / "plan.json"
+    assert main(["generate", "tower", "--seed", str(seed), "-o", str(problem)]) == 0
+    p = load_problem(problem)
+    save_plan(solved_plan(p.name, "certificate", certificate(p, seed)), plan_file)
+    capsys.readouterr()
+    assert main(["validate", str(problem), str(plan_file)]) == 0
+    assert capsys.readouterr().err == ""
 
 
 def test_no_size_and_box_only():
