@@ -12,15 +12,13 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
 from tamp_core.bench.cli import LOCK_NAME, lock_folder
 from tamp_core.errors import InputError
-
-TAMP = str(Path(sys.executable).with_name("tamp"))
+from tests.installed import tamp_command
 
 
 def test_a_held_lock_refuses_a_second_holder(tmp_path: Path) -> None:
@@ -53,7 +51,7 @@ def _hold_lock(folder: Path) -> subprocess.Popen:
 
 
 def _bench(out: Path) -> subprocess.CompletedProcess:
-    argv = [TAMP, "bench", "--suite", "op-3", "--methods", "smp2", "--trials", "1"]
+    argv = [tamp_command(), "bench", "--suite", "op-3", "--methods", "smp2", "--trials", "1"]
     argv += ["--timeout", "30", "--jobs", "1", "--resume", "--out", str(out)]
     return subprocess.run(argv, capture_output=True, text=True, timeout=180, check=False)
 
@@ -62,18 +60,19 @@ def _bench(out: Path) -> subprocess.CompletedProcess:
 def test_second_bench_on_a_folder_is_refused_and_kill_9_frees_it(tmp_path: Path) -> None:
     """While another process holds the folder, ``tamp bench --resume`` there exits 2 at once with
     one line naming the holder and writes nothing; once that process is killed with SIGKILL
-    (the lock file stays behind), the same command runs and records its run."""
+    (the lock file stays behind), the same command runs and records its run. "At once": it
+    neither waits for the lock (the holder, which sleeps for 10 minutes, still holds it when
+    the refusal comes) nor runs anything first (no record, and the one run takes seconds)."""
     out = tmp_path / "bench"
     out.mkdir()
     holder = _hold_lock(out)
     try:
-        started = time.monotonic()
         refused = _bench(out)
+        assert holder.poll() is None  # still holding the lock: the refusal did not wait for it
         assert refused.returncode == 2, refused.stderr
         assert "Traceback" not in refused.stderr
         (line,) = refused.stderr.strip().splitlines()
         assert f"another tamp bench (pid {holder.pid})" in line
-        assert time.monotonic() - started < 30
         assert not (out / "runs.jsonl").exists()
     finally:
         holder.send_signal(signal.SIGKILL)

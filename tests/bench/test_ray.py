@@ -3,24 +3,24 @@
 The test starts a local Ray instance (the STACK.md recipe) and runs ``tamp bench`` as a separate
 driver joining it with ``--address``, exactly as a user joins a cluster; the local records come
 from the local executor in this process. Only measured times and the host may differ. Ray runs
-its workers at niceness 15 (docs/benchmark.md), so on a machine busy with other work these runs
-can overstay their timeout: run it on an otherwise idle machine, as CI does.
+its workers at niceness 15 (docs/benchmark.md), so on a machine busy with other work a run can
+take many times its usual few seconds: the runs that must solve get 600 s, and the run that
+must be killed cannot finish in its timeout on any machine (1 ms, less than starting Python).
 """
 
 from __future__ import annotations
 
 import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
-from tamp_core.bench.runner import RunSpec, read_records, run_local
+from tamp_core.bench.runner import GRACE_S, RunSpec, read_records, run_local
+from tests.installed import tamp_command
 
 ray = pytest.importorskip("ray", reason="the Ray executor needs the extra: tamp-core[ray]")
 
-TAMP = str(Path(sys.executable).with_name("tamp"))
 TRIALS = 2
+TIMEOUT_S = 600.0
 
 
 @pytest.fixture(scope="module")
@@ -49,12 +49,13 @@ def _by_trial(records: list[dict]) -> list[dict]:
 def test_ray_executor_gives_the_local_records(tmp_path, ray_address):
     local = tmp_path / "local"
     local.mkdir()
-    run_local([RunSpec("op-3", "smp2", t, 60.0) for t in range(TRIALS)], local, jobs=2)
+    run_local([RunSpec("op-3", "smp2", t, TIMEOUT_S) for t in range(TRIALS)], local, jobs=2)
 
     out = tmp_path / "ray"
-    argv = [TAMP, "bench", "--suite", "op-3", "--methods", "smp2", "--trials", str(TRIALS)]
-    argv += ["--timeout", "60", "--executor", "ray", "--address", ray_address, "--out", str(out)]
-    done = subprocess.run(argv, capture_output=True, text=True, timeout=300)
+    argv = [tamp_command(), "bench", "--suite", "op-3", "--methods", "smp2"]
+    argv += ["--trials", str(TRIALS), "--timeout", str(TIMEOUT_S), "--executor", "ray"]
+    argv += ["--address", ray_address, "--out", str(out)]
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=2 * TIMEOUT_S)
     assert done.returncode == 0, done.stderr
 
     ours = read_records(out / "runs.jsonl")
@@ -65,11 +66,12 @@ def test_ray_executor_gives_the_local_records(tmp_path, ray_address):
 
 @pytest.mark.slow
 def test_a_run_past_its_timeout_is_killed_into_a_timeout_record(tmp_path, ray_address):
-    """Both executors kill an overstaying run and record it as a timeout (no grace here, and a
-    timeout shorter than a run's start-up, so that the test need not wait 30 s)."""
+    """Both executors kill an overstaying run and record it as a timeout: a timeout of 1 ms,
+    less than any run's start-up, and no grace, which both executors honour (the default would
+    have the test wait ``GRACE_S`` = 30 s)."""
     from tamp_core.bench.ray_executor import run_ray
 
-    spec = RunSpec("op-3", "smp2", 0, timeout_s=0.2, grace_s=0.0)
+    spec = RunSpec("op-3", "smp2", 0, timeout_s=0.001, grace_s=0.0)
     (tmp_path / "local").mkdir()
     (tmp_path / "ray").mkdir()
     run_local([spec], tmp_path / "local", jobs=1)
@@ -77,5 +79,5 @@ def test_a_run_past_its_timeout_is_killed_into_a_timeout_record(tmp_path, ray_ad
     for executor in ("local", "ray"):
         (record,) = read_records(tmp_path / executor / "runs.jsonl")
         assert (record["status"], record["message"]) == ("timeout", "killed past its timeout")
-        assert record["total_s"] == 0.2 and record["wall_s"] < 30
+        assert record["total_s"] == 0.001 and record["wall_s"] < GRACE_S
     assert ray.is_initialized()

@@ -11,22 +11,21 @@ from __future__ import annotations
 import json
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 
 from tamp_core.bench.runner import read_records
+from tests.installed import tamp_command
 
-TAMP = str(Path(sys.executable).with_name("tamp"))
 TRIALS = 2
 WAIT_S = 120.0
 
 
 def _bench(out: Path, *extra: str) -> subprocess.Popen:
-    argv = [TAMP, "bench", "--suite", "op-3", "--methods", "smp2", "--trials", str(TRIALS)]
-    argv += ["--timeout", "60", "--jobs", "1", "--out", str(out), *extra]
+    argv = [tamp_command(), "bench", "--suite", "op-3", "--methods", "smp2"]
+    argv += ["--trials", str(TRIALS), "--timeout", "60", "--jobs", "1", "--out", str(out), *extra]
     return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
