@@ -217,11 +217,24 @@ def test_the_three_iis_searches_agree():
 
 
 def test_time_limit_is_a_status_not_a_grounding():
-    g = _grounder(op_problem(5, 0))
-    names = ["pick(b1)", "place-buffer(b1)", "pick(target)", "place(target)"]
-    result = g.ground(Skeleton.from_actions(g.task, names), None, time.monotonic() - 1)
-    assert result.status in (GroundingStatus.TIMEOUT, GroundingStatus.INFEASIBLE)
-    assert result.grounding is None
+    """A skeleton whose program must be solved (the toy's: no conflict refutes it before a
+    solve, and with time it is grounded) and no time left: the grounder reaches its first
+    solve, which says so, and the result is the status ``timeout``, never a grounding or an
+    infeasibility."""
+    assert _ground(toy(), TOY_PLAN).status == GroundingStatus.GROUNDED
+    g = _grounder(toy())
+    solve_once, outcomes = g.solve_once, []
+
+    def spied(gm, deadline, *args, **kwargs):
+        outcome = solve_once(gm, deadline, *args, **kwargs)
+        outcomes.append(outcome.status)
+        return outcome
+
+    g.solve_once = spied
+    result = g.ground(Skeleton.from_actions(g.task, TOY_PLAN), None, time.monotonic() - 1)
+    assert outcomes == ["timeout"]
+    assert (result.status, result.reason) == (GroundingStatus.TIMEOUT, "no time left")
+    assert result.grounding is None and result.conflicts == ()
 
 
 def test_highs_with_a_quadratic_objective_is_a_configuration_error():
@@ -230,9 +243,14 @@ def test_highs_with_a_quadratic_objective_is_a_configuration_error():
 
 
 def test_scip_squared_objective_is_optimal_and_valid():
+    """SCIP's squared-objective grounding of the toy is proven optimal, and the independent
+    validator accepts it as a plan."""
+    from tamp_core.plan import solved_plan
+
     p = toy()
     r = _ground(p, TOY_PLAN, solver="scip", objective="squared")
     assert r.status == GroundingStatus.GROUNDED and r.grounding.optimal
+    assert validate(p, solved_plan(p.name, "aabb-mip", r.grounding.steps)) == []
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -247,8 +265,10 @@ def test_circle_variant_is_solved_by_the_miqcp(registry, seed):
     assert validate(problem, plan) == [] and plan.stats.makespan == 6
 
 
-def test_scip_iis_needs_scip(registry, tmp_path):
-    """Asking HiGHS for SCIP's IIS is bad input naming the option, exit code 2."""
+def test_scip_iis_needs_scip(registry, tmp_path, capsys):
+    """Asking HiGHS for SCIP's IIS is bad input naming the option, exit code 2: one line
+    naming the pipeline file and ``grounder.options.iis``, saying that it needs SCIP; nothing
+    is solved or written."""
     from tamp_core.cli import main
 
     pipeline = tmp_path / "p.yaml"
@@ -258,7 +278,13 @@ def test_scip_iis_needs_scip(registry, tmp_path):
     )
     problem = tmp_path / "op.yaml"
     assert main(["generate", "op", "--size", "3", "--seed", "0", "-o", str(problem)]) == 0
+    capsys.readouterr()
     assert main(["solve", str(problem), "--pipeline", str(pipeline), "--out", str(tmp_path)]) == 2
+    out, err = capsys.readouterr()
+    assert err.splitlines() == [
+        f"tamp: error: {pipeline}: grounder.options.iis: iis: scip needs solver: scip"
+    ]
+    assert out == "" and not (tmp_path / "plan.json").exists()
 
 
 def test_gurobi_cross_check():
