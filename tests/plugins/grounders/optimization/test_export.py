@@ -144,7 +144,9 @@ def test_a_quadratic_program_is_written_as_lp(tmp_path):
     m.objective = pyo.Objective(expr=m.x**2)
     export = ProgramExport(tmp_path)
     export.start(2)
-    assert export.run("table", make_solver("scip"), "scip", m, time.monotonic() + 60).status
+    outcome = export.run("table", make_solver("scip"), "scip", m, time.monotonic() + 60)
+    assert outcome.status == "optimal"  # x = 0.5: min x^2 subject to x^2 >= 0.25
+    assert outcome.objective == pytest.approx(0.25, abs=1e-6)
     (row,) = _index(tmp_path)
     assert row["file"] == "s001-n001-a2-table-min.lp" and (tmp_path / row["file"]).exists()
     assert (row["variables"], row["rows"]) == ("1", "1")

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pytest
 import tamp_grounder_opt.solve as solve_module
-from hypothesis import given, settings
+from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 
 from tamp_core.loop import solve
@@ -47,8 +47,10 @@ def _bounded_plan(problem, nodes: int):
         return solve(problem, HIGHS_ONLY, timeout_s=300)
 
 
-def _check(problem, nodes: int) -> bool:
-    """The capped plan's bound against the optimum; whether the cap left it unproven.
+def _check(problem, nodes: int) -> bool | None:
+    """The capped plan's bound against the optimum; whether the cap left it unproven. None
+    when the capped solve grounded another skeleton, whose optimum is another: then only the
+    plan's validity and its bound against its own objective are checked.
 
     HiGHS sizes one thread scheduler per process at its first run, and a one-thread
     scheduler (``compare.highs`` leaves one behind) settles more in one node: restarting it
@@ -63,9 +65,9 @@ def _check(problem, nodes: int) -> bool:
     assert plan.status == "solved", plan.message
     assert validate(problem, plan) == []
     s = plan.stats
+    assert s.objective_bound is not None and s.objective_bound <= s.objective + TOLERANCE
     if s.makespan != optimum.makespan:
-        return False  # another skeleton: another optimum
-    assert s.objective_bound is not None
+        return None  # another skeleton: another optimum
     assert 0 < s.objective_bound <= optimum.objective + TOLERANCE
     assert optimum.objective <= s.objective + TOLERANCE
     return s.objective_optimal is False
@@ -75,7 +77,7 @@ def test_a_proof_cut_short_reports_a_bound_below_the_optimum() -> None:
     """One node per program leaves OP-7 seed 0 unproven. (Seed 8107's, which needed some 250
     nodes, is now proven at the root: its proof starts from the incumbent.)"""
     problem = op_problem(7, 0)
-    assert _check(problem, nodes=1)
+    assert _check(problem, nodes=1) is True
     plan = _bounded_plan(problem, nodes=1)
     assert plan.stats.objective_bound < plan.stats.objective
 
@@ -83,4 +85,8 @@ def test_a_proof_cut_short_reports_a_bound_below_the_optimum() -> None:
 @settings(max_examples=5, deadline=None)
 @given(size=st.integers(4, 6), seed=st.integers(0, 500), nodes=st.sampled_from([1, 3]))
 def test_no_bound_exceeds_the_optimum(size: int, seed: int, nodes: int) -> None:
-    _check(op_problem(size, seed), nodes)
+    """Every draw counted is one whose bound was compared with its optimum: a draw whose
+    capped solve grounded another skeleton checks nothing, and hypothesis draws another."""
+    unproven = _check(op_problem(size, seed), nodes)
+    assume(unproven is not None)
+    event("cut short" if unproven else "proven")
