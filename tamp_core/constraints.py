@@ -1,8 +1,12 @@
-"""The one shape of feedback to the task planner: ``(l_1 and ... and l_n) -> not action``.
+"""The two shapes of feedback to the task planner.
 
-A constraint holds at every step ``s`` of every later skeleton (or of skeletons of one length,
-``horizon``). The feedback policies of :mod:`tamp_core.feedback` produce them; task planners
-enforce them. It lives in a module of its own so that the role interfaces can name it without
+- :class:`Constraint`, ``(l_1 and ... and l_n) -> not action``, holds at every step ``s`` of
+  every later skeleton (or of skeletons of one length, ``horizon``).
+- :class:`StayConstraint` holds over stretches of states: while an object stays in one
+  buffer, not all of a set of literals may hold at some state of the stay.
+
+The feedback policies of :mod:`tamp_core.feedback` produce them; task planners enforce them.
+They live in a module of their own so that the role interfaces can name them without
 importing the policies.
 """
 
@@ -29,3 +33,35 @@ class Constraint:
         lits = " & ".join(sorted(a if v else f"!{a}" for a, v in self.literals)) or "true"
         scope = "" if self.horizon is None else f" (horizon {self.horizon})"
         return f"[{lits}] -> !{self.action}{scope}"
+
+
+@dataclass(frozen=True)
+class StayConstraint:
+    """Over a stretch of consecutive states in which the atom ``during`` holds: not every
+    literal of ``seen`` holds at some state of it.
+
+    The shape of an IIS that lies within one stay of an object in a buffer: the buffer's pose
+    is one choice for the whole stay, and it cannot avoid every footprint that is occupied at
+    some moment of the stay (``seen``: where each other object stands). Every skeleton with
+    such a stay fails for the same reason, wherever the moves sit in it, so one of these prunes
+    what the per-step shape would need one constraint per skeleton for.
+
+    A task planner that enforces it declares :attr:`tamp_core.roles.TaskPlanner.stays`; one
+    that does not gets ``instead``, the per-step constraint of the paper learnt from the same
+    failure.
+    """
+
+    during: str
+    seen: frozenset[Literal_]
+    instead: Constraint
+    proof: bool = True
+    horizon: None = None
+    """Stays hold in every skeleton (the field mirrors :attr:`Constraint.horizon`)."""
+
+    def __str__(self) -> str:
+        lits = " & ".join(sorted(a if v else f"!{a}" for a, v in self.seen))
+        return f"[{self.during}: some time {lits}] -> false"
+
+
+Feedback = Constraint | StayConstraint
+"""What a feedback policy returns and a task planner is given."""

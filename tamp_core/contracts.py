@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from tamp_core.constraints import Constraint
+from tamp_core.constraints import Constraint, Feedback, StayConstraint
 from tamp_core.domains import GroundedTask
 from tamp_core.grounding import (
     Conflict,
@@ -261,10 +261,16 @@ def check_motion_result(result: object, skeleton: Skeleton) -> MotionResult:
     return result
 
 
-def check_constraints(result: object, call: str) -> Sequence[Constraint]:
-    """A feedback policy's result: a sequence of constraints."""
+def check_constraints(result: object, call: str) -> Sequence[Feedback]:
+    """A feedback policy's result: a sequence of constraints (either shape)."""
     if not isinstance(result, tuple | list):
         raise ContractError(f"{call} returned {_kind(result)}, expected a list of Constraint")
     for c in result:
-        _expect(c, Constraint, f"{call} returned a constraint that is")
+        if not isinstance(c, StayConstraint):
+            _expect(c, Constraint, f"{call} returned a constraint that is")
+        elif not isinstance(c.instead, Constraint):
+            raise ContractError(
+                f"{call} returned a stay constraint whose instead is {_kind(c.instead)}, "
+                "expected a Constraint"
+            )
     return result

@@ -17,9 +17,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from tamp_core.constraints import Constraint
-from tamp_core.domains import GroundedTask, location_atom, location_in
-from tamp_core.grounding import GroundingResult, support_in
+from tamp_core.constraints import Constraint, Feedback, StayConstraint
+from tamp_core.domains import ActionRole, GroundedTask, Literal_, location_atom, location_in
+from tamp_core.grounding import Conflict, GroundingResult, support_in
 from tamp_core.roles import FeedbackPolicy, MotionResult
 from tamp_core.skeleton import Skeleton, SkeletonStep
 
@@ -71,6 +71,11 @@ class IisPolicy(BlockPolicy):
     state where those literals hold. Otherwise (a buffer's pose is involved) it is the paper's
     heuristic, kept at every step as the paper does, and marked as no proof.
 
+    When the IIS lies within one stay of an object in a buffer (its table region, and its
+    overlaps with objects at fixed places), it becomes a :class:`StayConstraint`, a proof
+    that holds wherever the moves of that stay sit in a skeleton; the per-step constraint
+    goes with it as ``instead``, for planners that do not enforce stays.
+
     A fixed obstacle is in no state (it is always where it starts): it adds no literal and
     keeps a proof a proof. A region goal's ``goal`` is a pose the grounder chooses, as a
     buffer's: a conflict involving it proves nothing.
@@ -78,7 +83,7 @@ class IisPolicy(BlockPolicy):
 
     name = "iis"
 
-    def after_grounding(self, skeleton: Skeleton, result: GroundingResult) -> Sequence[Constraint]:
+    def after_grounding(self, skeleton: Skeleton, result: GroundingResult) -> Sequence[Feedback]:
         if not result.conflicts:
             return super().after_grounding(skeleton, result)
         last = max(c.step for c in result.conflicts)
@@ -94,7 +99,53 @@ class IisPolicy(BlockPolicy):
         fixed_here = _fixed(step.role.location) and all(_fixed(loc) for loc in where.values())
         fixed_here = fixed_here and not _at_region(self.task, step, where)
         proof = fixed_here and all(c.step == last for c in result.conflicts)
-        return [Constraint(literals, step.action.name, proof=proof)]
+        per_step = Constraint(literals, step.action.name, proof=proof)
+        stay = _stay(self.task, skeleton, result.conflicts)
+        if stay is None:
+            return [per_step]
+        return [StayConstraint(*stay, instead=per_step)]
+
+
+def _stay(
+    task: GroundedTask, skeleton: Skeleton, conflicts: Sequence[Conflict]
+) -> tuple[str, frozenset[Literal_]] | None:
+    """The stay an IIS lies in, as ``(during, seen)``: when its conflicts are one buffer
+    placement's table region and overlaps of that buffer with objects at fixed places while
+    it stays (at its placement, or placed during the stay); else None.
+
+    Then the buffer's pose (one choice for the whole stay, its turn free through the hand's
+    turns) cannot avoid all those footprints inside the table, in any skeleton where the
+    object stays in a buffer while each of them is occupied at some moment: a proof.
+    """
+    placements = {(c.object, c.step) for c in conflicts if c.rule == "table-region"}
+    if len(placements) != 1:
+        return None
+    ((obj, placed),) = placements
+    steps = skeleton.steps
+    if steps[placed].role != ActionRole(obj, "release", "buffer"):
+        return None
+    during = location_atom(obj, "buffer")
+    end = placed + 1
+    while end < len(steps) and during in steps[end].state:
+        end += 1
+    seen: set[Literal_] = set()
+    for c in conflicts:
+        if c.rule == "table-region":
+            continue
+        if c.rule != "object-overlap" or c.other is None:
+            return None
+        if c.step == placed and c.object == obj:
+            other, where = c.other, _location(steps[placed], c.other)
+        elif placed < c.step < end and c.other == obj and steps[c.step].role.kind == "release":
+            other, where = c.object, steps[c.step].role.location
+        else:
+            return None
+        if other in task.fixed:
+            continue
+        if not _fixed(where) or (where == "goal" and other in task.region_goals):
+            return None
+        seen.add((location_atom(other, where), True))
+    return during, frozenset(seen)
 
 
 def _fixed(location: str) -> bool:

@@ -21,7 +21,7 @@ from traceback import format_exc
 from typing import TypeVar
 
 from tamp_core import contracts
-from tamp_core.constraints import Constraint
+from tamp_core.constraints import Feedback, StayConstraint
 from tamp_core.contracts import ComponentFailure, ContractError, one_line
 from tamp_core.domains import GroundedTask, ground
 from tamp_core.grounding import (
@@ -186,19 +186,21 @@ class _Run:
         )
         return self.checked(field, contracts.check_grounding_result, result, skeleton, self.problem)
 
-    def feedback(self, method: str, skeleton: Skeleton, result) -> Sequence[Constraint]:
+    def feedback(self, method: str, skeleton: Skeleton, result) -> Sequence[Feedback]:
         constraints = self.call(
             "feedback", method, getattr(self.parts.feedback, method), skeleton, result
         )
         return self.checked("feedback", contracts.check_constraints, constraints, f"{method}()")
 
     def learn(
-        self, skeleton: Skeleton, constraints: Sequence[Constraint], field: str, proven: bool
+        self, skeleton: Skeleton, constraints: Sequence[Feedback], field: str, proven: bool
     ) -> None:
         """Feed ``constraints``, learnt from a failure of the component in ``field``, to the
         planner and never propose ``skeleton`` again. The failure is a proof only if it says
         so (``proven``) and its component declares that it proves."""
         proven = proven and getattr(type(getattr(self.parts, field)), "proves_infeasibility", False)
+        if not getattr(type(self.parts.task_planner), "stays", False):
+            constraints = [c.instead if isinstance(c, StayConstraint) else c for c in constraints]
         proofs = sum(c.proof for c in constraints) if proven else 0
         self.only_proofs &= proven and proofs == len(constraints)
         counts = self.learnt.setdefault(self.parts.labels[field], [0, 0])

@@ -16,7 +16,7 @@ from typing import ClassVar
 
 from pydantic import BaseModel, ConfigDict
 
-from tamp_core.constraints import Constraint
+from tamp_core.constraints import Constraint, Feedback
 from tamp_core.domains import GroundedTask
 from tamp_core.grounding import GroundedStep, Grounding, GroundingResult, World
 from tamp_core.model import Problem
@@ -60,13 +60,18 @@ class TaskPlanner(Component):
     proof that none is left up to its max horizon under the constraints it was given. Only
     then can a plan be ``infeasibility_proven`` (docs/concepts.md)."""
 
+    stays: ClassVar[bool] = False
+    """Declared by a planner that enforces :class:`~tamp_core.constraints.StayConstraint`;
+    the loop gives any other planner each stay's per-step ``instead``."""
+
     @abstractmethod
     def next_skeleton(self, deadline: float) -> Skeleton | None:
         """The next skeleton not yet rejected, or None when none exists up to the max horizon."""
 
     @abstractmethod
-    def add_constraints(self, constraints: Sequence[Constraint]) -> None:
-        """Constraints that hold at every step of every later skeleton."""
+    def add_constraints(self, constraints: Sequence[Feedback]) -> None:
+        """Constraints that hold at every step of every later skeleton (stay constraints
+        only for a planner that declares :attr:`stays`)."""
 
     @abstractmethod
     def reject(self, skeleton: Skeleton) -> None:
@@ -170,7 +175,7 @@ class FeedbackPolicy(ABC):
         self.task = task
 
     @abstractmethod
-    def after_grounding(self, skeleton: Skeleton, result: GroundingResult) -> Sequence[Constraint]:
+    def after_grounding(self, skeleton: Skeleton, result: GroundingResult) -> Sequence[Feedback]:
         """Constraints learnt from a grounding that is not ``grounded``."""
 
     @abstractmethod

@@ -6,15 +6,21 @@ from __future__ import annotations
 
 import time
 
-from tamp_grounder_opt.grounder import AabbMipGrounder, OptOptions
+import pytest
+from tamp_grounder_opt.grounder import AabbMipGrounder, CircleMiqcpGrounder, OptOptions
+from tamp_planner_smt.planner import SmtOptions, SmtPlanner
 from tamp_sim_planar.backend import PlanarBackend
 
+from tamp_core.constraints import Constraint, StayConstraint
 from tamp_core.domains import ground
+from tamp_core.families.rearrange import RearrangeFamily
 from tamp_core.feedback import IisPolicy
 from tamp_core.grounding import Conflict, GroundingResult, GroundingStatus
 from tamp_core.loop import solve
-from tamp_core.model.problem import problem_from_dict
-from tamp_core.skeleton import Skeleton
+from tamp_core.model.problem import problem_from_dict, problem_to_dict
+from tamp_core.pipeline import AUTO_MODELS, BUILTIN, PipelineSpec
+from tamp_core.plugins import Registry, load_registry
+from tamp_core.skeleton import Skeleton, apply_effects
 from tests.regions import region_doc
 
 PICK_PLACE = ["pick(target)", "place(target)"]
@@ -107,3 +113,168 @@ def test_an_earlier_conflict_naming_the_last_held_object_as_other_leaves_it_out(
     assert constraint.action == "place(target)"
     assert constraint.literals == frozenset({("at(blocker, buffer)", True)})
     assert constraint.proof is False  # a buffer's pose is the grounder's choice
+
+
+# --- stays: an IIS within one buffer stay becomes a StayConstraint ------------------------
+
+
+def _parked_skeleton():
+    """``blocker`` parked, ``target`` carried home (a pose goal) while it waits, then
+    ``blocker`` parked again."""
+    doc = problem_to_dict(_with_a_blocker())
+    doc["goals"] = [{"object": "target", "pose": [0.3, 0.1, 0.0]}]
+    task = ground(problem_from_dict(doc))
+    names = ["pick(blocker)", "place-buffer(blocker)", *PICK_PLACE, "pick-buffer(blocker)"]
+    return task, Skeleton.from_actions(task, [*names, "place-buffer(blocker)"])
+
+
+def _infeasible(*conflicts: Conflict) -> GroundingResult:
+    return GroundingResult(GroundingStatus.INFEASIBLE, conflicts=conflicts, reason="proven")
+
+
+TABLE = Conflict(1, "place-buffer(blocker)", "blocker", None, "table-region")
+
+
+def test_an_iis_within_one_stay_becomes_a_stay_with_where_the_others_stood():
+    """The buffer against the target at its start (where it stood at the placement) and at
+    its goal (placed during the stay): both footprints are literals of one stay."""
+    task, skeleton = _parked_skeleton()
+    result = _infeasible(
+        TABLE,
+        Conflict(1, "place-buffer(blocker)", "blocker", "target", "object-overlap"),
+        Conflict(3, "place(target)", "target", "blocker", "object-overlap"),
+    )
+    (stay,) = IisPolicy(task).after_grounding(skeleton, result)
+    assert isinstance(stay, StayConstraint)
+    assert stay.during == "at(blocker, buffer)"
+    assert stay.seen == {("at(target, start)", True), ("at(target, goal)", True)}
+    assert stay.proof
+    assert stay.instead.action == "place(target)" and not stay.instead.proof
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [
+        # a hand primitive: the hand's turn at that step is a choice of its own
+        Conflict(2, "pick(target)", "target", "blocker", "hand-clearance"),
+        # after the stay ended (the blocker is picked again at step 4)
+        Conflict(5, "place-buffer(blocker)", "blocker", "target", "object-overlap"),
+        # a second buffer placement: two stays
+        Conflict(5, "place-buffer(blocker)", "blocker", None, "table-region"),
+    ],
+    ids=["hand-clearance", "after-the-stay", "two-placements"],
+)
+def test_an_iis_beyond_one_stay_keeps_the_per_step_shape(extra):
+    task, skeleton = _parked_skeleton()
+    result = _infeasible(
+        TABLE, Conflict(3, "place(target)", "target", "blocker", "object-overlap"), extra
+    )
+    (constraint,) = IisPolicy(task).after_grounding(skeleton, result)
+    assert isinstance(constraint, Constraint)
+
+
+def test_a_stay_against_a_region_goal_keeps_the_per_step_shape():
+    """A region goal's pose is the grounder's choice, not a fixed footprint."""
+    problem = _with_a_blocker()
+    task = ground(problem)
+    assert "target" in task.region_goals
+    names = ["pick(blocker)", "place-buffer(blocker)", *PICK_PLACE]
+    skeleton = Skeleton.from_actions(task, names)
+    result = _infeasible(TABLE, Conflict(3, "place(target)", "target", "blocker", "object-overlap"))
+    (constraint,) = IisPolicy(task).after_grounding(skeleton, result)
+    assert isinstance(constraint, Constraint)
+
+
+def _learn_a_stay(problem, task, grounder, check):
+    """Run the loop's three roles by hand until the IIS policy returns a stay."""
+    planner = SmtPlanner(problem, task, SmtOptions(), 0)
+    policy = IisPolicy(task)
+    for _ in range(30):
+        skeleton = planner.next_skeleton(time.monotonic() + 60)
+        assert skeleton is not None
+        result = grounder.ground(skeleton, check, time.monotonic() + 60)
+        assert result.status == GroundingStatus.INFEASIBLE, result.reason
+        learnt = policy.after_grounding(skeleton, result)
+        stays = [c for c in learnt if isinstance(c, StayConstraint)]
+        if stays:
+            return stays[0], skeleton
+        planner.add_constraints(learnt)
+        planner.reject(skeleton)
+    raise AssertionError("no stay learnt in 30 skeletons")
+
+
+def _breaking(task, stay: StayConstraint, length: int, limit: int) -> list[list[str]]:
+    """Plans of ``length`` steps that break ``stay``, each carrying the stay's literals in
+    another order or at other steps than the skeleton it was learnt from."""
+    from tests.plugins.planners.smt.test_stays import plans_of_length
+
+    found = []
+    for names in sorted(plans_of_length(task, [], [], length)):
+        state, run, seen = frozenset(task.init), False, set()
+        for name in names:
+            state = frozenset(apply_effects(state, task.action(name)))
+            run, seen = stay.during in state, (seen if run else set())
+            if run:
+                seen |= {lit for lit in stay.seen if (lit[0] in state) == lit[1]}
+                if seen == stay.seen:
+                    found.append(list(names))
+                    break
+        if len(found) == limit:
+            break
+    return found
+
+
+def test_every_skeleton_a_learnt_stay_forbids_is_infeasible():
+    """Soundness on the real circle MIQCP (SCIP), D = 0.6: the stay learnt from one
+    skeleton's IIS forbids other skeletons too, and the grounder proves each of them
+    infeasible."""
+    problem = RearrangeFamily().generate(4, 4, "circle", density=0.6)
+    task = ground(problem)
+    grounder = CircleMiqcpGrounder(problem, task, OptOptions(**AUTO_MODELS["circle-miqcp"]), 0)
+    check = PlanarBackend(problem, task, None, 0).check_step
+    stay, learnt_from = _learn_a_stay(problem, task, grounder, check)
+    others = [
+        names
+        for names in _breaking(task, stay, len(learnt_from), limit=13)
+        if tuple(names) != learnt_from.names
+    ]
+    assert len(others) >= 6
+    for names in others:
+        result = grounder.ground(Skeleton.from_actions(task, names), check, time.monotonic() + 60)
+        assert result.status == GroundingStatus.INFEASIBLE, (names, result.reason)
+
+
+def test_a_planner_that_does_not_declare_stays_gets_the_per_step_constraint():
+    """The loop hands ``instead`` to a planner without ``stays``: here the SMT planner with
+    the flag taken away, which still solves a problem whose skeletons park."""
+
+    class NoStays(SmtPlanner):
+        name = "smt-no-stays"
+        stays = False
+        given: list = []
+
+        def add_constraints(self, constraints):
+            NoStays.given.extend(constraints)
+            super().add_constraints(constraints)
+
+    class Spy(IisPolicy):
+        name = "iis-spy"
+        stays: list = []
+
+        def after_grounding(self, skeleton, result):
+            out = super().after_grounding(skeleton, result)
+            Spy.stays += [c for c in out if isinstance(c, StayConstraint)]
+            return out
+
+    mine = Registry()
+    for entry in load_registry().components:
+        mine.add(entry.cls, entry.distribution, entry.version, entry.entry_point)
+    mine.add(NoStays, "test-no-stays", "0")
+    mine.add(Spy, "test-no-stays", "0")
+    spec = {**BUILTIN["opt-iis"], "task_planner": {"name": "smt-no-stays"}, "feedback": "iis-spy"}
+    problem = RearrangeFamily().generate(5, 3, "circle", density=0.5)
+    plan = solve(problem, PipelineSpec.model_validate(spec), mine, timeout_s=120)
+    assert plan.status == "solved"
+    assert Spy.stays, "no stay was learnt: the test no longer covers the conversion"
+    assert not any(isinstance(c, StayConstraint) for c in NoStays.given)
+    assert {s.instead for s in Spy.stays} <= set(NoStays.given)

@@ -12,10 +12,16 @@ dependency graph's order; then a park, first of an object that others wait for a
 in a minimum feedback vertex set. Every skeleton it proposes is checked by z3 with every step
 fixed (so the proposal need not be trusted). The search is *complete* for the planner's
 semantics (exactly one action per step, the goal reached first at the horizon, a constraint
-forbidding its action wherever its literals hold, rejected skeletons blocked at their own
-horizon), and it prunes only what cannot reach the goal in the moves left; so a search that
-runs out of states without running out of budget proves the horizon has no plan, and the
-planner goes on to the next without asking z3.
+forbidding its action wherever its literals hold, a stay constraint's stretches kept in
+memory, rejected skeletons blocked at their own horizon), and it prunes only what cannot
+reach the goal in the moves left; so a search that runs out of states without running out of
+budget proves the horizon has no plan but those proposed before (each of them rejected, or
+refused by z3, which ends the trust), and the planner goes on to the next without asking z3.
+
+The states found dead are kept between calls at a horizon (:attr:`Guide.dead`): learnt
+constraints only remove plans, so each call searches only what the last ones did not settle.
+At 10 discs at density 0.6, where every skeleton adds a constraint, searching afresh each time
+took up to 28,000 moves (5 s) per skeleton.
 """
 
 from __future__ import annotations
@@ -23,8 +29,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from tamp_core.constraints import Constraint
-from tamp_core.domains import GroundAction, GroundedTask
+from tamp_core.constraints import Constraint, Feedback, StayConstraint
+from tamp_core.domains import GroundAction, GroundedTask, Literal_
 from tamp_core.graphs import minimum_feedback_vertex_set
 from tamp_planner_smt.horizon import OneHand
 
@@ -58,17 +64,26 @@ class Guide:
         self.per_move = _goal_literals_per_move(task, hand)
         self.rejected: set[tuple[str, ...]] = set()
         self.proposed: set[tuple[str, ...]] = set()
+        self.dead: dict[int, dict[tuple[frozenset[str], int], list[frozenset[tuple[int, int]]]]]
+        self.dead = {}
+        """Per horizon: states (with the moves left) whose every continuation the search
+        tried and found no plan, with the stays' marks they had. Constraints are only ever
+        added, so such a state stays dead, and so does any with more marks (one mark more
+        only brings a stay nearer to being broken): later searches at the horizon skip them
+        instead of trying again what failed before."""
 
     def propose(
-        self, graph: dict[str, set[str]], constraints: Sequence[Constraint], horizon: int
+        self, graph: dict[str, set[str]], constraints: Sequence[Feedback], horizon: int
     ) -> Proposal:
         """A plan of exactly ``horizon`` steps under every constraint that holds there, not
-        rejected and not proposed before; or none, exhausted when that is a proof."""
+        rejected and not proposed before; or none, exhausted when the search proved that no
+        other is left."""
         if horizon % 2:
             return Proposal(None, exhausted=True)  # a one-hand plan ends with the hand empty
         objects = set(self.goal_action)
         graph = {o: graph.get(o, set()) & objects for o in objects}
-        search = _Search(self, _Replay(self.task, constraints, horizon), graph, horizon // 2)
+        replay = _Replay(self.task, constraints, horizon)
+        search = _Search(self, replay, graph, horizon // 2, self.dead.setdefault(horizon, {}))
         names = search.run()
         if names is not None:
             self.proposed.add(tuple(names))
@@ -102,15 +117,23 @@ def _goal_literals_per_move(task: GroundedTask, hand: OneHand) -> float:
 class _Search:
     """The depth-first search at one horizon."""
 
-    def __init__(self, guide: Guide, replay: _Replay, graph: dict[str, set[str]], moves: int):
-        self.guide, self.root, self.graph, self.moves = guide, replay, graph, moves
+    def __init__(
+        self,
+        guide: Guide,
+        replay: _Replay,
+        graph: dict[str, set[str]],
+        moves: int,
+        dead: dict[tuple[frozenset[str], int], list[frozenset[tuple[int, int]]]],
+    ):
+        self.guide, self.root, self.graph, self.moves, self.dead = guide, replay, graph, moves, dead
         self.buffered = minimum_feedback_vertex_set(graph)
         self.waited = {q for qs in graph.values() for q in qs}
         self.start_atom = {o: f"at({o}, start)" for o in guide.grasps}
-        self.seen: set[tuple[frozenset[str], int]] = set()
         self.budget = NODES
+        self.skipped = 0
+        """Plans skipped for having been proposed or rejected before."""
         self.complete = True
-        """False once the budget cut the search or a proposed plan was skipped."""
+        """False once the budget cut the search."""
 
     def run(self) -> list[str] | None:
         return self._dfs(self.root, self.moves, [])
@@ -123,34 +146,39 @@ class _Search:
             return None  # the goal first reached before the horizon, or not at it
         if missing > left * self.guide.per_move:
             return None
-        key = (replay.state, left)
-        if key in self.seen:
+        state, marks = replay.state, replay.marks
+        if any(m <= marks for m in self.dead.get((state, left), ())):
             return None
-        self.seen.add(key)
+        skipped = self.skipped
         for obj, release_first in self._order(replay):
             for grasp in self.guide.grasps.get(obj, ()):
-                if not replay.allows(grasp):
+                held = replay.step(grasp)
+                if held is None:
                     continue
-                held = replay.after(grasp)
                 for release in self._releases(obj, release_first):
-                    if not held.allows(release):
+                    after = held.step(release)
+                    if after is None:
                         continue
                     self.budget -= 1
                     if self.budget < 0:
                         self.complete = False
                         return None
                     names += [grasp.name, release.name]
-                    found = self._dfs(held.after(release), left - 1, names)
+                    found = self._dfs(after, left - 1, names)
                     if found is not None:
                         return found
                     del names[-2:]
+        if self.skipped == skipped:
+            # below it only states and constraints decided: dead on every path to it (a
+            # skipped plan is skipped for its path, not its state)
+            self.dead.setdefault((state, left), []).append(marks)
         return None
 
     def _finished(self, names: list[str]) -> list[str] | None:
         plan = tuple(names)
         if plan in self.guide.rejected or plan in self.guide.proposed:
-            # skipped for its path, not its state: the memo of states is no proof now
-            self.complete = False
+            # skipped for its path, not its state: what leads to it is not dead
+            self.skipped += 1
             return None
         return list(names)
 
@@ -182,33 +210,72 @@ class _Search:
 
 
 class _Replay:
-    """The task's state along a candidate, with the constraints as extra preconditions."""
+    """The task's state along a candidate, with the constraints as extra preconditions.
 
-    def __init__(self, task: GroundedTask, constraints: Sequence[Constraint], horizon: int):
+    A stay constraint needs a memory of the stay: ``marks`` holds ``(i, j)`` when stay ``i``
+    holds and its ``j``-th literal held at some state of it, and a step that would mark all
+    of a stay's literals is not allowed.
+    """
+
+    def __init__(self, task: GroundedTask, constraints: Sequence[Feedback], horizon: int):
         self.task = task
         self.state: frozenset[str] = task.init
         self.forbidden: dict[str, list[Constraint]] = {}
+        self.stays: dict[str, list[tuple[int, tuple[Literal_, ...]]]] = {}
+        """Each stay's ``(i, seen)`` under its ``during`` atom."""
+        for i, c in enumerate(c for c in constraints if isinstance(c, StayConstraint)):
+            self.stays.setdefault(c.during, []).append((i, tuple(sorted(c.seen))))
         for c in constraints:
-            if c.horizon is None or c.horizon == horizon:
+            if isinstance(c, Constraint) and (c.horizon is None or c.horizon == horizon):
                 self.forbidden.setdefault(c.action, []).append(c)
         self.goal_atoms = [(atom, value) for atom, value in task.goal]
+        marks = self._marks(frozenset(), frozenset(), self.state)
+        self.marks: frozenset[tuple[int, int]] = frozenset() if marks is None else marks
+        self.dead = marks is None
+        """The initial state already breaks a stay: no plan at all."""
 
-    def allows(self, action: GroundAction) -> bool:
+    def step(self, action: GroundAction) -> _Replay | None:
+        """The replay after ``action``, or None when the action is not allowed here."""
         state = self.state
-        if any((atom in state) != value for atom, value in action.pre):
-            return False
-        return not any(
+        if self.dead or any((atom in state) != value for atom, value in action.pre):
+            return None
+        if any(
             all((atom in state) == value for atom, value in c.literals)
             for c in self.forbidden.get(action.name, ())
-        )
-
-    def after(self, action: GroundAction) -> _Replay:
-        nxt = object.__new__(_Replay)
-        nxt.task, nxt.forbidden, nxt.goal_atoms = self.task, self.forbidden, self.goal_atoms
+        ):
+            return None
         added = {atom for atom, value in action.effects if value}
         deleted = {atom for atom, value in action.effects if not value}
-        nxt.state = frozenset((self.state - deleted) | added)
+        nxt_state = frozenset((state - deleted) | added)
+        marks = self._marks(state, self.marks, nxt_state)
+        if marks is None:
+            return None
+        nxt = object.__new__(_Replay)
+        nxt.task, nxt.forbidden, nxt.goal_atoms = self.task, self.forbidden, self.goal_atoms
+        nxt.stays, nxt.state, nxt.marks, nxt.dead = self.stays, nxt_state, marks, False
         return nxt
+
+    def _marks(
+        self, before: frozenset[str], marks: frozenset[tuple[int, int]], state: frozenset[str]
+    ) -> frozenset[tuple[int, int]] | None:
+        """The marks in ``state``, entered from ``before`` with ``marks``; None when a stay
+        would have all its literals marked."""
+        if not self.stays:
+            return marks
+        carried: dict[int, set[int]] = {}
+        for i, j in marks:
+            carried.setdefault(i, set()).add(j)
+        out: set[tuple[int, int]] = set()
+        for during, stays in self.stays.items():
+            if during not in state:
+                continue
+            for i, seen in stays:
+                got = carried.get(i, set()) if during in before else set()
+                got = got | {j for j, (atom, value) in enumerate(seen) if (atom in state) == value}
+                if len(got) == len(seen):
+                    return None
+                out.update((i, j) for j in got)
+        return frozenset(out)
 
     def goal_missing(self) -> int:
         """Goal literals that do not hold (0: the goal is reached)."""

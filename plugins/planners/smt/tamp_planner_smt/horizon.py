@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from tamp_core.constraints import Constraint
+from tamp_core.constraints import Constraint, Feedback
 from tamp_core.domains import GroundAction, GroundedTask
 from tamp_core.graphs import minimum_feedback_vertex_set
 
@@ -154,7 +154,7 @@ def learnt_dependencies(
     task: GroundedTask,
     hand: OneHand,
     landmarks: list[frozenset[str]],
-    constraints: Sequence[Constraint],
+    constraints: Sequence[Feedback],
 ) -> dict[str, set[str]] | None:
     """The graph ``o -> q`` of learnt proofs "``o``'s goal release is impossible while ``q``
     stands where it started", over the objects with a goal; None when the landmarks are not
@@ -182,7 +182,9 @@ def learnt_dependencies(
                 deleters.setdefault(atom, set()).add(a.name)
     graph: dict[str, set[str]] = {o: set() for o in objects}
     for c in constraints:
-        if not c.proof or c.horizon is not None or len(c.literals) != 1:
+        if not isinstance(c, Constraint) or not c.proof or c.horizon is not None:
+            continue
+        if len(c.literals) != 1:
             continue
         ((atom, value),) = c.literals
         o = goal_release.get(c.action)

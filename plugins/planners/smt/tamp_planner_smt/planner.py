@@ -10,6 +10,11 @@ Feedback constraints ``(l_1 & ... & l_n) -> not a`` hold at every step: they are
 each step already encoded and for every step added later. A constraint scoped to one horizon
 (the baseline's blocked state-action pairs) is guarded by ``goal@H`` like a rejected skeleton. A rejected skeleton is blocked only
 at its own horizon (guarded by ``goal@H``), so its prefixes stay available to longer plans.
+
+A stay constraint (:class:`tamp_core.constraints.StayConstraint`) gets one auxiliary atom per
+literal and state, ``stay{i}.{j}@t``: forced true where the stay holds and the literal does, or
+where the stay holds and it was true one state before; all of them true in one state is
+forbidden.
 """
 
 from __future__ import annotations
@@ -24,8 +29,8 @@ from pysmt.exceptions import NoSolverAvailableError, SolverReturnedUnknownResult
 from pysmt.fnode import FNode
 from pysmt.typing import BOOL
 
+from tamp_core.constraints import Constraint, Feedback, StayConstraint
 from tamp_core.domains import GroundedTask, Literal_
-from tamp_core.feedback import Constraint
 from tamp_core.model import Problem
 from tamp_core.roles import OptionError, PlanningTimeout, TaskPlanner
 from tamp_core.skeleton import Skeleton
@@ -133,6 +138,7 @@ class SmtOptions(BaseModel):
 class SmtPlanner(TaskPlanner):
     name = "smt"
     complete = True  # z3 (or the guide's complete search) proves each horizon empty
+    stays = True
     Options = SmtOptions
 
     def __init__(self, problem: Problem, task: GroundedTask, options: SmtOptions, seed: int):
@@ -160,7 +166,8 @@ class SmtPlanner(TaskPlanner):
             raise OptionError(
                 "solver", f"no PySMT solver named {options.solver!r} is installed"
             ) from None
-        self._constraints: list[Constraint] = []
+        self._constraints: list[Feedback] = []
+        self._stays: list[StayConstraint] = []
         self._steps = 0  # number of encoded transitions
         self._landmarks = action_landmarks(task) if options.landmarks else []
         self._hand = OneHand.of(task) if options.landmarks else None
@@ -213,8 +220,10 @@ class SmtPlanner(TaskPlanner):
             add(self._fm.Implies(self._fm.And(self._fm.Not(now), nxt), self._fm.Or(adders[atom])))
             add(self._fm.Implies(self._fm.And(now, self._fm.Not(nxt)), self._fm.Or(deleters[atom])))
         for c in self._constraints:
-            if c.horizon is None:
+            if isinstance(c, Constraint) and c.horizon is None:
                 add(self._constraint_at(c, t))
+        for i, stay in enumerate(self._stays):
+            add(self._stay_at(stay, i, t + 1))
         self._steps = t + 1
 
     def _constraint_at(self, c: Constraint, t: int) -> FNode:
@@ -222,6 +231,23 @@ class SmtPlanner(TaskPlanner):
         # sorted: the formula, and so the solver's search, must not depend on hash order
         literals = [self._literal(lit, t) for lit in sorted(c.literals)]
         return fm.Implies(fm.And(literals), fm.Not(self._act(c.action, t)))
+
+    def _stay_at(self, stay: StayConstraint, i: int, t: int) -> FNode:
+        """Stay ``i`` at state ``t``: ``seen_j`` is forced true in a state of the stay where
+        literal ``j`` holds and carried along the stay; all of them true at once is
+        forbidden. (The solver leaves ``seen_j`` false wherever nothing forces it.)"""
+        fm = self._fm
+        during = self._atom(stay.during, t)
+        parts, marks = [], []
+        for j, lit in enumerate(sorted(stay.seen)):
+            mark = fm.Symbol(f"stay{i}.{j}@{t}", BOOL)
+            parts.append(fm.Implies(fm.And(during, self._literal(lit, t)), mark))
+            if t > 0:
+                before = fm.Symbol(f"stay{i}.{j}@{t - 1}", BOOL)
+                parts.append(fm.Implies(fm.And(during, before), mark))
+            marks.append(mark)
+        parts.append(fm.Not(fm.And([during, *marks])))
+        return fm.And(parts)
 
     def _goal_at(self, h: int) -> FNode:
         """The assumption literal for "the goal is first reached at step h".
@@ -345,7 +371,7 @@ class SmtPlanner(TaskPlanner):
             names.append(chosen[0])
         return Skeleton.from_actions(self.task, names)
 
-    def add_constraints(self, constraints: Sequence[Constraint]) -> None:
+    def add_constraints(self, constraints: Sequence[Feedback]) -> None:
         self._add(constraints)
         if self._hand is not None and any(c.proof for c in constraints):
             self._dependencies = learnt_dependencies(
@@ -354,11 +380,16 @@ class SmtPlanner(TaskPlanner):
             extra = learnt_extra_steps(self._dependencies)
             self._lower = max(self._lower, len(self._landmarks) + extra)
 
-    def _add(self, constraints: Sequence[Constraint]) -> None:
+    def _add(self, constraints: Sequence[Feedback]) -> None:
         for c in constraints:
             if c in self._constraints:
                 continue
             self._constraints.append(c)
+            if isinstance(c, StayConstraint):
+                self._stays.append(c)
+                for t in range(self._steps + 1):
+                    self._solver.add_assertion(self._stay_at(c, len(self._stays) - 1, t))
+                continue
             if c.horizon is None:
                 for t in range(self._steps):
                     self._solver.add_assertion(self._constraint_at(c, t))
