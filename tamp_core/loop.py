@@ -520,6 +520,7 @@ def _finish(
     actions = []
     if grounding is not None:
         stats.makespan = len(grounding.steps)
+        stats.makespan_optimal = run.only_proofs and type(run.parts.task_planner).complete
         stats.ee_displacement_m = round(ee_displacement(grounding.steps), 6)
         stats.objective = grounding.objective
         stats.objective_optimal = grounding.optimal if grounding.objective is not None else None

@@ -100,6 +100,12 @@ class Stats(_Strict):
     constraints_added: Count = 0
     horizon: Count = 0
     makespan: Count | None = None
+    makespan_optimal: Flag | None = Field(
+        default=None,
+        description="whether no shorter plan exists: the task planner proposes shortest "
+        "skeletons first, declares its search complete, and every skeleton it left behind was "
+        "proven ungroundable (every constraint learnt a proof); null unless solved",
+    )
     ee_displacement_m: Annotated[Number, Field(ge=0)] | None = None
     objective: Number | None = None
     objective_optimal: Flag | None = Field(
