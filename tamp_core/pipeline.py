@@ -39,7 +39,7 @@ def check_timeout(seconds: float | None, source: str, flag: str) -> None:
         raise InputError(
             source,
             flag,
-            f"expected a positive number of seconds up to {MAX_TIMEOUT_S:g}, got {seconds:g}",
+            f"expected a positive number of seconds up to {MAX_TIMEOUT_S:g}, got {seconds!r}",
         )
 
 

@@ -102,3 +102,33 @@ def test_constraints_on_stacked_locations_prune(problem, task):
     skeleton = planner.next_skeleton(time.monotonic() + FAR)
     assert skeleton is not None and "unstack(o5, o4)" in skeleton.names
     assert skeleton.names.index("unstack(o5, o4)") < skeleton.names.index("pick(t1)")
+
+
+@pytest.mark.slow
+def test_a_100_object_tower_grounds_in_about_3_s(problem):
+    """The most objects a problem may have (100), in the tower domain, whose ``on`` atoms are
+    one per pair: grounding builds at most 4 n^2 atoms and 4 n actions (3 n^2 + 7 n + 1 and
+    3 n + 3 here), and takes about 2 s of CPU on the 2-core machine (the docs say about 3 s);
+    30 s of CPU (``time.process_time``) is the bound."""
+    from tamp_core.model import problem_from_dict
+
+    n = 100
+    doc = problem.model_dump(mode="json", exclude_none=True)
+    doc["table"] = {"center": [0.45, 0.0], "size": [1.2, 1.2]}
+    box = {"type": "box", "size": [0.04, 0.04, 0.04]}
+    doc["objects"] = [
+        {
+            "name": f"b{i}",
+            "shape": box,
+            "start": [-0.1 + 0.11 * (i % 10), -0.55 + 0.11 * (i // 10), 0],
+        }
+        for i in range(n)
+    ]
+    doc["goals"] = [{"stack": ["b0", "b1", "b2"], "pose": [0.45, 0.55, 0.0]}]
+    hundred = problem_from_dict(doc)
+    assert len(hundred.objects) == n
+    started = time.process_time()
+    task = ground(hundred)
+    assert time.process_time() - started < 30.0
+    assert len(task.atoms) <= 4 * n**2 and len(task.actions) <= 4 * n
+    assert {"stack(b1, b0)", "stack(b2, b1)"} <= {a.name for a in task.actions}
