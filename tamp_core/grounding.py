@@ -13,6 +13,8 @@ from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import Literal
 
+from tamp_core.domains import on_location as on_location  # re-exported: the API names both here
+from tamp_core.domains import support_in as support_in
 from tamp_core.model import Pose, Problem
 from tamp_core.model.geometry import same_footprint
 from tamp_core.model.problem import stack_bases
@@ -108,19 +110,6 @@ def same_place(problem: Problem, obj: str, a: Pose, b: Pose, tol: float = SAME_P
         )
     except ValueError:
         return False
-
-
-ON_PREFIX = "on "
-"""An abstract location ``"on U"``: standing on object ``U`` (stacking domains)."""
-
-
-def on_location(support: str) -> str:
-    return f"{ON_PREFIX}{support}"
-
-
-def support_in(location: str) -> str | None:
-    """``U`` for the location ``"on U"``; None for a location on the table."""
-    return location[len(ON_PREFIX) :] if location.startswith(ON_PREFIX) else None
 
 
 @dataclass

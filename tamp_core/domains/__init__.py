@@ -17,16 +17,23 @@ from typing import Literal
 
 from tamp_core.errors import InputError
 from tamp_core.files import write_text
-from tamp_core.grounding import on_location, support_in
 from tamp_core.model import Problem
+from tamp_core.model.problem import SHIPPED, STACKING
 
 Literal_ = tuple[str, bool]
 """A ground atom such as ``"at(a, start)"`` and the truth value asked of it."""
 
-SHIPPED = ("op", "tower")
+ON_PREFIX = "on "
+"""An abstract location ``"on U"``: standing on object ``U`` (stacking domains)."""
 
-STACKING = ("tower",)
-"""Domains with STACK and UNSTACK: only their problems may have ``on:`` starts and stack goals."""
+
+def on_location(support: str) -> str:
+    return f"{ON_PREFIX}{support}"
+
+
+def support_in(location: str) -> str | None:
+    """``U`` for the location ``"on U"``; None for a location on the table."""
+    return location[len(ON_PREFIX) :] if location.startswith(ON_PREFIX) else None
 
 
 @dataclass(frozen=True)

@@ -43,6 +43,12 @@ from tamp_core.model.geometry import (
 
 FORMAT = "tamp-problem/1"
 
+SHIPPED = ("op", "tower")
+"""The domains a problem may name (``tamp_core/domains/*.pddl``)."""
+
+STACKING = ("tower",)
+"""Domains with STACK and UNSTACK: only their problems may have ``on:`` starts and stack goals."""
+
 
 def _integral(value: object) -> object:
     """An integral float (``3.0``) as the integer JSON Schema takes it for."""
@@ -400,8 +406,6 @@ def _check_problem(p: Problem) -> None:
     for i, name in enumerate(names):
         if name in names[:i]:
             raise _FieldError(f"objects[{i}].name", f"duplicate object name {name!r}")
-    from tamp_core.domains import SHIPPED, STACKING
-
     if p.domain not in SHIPPED:
         raise _FieldError("domain", f"unknown domain {p.domain!r}; shipped: {', '.join(SHIPPED)}")
     _check_supports(p, p.domain in STACKING)

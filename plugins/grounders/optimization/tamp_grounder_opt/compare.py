@@ -7,7 +7,7 @@
 ``DIR`` is a folder written by ``tamp solve --export-programs DIR``. Without ``FILE`` names,
 the minimisation programs of its index are taken; ``--final`` keeps those of the last skeleton
 (the one the plan grounds). Each solver gets one thread and a relative gap of 0: HiGHS (with
-the grounder's search settings, :data:`solve.HIGHS_SEARCH`; ``highs-defaults``: its own) and
+the grounder's search settings, :data:`highs.HIGHS_SEARCH`; ``highs-defaults``: its own) and
 SCIP read the MPS file themselves, Gurobi too (when gurobipy and a licence are here), and CP-SAT
 solves the file's program through the grounder's own lattice translation (``--lattice-m``), once
 per ``--workers`` value. Times are wall-clock seconds of the solve alone (for CP-SAT: the
@@ -29,9 +29,10 @@ from pathlib import Path
 
 from tamp_grounder_opt.cpsat import LATTICE_M, solve_lattice
 from tamp_grounder_opt.export import INDEX
+from tamp_grounder_opt.highs import HIGHS_SEARCH, quiet_highs
 from tamp_grounder_opt.lattice import LatticeError, translate
 from tamp_grounder_opt.program import START_SUFFIX, from_file, read_start
-from tamp_grounder_opt.solve import GUROBI_LIMIT, HIGHS_SEARCH, quiet_highs
+from tamp_grounder_opt.solve import GUROBI_LIMIT
 
 
 @dataclass(frozen=True)

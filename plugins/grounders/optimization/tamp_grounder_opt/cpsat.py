@@ -29,9 +29,9 @@ from ortools.sat.python import cp_model
 
 from tamp_grounder_opt.lattice import Lattice, LatticeError, translate
 from tamp_grounder_opt.model import Placed
+from tamp_grounder_opt.outcome import Outcome
 from tamp_grounder_opt.packing import MIN_SIZE, Box, lattice_box
 from tamp_grounder_opt.program import LinearProgram, from_pyomo
-from tamp_grounder_opt.solve import Outcome
 
 LATTICE_M = 1e-5
 WORKERS = 2

@@ -39,8 +39,9 @@ from pyomo.core.expr.visitor import identify_variables
 from tamp_core.errors import InputError
 from tamp_core.files import output_dir, replacing, write_text
 from tamp_core.roles import OptionError
+from tamp_grounder_opt.outcome import Outcome
 from tamp_grounder_opt.program import START_SUFFIX, from_pyomo, write, write_start
-from tamp_grounder_opt.solve import Outcome, run
+from tamp_grounder_opt.solve import run
 
 INDEX = "index.csv"
 FIELDS = [

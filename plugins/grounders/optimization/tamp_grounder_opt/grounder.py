@@ -37,6 +37,7 @@ from tamp_grounder_opt.export import ProgramExport, program_size
 from tamp_grounder_opt.freespace import free_space
 from tamp_grounder_opt.iis import SEARCHES, IisTimeout, deletion_filter
 from tamp_grounder_opt.model import GroundingModel, Group, ModelBuilder, Shape, path_cost
+from tamp_grounder_opt.outcome import Outcome
 from tamp_grounder_opt.packing import cliques
 from tamp_grounder_opt.points import LonePoints, lone_points
 from tamp_grounder_opt.relax import (
@@ -47,7 +48,7 @@ from tamp_grounder_opt.relax import (
     screen,
 )
 from tamp_grounder_opt.search import ConfinedSearch
-from tamp_grounder_opt.solve import Outcome, make_solver, run
+from tamp_grounder_opt.solve import make_solver, run
 from tamp_grounder_opt.warmstart import carry_over
 
 log = logging.getLogger("tamp.grounder.opt")

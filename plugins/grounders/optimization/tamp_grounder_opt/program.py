@@ -134,7 +134,7 @@ def write(lp: LinearProgram, path: Path) -> None:
     exactly the program a solver got (a program without objective gets a zero one)."""
     import highspy
 
-    from tamp_grounder_opt.solve import quiet_highs
+    from tamp_grounder_opt.highs import quiet_highs
 
     h = quiet_highs()
     m, n = lp.shape
@@ -216,7 +216,7 @@ def from_file(path: Path) -> LinearProgram:
     :func:`write` names marked ones) are marked valid inequalities."""
     import highspy
 
-    from tamp_grounder_opt.solve import quiet_highs
+    from tamp_grounder_opt.highs import quiet_highs
 
     h = quiet_highs()
     status = h.readModel(str(path))

@@ -29,9 +29,10 @@ import numpy as np
 import pyomo.environ as pyo
 from pyomo.core.expr.visitor import identify_variables
 
+from tamp_grounder_opt.highs import HIGHS_SEARCH, quiet_highs
 from tamp_grounder_opt.model import GroundingModel, Group
+from tamp_grounder_opt.outcome import Outcome
 from tamp_grounder_opt.program import mark_valid
-from tamp_grounder_opt.solve import HIGHS_SEARCH, Outcome, quiet_highs
 
 Solve = Callable[[GroundingModel], Outcome]
 """Solves the model as its groups and weights are set (the grounder's solver and deadline)."""

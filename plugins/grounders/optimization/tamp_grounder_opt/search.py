@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 
 from tamp_grounder_opt.bounds import Bounds
 from tamp_grounder_opt.model import GroundingModel
+from tamp_grounder_opt.outcome import Outcome
 from tamp_grounder_opt.relax import (
     SAFETY,
     Cut,
@@ -26,7 +27,7 @@ from tamp_grounder_opt.relax import (
     lower_bound,
     others_bounds,
 )
-from tamp_grounder_opt.solve import PROOF_GAP, Outcome
+from tamp_grounder_opt.solve import PROOF_GAP
 
 if TYPE_CHECKING:
     from tamp_core.skeleton import Skeleton

@@ -12,9 +12,7 @@ import os
 import sys
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager, suppress
-from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Literal
 
 import pyomo.common.tee as pyomo_tee
 import pyomo.environ as pyo  # noqa: F401 - must precede the solver factory (else it returns None)
@@ -22,6 +20,9 @@ from pyomo.common.enums import CaptureOutputMode
 from pyomo.contrib.solver.common.factory import SolverFactory
 from pyomo.contrib.solver.common.results import SolutionStatus, TerminationCondition
 from pyomo.core.expr.visitor import identify_variables
+
+from tamp_grounder_opt.highs import HIGHS_SEARCH
+from tamp_grounder_opt.outcome import Outcome
 
 SOLVERS = {"highs": "highs", "scip": "scip_persistent", "gurobi": "gurobi_persistent"}
 """Solvers driven through Pyomo's persistent interfaces; ``cpsat`` is ours (:mod:`cpsat`)."""
@@ -40,46 +41,6 @@ PROOF_GAP = 1e-7
 """The gap between incumbent and bound (relative, and absolute below 1) called a proof: the
 solvers' own tolerances (1e-7 … 1e-6) make a smaller one meaningless; it is 0.1 µm on a path
 of a metre, far below the validator's 1e-6 m."""
-
-HIGHS_SEARCH: Mapping[str, bool] = MappingProxyType(
-    {
-        "mip_allow_cut_separation_at_nodes": False,
-        "mip_find_analytic_centre": False,
-        "mip_heuristic_run_rins": False,
-        "mip_heuristic_run_rens": False,
-    }
-)
-"""HiGHS's branch and bound as the grounder runs it: cuts at the root only, no analytic centre,
-no RINS or RENS sub-MIPs. A grounding program's nodes cost HiGHS 4-6 ms each by default, while
-Gurobi, which needs as many nodes or more without its cuts, spends under 1 ms on each: most of
-HiGHS's time goes to separating cuts in the tree and to sub-MIP heuristics, which a program
-with a start (the incumbent, for a proof) or a cap does not need. With these four switched off
-the proofs of OP-7 and OP-12 take 1.4-2.2x less time over HiGHS's random seeds, and whole
-groundings 1.1-1.4x (docs/design-notes.md, "Kept: HiGHS's search without its node cuts and
-sub-MIPs")."""
-
-Status = Literal["optimal", "feasible", "infeasible", "timeout", "error"]
-
-
-@dataclass(frozen=True)
-class Outcome:
-    status: Status
-    objective: float | None = None
-    bound: float | None = None
-    reason: str = ""
-
-
-def quiet_highs():
-    """A ``highspy.Highs`` that logs nothing. Its constructor prints HiGHS's banner on stdout
-    before any option can be set (enabling its callbacks logs the header), so it is built with
-    the file descriptors captured, as Pyomo builds its own; then its log is switched off."""
-    import highspy
-    from pyomo.common.tee import capture_output
-
-    with capture_output(capture_fd=True):
-        h = highspy.Highs()
-    h.setOptionValue("output_flag", False)
-    return h
 
 
 def make_solver(name: str, lattice_m: float = 1e-5, workers: int = 2):

@@ -181,7 +181,7 @@ def test_highs_searches_as_the_grounder_sets_it():
     renamed option would otherwise leave HiGHS's own search running, unnoticed (HiGHS only
     logs an unknown name)."""
     import highspy
-    from tamp_grounder_opt.solve import HIGHS_SEARCH, quiet_highs
+    from tamp_grounder_opt.highs import HIGHS_SEARCH, quiet_highs
 
     h = quiet_highs()
     for name, value in HIGHS_SEARCH.items():
