@@ -248,3 +248,21 @@ def test_a_picture_is_written_whole_in_the_format_of_its_suffix(
     with pytest.raises(InputError, match="symlink"):
         draw_problem(OpFamily().generate(3, 1), link)
     assert path.read_bytes() == before
+
+
+def test_a_storyboard_of_30_actions_may_be_drawn_and_of_31_not(op3: tuple[Problem, Plan]) -> None:
+    """The limit of docs/reliability.md from both sides (``tamp show`` asks ``undrawable``
+    before it draws; a 60-panel storyboard took 13.7 s of CPU)."""
+    from tamp_core.viz.topdown import MAX_STORYBOARD_ACTIONS, undrawable
+
+    problem, plan = op3
+    assert MAX_STORYBOARD_ACTIONS == 30
+
+    def of(n: int) -> Plan:
+        actions = (plan.actions * n)[:n]
+        return plan.model_copy(
+            update={"actions": [a.model_copy(update={"step": i}) for i, a in enumerate(actions)]}
+        )
+
+    assert undrawable(problem, of(30)) is None
+    assert undrawable(problem, of(31)) == ("actions", "31 actions: a storyboard draws at most 30")
