@@ -34,15 +34,42 @@ def test_shipped_schema_matches_the_model(name: str) -> None:
     assert _shipped(name) == schema_texts()[name], f"{name} is stale; {REGENERATE}"
 
 
-def test_schema_texts_are_stable_json() -> None:
-    """Each text is the model's JSON Schema with the dialect named, sorted keys, indent 2 and a
-    trailing newline, so regenerating without a model change gives byte-identical files."""
-    models = {"problem.schema.json": Problem, "plan.schema.json": Plan}
-    texts = schema_texts()
-    assert sorted(texts) == sorted(NAMES)
-    for name, text in texts.items():
-        expected = {"$schema": DIALECT, **models[name].model_json_schema()}
-        assert text == json.dumps(expected, indent=2, sort_keys=True) + "\n"
+def _keys_in_order(text: str) -> list[list[str]]:
+    """The keys of every object of a JSON text, each object's in the order written."""
+    found: list[list[str]] = []
+    json.loads(text, object_pairs_hook=lambda pairs: found.append([k for k, _ in pairs]) or {})
+    return found
+
+
+@pytest.mark.parametrize(
+    ("name", "title", "lists"),
+    [
+        ("problem.schema.json", "Problem", {"objects": (1, 100), "goals": (1, 100)}),
+        ("plan.schema.json", "Plan", {"actions": (None, 10_000)}),
+    ],
+)
+def test_schema_texts_are_stable_json(name: str, title: str, lists: dict) -> None:
+    """Each text names the JSON Schema 2020-12 dialect, describes its format (its title, the
+    documented list limits), and is written in one canonical form: keys sorted in every
+    object, indented by two spaces, one trailing newline; so regenerating without a model
+    change gives byte-identical files, however the model orders its fields."""
+    text = schema_texts()[name]
+    schema = json.loads(text)
+    assert schema["$schema"] == "https://json-schema.org/draft/2020-12/schema" == DIALECT
+    assert schema["title"] == title and schema["type"] == "object"
+    for field, (least, most) in lists.items():
+        assert (
+            schema["properties"][field].get("minItems"),
+            schema["properties"][field]["maxItems"],
+        ) == (least, most)
+    for keys in _keys_in_order(text):
+        assert keys == sorted(keys)
+    lines = text.split("\n")
+    assert lines[0] == "{" and lines[-2:] == ["}", ""]  # one newline at the end, none more
+    assert lines[1].startswith('  "$defs": {') and not lines[1].startswith("   ")
+    assert "\t" not in text
+    assert all(len(line) - len(line.lstrip(" ")) in range(0, 80, 2) for line in lines)
+    assert text == schema_texts()[name]  # the same text each time
 
 
 def test_write_schemas_writes_every_file(tmp_path: Path) -> None:
