@@ -214,22 +214,32 @@ class _Replay:
 
     A stay constraint needs a memory of the stay: ``marks`` holds ``(i, j)`` when stay ``i``
     holds and its ``j``-th literal held at some state of it, and a step that would mark all
-    of a stay's literals is not allowed.
+    of a stay's literals is not allowed. Marks are updated from what a step changes only (a
+    literal true before was marked before): at 10 dense discs, recomputing them from the
+    whole state was 44 % of a solve.
     """
 
     def __init__(self, task: GroundedTask, constraints: Sequence[Feedback], horizon: int):
         self.task = task
         self.state: frozenset[str] = task.init
         self.forbidden: dict[str, list[Constraint]] = {}
-        self.stays: dict[str, list[tuple[int, tuple[Literal_, ...]]]] = {}
-        """Each stay's ``(i, seen)`` under its ``during`` atom."""
-        for i, c in enumerate(c for c in constraints if isinstance(c, StayConstraint)):
-            self.stays.setdefault(c.during, []).append((i, tuple(sorted(c.seen))))
         for c in constraints:
             if isinstance(c, Constraint) and (c.horizon is None or c.horizon == horizon):
                 self.forbidden.setdefault(c.action, []).append(c)
+        stays = [c for c in constraints if isinstance(c, StayConstraint)]
+        self.during = [c.during for c in stays]
+        self.seen = [tuple(sorted(c.seen)) for c in stays]
+        self.starting: dict[str, list[int]] = {}
+        """The stays under each ``during`` atom."""
+        self.watch: dict[Literal_, list[tuple[int, int]]] = {}
+        """Which stay literals each literal is."""
+        for i, c in enumerate(stays):
+            self.starting.setdefault(c.during, []).append(i)
+            for j, lit in enumerate(self.seen[i]):
+                self.watch.setdefault(lit, []).append((i, j))
         self.goal_atoms = [(atom, value) for atom, value in task.goal]
-        marks = self._marks(frozenset(), frozenset(), self.state)
+        changed = {(atom, True) for atom in self.state}
+        marks = self._marks(frozenset(), self.state, changed)
         self.marks: frozenset[tuple[int, int]] = frozenset() if marks is None else marks
         self.dead = marks is None
         """The initial state already breaks a stay: no plan at all."""
@@ -244,37 +254,36 @@ class _Replay:
             for c in self.forbidden.get(action.name, ())
         ):
             return None
-        added = {atom for atom, value in action.effects if value}
-        deleted = {atom for atom, value in action.effects if not value}
-        nxt_state = frozenset((state - deleted) | added)
-        marks = self._marks(state, self.marks, nxt_state)
+        changed = {(atom, value) for atom, value in action.effects if (atom in state) != value}
+        added = {atom for atom, value in changed if value}
+        nxt_state = frozenset((state - {atom for atom, v in changed if not v}) | added)
+        marks = self._marks(self.marks, nxt_state, changed) if self.during else self.marks
         if marks is None:
             return None
         nxt = object.__new__(_Replay)
-        nxt.task, nxt.forbidden, nxt.goal_atoms = self.task, self.forbidden, self.goal_atoms
-        nxt.stays, nxt.state, nxt.marks, nxt.dead = self.stays, nxt_state, marks, False
+        nxt.__dict__.update(self.__dict__)
+        nxt.state, nxt.marks = nxt_state, marks
         return nxt
 
     def _marks(
-        self, before: frozenset[str], marks: frozenset[tuple[int, int]], state: frozenset[str]
+        self, marks: frozenset[tuple[int, int]], state: frozenset[str], changed: set[Literal_]
     ) -> frozenset[tuple[int, int]] | None:
-        """The marks in ``state``, entered from ``before`` with ``marks``; None when a stay
-        would have all its literals marked."""
-        if not self.stays:
-            return marks
-        carried: dict[int, set[int]] = {}
-        for i, j in marks:
-            carried.setdefault(i, set()).add(j)
-        out: set[tuple[int, int]] = set()
-        for during, stays in self.stays.items():
-            if during not in state:
-                continue
-            for i, seen in stays:
-                got = carried.get(i, set()) if during in before else set()
-                got = got | {j for j, (atom, value) in enumerate(seen) if (atom in state) == value}
-                if len(got) == len(seen):
-                    return None
-                out.update((i, j) for j in got)
+        """The marks in ``state``, entered with ``marks`` by a step that made the literals
+        ``changed`` true; None when a stay would have all its literals marked."""
+        ended = any(not v and atom in self.starting for atom, v in changed)
+        out = {(i, j) for i, j in marks if self.during[i] in state} if ended else set(marks)
+        touched: set[int] = set()
+        for atom, value in changed:
+            for i in self.starting.get(atom, ()) if value else ():
+                touched.add(i)  # a stay begins: every literal true now is seen
+                out.update((i, j) for j, (a, v) in enumerate(self.seen[i]) if (a in state) == v)
+            for i, j in self.watch.get((atom, value), ()):
+                if self.during[i] in state:
+                    out.add((i, j))
+                    touched.add(i)
+        for i in touched:
+            if all((i, j) in out for j in range(len(self.seen[i]))):
+                return None
         return frozenset(out)
 
     def goal_missing(self) -> int:
