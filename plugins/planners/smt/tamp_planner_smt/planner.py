@@ -373,7 +373,10 @@ class SmtPlanner(TaskPlanner):
 
     def add_constraints(self, constraints: Sequence[Feedback]) -> None:
         self._add(constraints)
-        if self._hand is not None and any(c.proof for c in constraints):
+        # only a per-step proof can be an edge of the dependency graph (not a stay)
+        if self._hand is not None and any(
+            isinstance(c, Constraint) and c.proof for c in constraints
+        ):
             self._dependencies = learnt_dependencies(
                 self.task, self._hand, self._landmarks, self._constraints
             )
