@@ -23,7 +23,7 @@ SHELL := /bin/bash
 PIP := PYTHONWARNINGS="ignore:Editable installation" $(BIN)/python -m pip
 QUIET_INDEXES := 2>&1 | sed "/^WARNING: Location 'file:.*' is ignored: it is neither a file nor a directory\.$$/d"
 
-.PHONY: install demo test lint format clean render-setup
+.PHONY: install demo test lint format clean render-setup test-render
 
 install: $(STAMP)
 
@@ -57,6 +57,12 @@ render-setup:
 	apt-get update -qq
 	DEBIAN_FRONTEND=noninteractive apt-get install -y -qq -t bookworm-backports mesa-vulkan-drivers libvulkan1
 	$(BIN)/python -m tamp_sim_sapien.render --check
+
+# The render tests (`tamp show --3d`, `tamp solve --render`'s animation), which `make test` skips
+# where there is no Vulkan device; here that is a failure (TAMP_REQUIRE_RENDER=1). Run it after
+# `make render-setup`, on a machine meant to render: about 2 minutes on the 2-core CPU machine.
+test-render: $(STAMP)
+	TAMP_REQUIRE_RENDER=1 $(BIN)/python -m pytest -q tests/plugins/sims/sapien/test_render.py
 
 clean:
 	rm -rf $(VENV) demo out site .pytest_cache .ruff_cache

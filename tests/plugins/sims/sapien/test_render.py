@@ -2,6 +2,9 @@
 
 The no-device case is made real by pointing the Vulkan loader at no driver
 (``VK_ICD_FILENAMES``), in a subprocess so that this test process keeps its own device.
+
+Without a device the render tests skip; with ``TAMP_REQUIRE_RENDER=1`` (``make test-render``,
+after ``make render-setup``) they fail instead, so that a machine meant to render proves it.
 """
 
 from __future__ import annotations
@@ -18,7 +21,11 @@ from PIL import Image
 from tamp_core.model import save_problem
 from tamp_core.plugins import load_registry
 
-pytest.importorskip("tamp_sim_sapien")
+REQUIRE_RENDER = os.environ.get("TAMP_REQUIRE_RENDER") == "1"
+"""The render tests must run: no SAPIEN or no Vulkan device is a failure, not a skip."""
+
+if not REQUIRE_RENDER:
+    pytest.importorskip("tamp_sim_sapien")
 
 NO_DEVICE = {**os.environ, "VK_ICD_FILENAMES": "/nonexistent/icd.json"}
 TAMP = [sys.executable, "-m", "tamp_core.cli"]
@@ -31,6 +38,17 @@ def _device() -> str | None:
     return None if run.returncode == 0 else run.stderr.strip().splitlines()[-1]
 
 
+def _need_a_device() -> None:
+    """Skip the test without a Vulkan device, or fail under ``TAMP_REQUIRE_RENDER=1``."""
+    reason = _device()
+    if reason is None:
+        return
+    message = f"no Vulkan device ({reason}); `make render-setup` installs CPU rendering"
+    if REQUIRE_RENDER:
+        pytest.fail(f"{message} (TAMP_REQUIRE_RENDER=1: the render tests must run)", pytrace=False)
+    pytest.skip(message)
+
+
 @pytest.fixture(scope="module")
 def problem_file(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("render") / "op3.yaml"
@@ -39,9 +57,7 @@ def problem_file(tmp_path_factory) -> Path:
 
 
 def test_show_3d_renders_start_and_goal(problem_file: Path, tmp_path: Path) -> None:
-    reason = _device()
-    if reason is not None:
-        pytest.skip(f"no Vulkan device ({reason}); `make render-setup` installs CPU rendering")
+    _need_a_device()
     out = tmp_path / "scene.png"
     run = subprocess.run([*TAMP, "show", str(problem_file), "--3d", "-o", str(out)], text=True)
     assert run.returncode == 0
@@ -81,9 +97,7 @@ def test_without_a_device_solve_render_still_solves(problem_file: Path, tmp_path
 
 
 def test_solve_render_writes_an_animation(problem_file: Path, tmp_path: Path) -> None:
-    reason = _device()
-    if reason is not None:
-        pytest.skip(f"no Vulkan device ({reason}); `make render-setup` installs CPU rendering")
+    _need_a_device()
     run = subprocess.run(
         [*TAMP, "solve", str(problem_file), "--pipeline", "opt-iis-sapien"]
         + ["--out", str(tmp_path), "--render"],
