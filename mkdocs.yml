@@ -30,6 +30,7 @@ nav:
   - Benchmarks:
       - tamp bench: benchmark.md
       - Results: results.md
+      - Results notebook: notebook.md
   - Design notes: design-notes.md
 hooks:
   - mkdocs_hooks.py  # tables taken from the code: component options, built-in pipelines, --help
