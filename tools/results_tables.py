@@ -1,0 +1,156 @@
+"""The tables of ``docs/results.md`` whose bench records are kept in the repository, printed in
+Markdown from those records (issue 25, 3).
+
+    python tools/results_tables.py [rearrange] [--table-i]
+
+Only ``docs/data/`` is read, and only the data sets of ``RUNS`` below have records there; every
+other table of results.md comes from a bench folder that was not kept (its figures were copied
+from ``table.md`` at the time, see docs/notebook.md), so it is not generated here.
+
+``rearrange``: the table of results.md's "Rearrange" section, one row per cell (family, size
+and density) in Table I's order, from ``docs/data/rearrange/``. A cell that several runs
+measured is taken from the latest of them, the order of ``RUNS`` (``runs-first.jsonl``, then
+``runs-quiet.jsonl``, which re-ran three of its four cells alone on the machine). With
+``--table-i`` the same records are printed in Table I's layout as well, as ``tamp bench``
+writes ``table.md`` (:func:`tamp_core.bench.table.table_markdown`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # run from a checkout: `python tools/results_tables.py`
+
+from tamp_core.bench.records import read_records  # noqa: E402
+from tamp_core.bench.suites import parse_suite  # noqa: E402
+from tamp_core.bench.table import (  # noqa: E402
+    at_bound,
+    method_order,
+    optimality,
+    suite_order,
+    table_markdown,
+)
+
+RUNS = {
+    "rearrange": (
+        ROOT / "docs/data/rearrange/runs-first.jsonl",
+        ROOT / "docs/data/rearrange/runs-quiet.jsonl",
+    ),
+}
+"""Per data set, its runs oldest first: a later run's cell replaces an earlier run's."""
+
+
+def current_cells(paths: tuple[Path, ...]) -> dict[tuple[str, str], tuple[Path, list[dict]]]:
+    """Per (suite, method) cell, the latest run that has it and that run's records of it."""
+    cells: dict[tuple[str, str], tuple[Path, list[dict]]] = {}
+    for path in paths:
+        latest: dict[tuple[str, str], list[dict]] = {}
+        for record in read_records(path):
+            latest.setdefault((record["suite"], record["method"]), []).append(record)
+        cells.update((key, (path, runs)) for key, runs in latest.items())
+    return dict(sorted(cells.items(), key=lambda item: _order(item[0])))
+
+
+def sources(cells: dict[tuple[str, str], tuple[Path, list[dict]]]) -> str:
+    """Which file each cell's records come from."""
+    by_file: dict[Path, list[str]] = {}
+    for (suite, _), (path, _) in cells.items():
+        by_file.setdefault(path, []).append(_cell_name(suite))
+    parts = [
+        f"{'; '.join(names)} from `{path.relative_to(ROOT / 'docs')}`"
+        for path, names in by_file.items()
+    ]
+    return "Records: " + ", ".join(parts) + ".\n"
+
+
+def _order(key: tuple[str, str]) -> tuple:
+    return (*suite_order(key[0]), *method_order(key[1]))
+
+
+def _cell_name(suite: str) -> str:
+    family, size, density = parse_suite(suite)
+    if density is None:
+        return suite if size is None else f"{family}, n = {size}"
+    return f"D = {density:g}, n = {size}"
+
+
+def _timeout(runs: list[dict]) -> str:
+    limits = {r.get("timeout_s") for r in runs}
+    if len(limits) == 1 and None not in limits:
+        return f" ({limits.pop():g} s)"
+    return ""
+
+
+def rearrange_table(records: list[dict]) -> str:
+    """One row per cell: solved runs, makespans at the lower bound, groundings proven optimal,
+    total time (median / max), setup + total (median), mean makespan, median EE displacement,
+    all over the solved runs. One method per table (the section's is OPT-IIS)."""
+    methods = sorted({r["method"] for r in records}, key=method_order)
+    groups: dict[str, list[dict]] = {}
+    for r in records:
+        groups.setdefault(r["suite"], []).append(r)
+    lines = [
+        f"Method: {', '.join(methods)}.",
+        "",
+        f"| cell | success{_timeout(records)} | at bound | grounding proven optimal "
+        "| total (s) median / max | setup + total (s) median | makespan (mean) "
+        "| EE displacement (m, median) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for suite in sorted(groups, key=suite_order):
+        runs = groups[suite]
+        ok = [r for r in runs if r["status"] == "solved"]
+        if ok:
+            totals = [r["total_s"] for r in ok]
+            total = f"{statistics.median(totals):.2f}"
+            if len(ok) > 1:
+                total += f" / {max(totals):.2f}"
+            setup = f"{statistics.median(r['setup_s'] + r['total_s'] for r in ok):.2f}"
+            makespan = format(round(statistics.fmean(r["makespan"] for r in ok), 1), "g")
+            ee = f"{statistics.median(r['ee_displacement_m'] for r in ok):.2f}"
+        else:
+            total = setup = makespan = ee = "-"
+        cells = [
+            _cell_name(suite),
+            f"{len(ok)}/{len(runs)}",
+            at_bound(ok),
+            optimality(ok),
+            total,
+            setup,
+            makespan,
+            ee,
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+TABLES = {"rearrange": rearrange_table}
+"""Per data set of ``RUNS``, the function that prints its table."""
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("tables", nargs="*", metavar="TABLE", help=f"of {', '.join(TABLES)}")
+    parser.add_argument(
+        "--table-i", action="store_true", help="also print the records in Table I's layout"
+    )
+    args = parser.parse_args(argv)
+    unknown = [name for name in args.tables if name not in TABLES]
+    if unknown:
+        parser.error(f"no such table: {', '.join(unknown)} (the tables: {', '.join(TABLES)})")
+    for name in args.tables or list(TABLES):
+        cells = current_cells(RUNS[name])
+        records = [r for _, runs in cells.values() for r in runs]
+        print(TABLES[name](records))
+        print(sources(cells))
+        if args.table_i:
+            print(table_markdown(records))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
