@@ -1,4 +1,4 @@
-"""The figures of docs/results.md's "Grounding at scale" section (issue 9).
+"""The figures of docs/notebook.md's "Grounding at scale" section (issue 9).
 
     python docs/scripts/scale_figures.py OUT BENCH_DIR... [--programs CMP.md...]
 
