@@ -11,7 +11,17 @@ from tamp_core.families.tower import TowerFamily, certificate
 from tamp_core.grounding import GroundedStep, World, on_location
 from tamp_core.model import Problem
 from tamp_core.plan import solved_plan
-from tamp_core.rules import check_step, check_world_step, hand_clearance, step_bases
+from tamp_core.rules import (
+    blocking_primitive,
+    check_step,
+    check_world_step,
+    hand_clearance,
+    in_tower_region,
+    placement,
+    reaches_above,
+    step_bases,
+    tower_regions,
+)
 from tamp_core.validate import validate
 from tests.conftest import op_problem
 
@@ -149,3 +159,144 @@ def test_validator_rejects_a_stack_off_its_support(tower0):
 
 def _fields(s: GroundedStep):
     return (s.action, s.object, s.kind, s.location, s.hand_pose, s.object_pose)
+
+
+# ----------------------------------------------- base heights: absent means on the table
+
+
+def _overlap_scene() -> tuple[Problem, dict]:
+    """``_scene`` with ``target`` released onto ``far``'s footprint (150 mm tall)."""
+    p = _scene()
+    poses = dict(p.start_poses)
+    poses["s"] = (0.6, -0.2, 0.0)  # the pillar (and d on it) out of the way
+    return p, poses
+
+
+def test_placement_takes_absent_bases_as_the_table():
+    """``placement``'s ``bases`` are base heights by object, an absent one on the table: none
+    at all, or only the released object's, is the table for the others. ``target`` released
+    on ``far``'s footprint overlaps it from the table, not from above its 150 mm top."""
+    p, poses = _overlap_scene()
+    at_far = (0.25, 0.2, 0.0)
+    found = [placement(p, poses, "target", at_far, 4)]
+    found.append(placement(p, poses, "target", at_far, 4, {}))
+    found.append(placement(p, poses, "target", at_far, 4, {"far": 0.0}))
+    for violations in found:
+        assert [(v.rule, v.objects) for v in violations] == [("object-overlap", ("target", "far"))]
+    assert placement(p, poses, "target", at_far, 4, {"target": 0.15 + 2e-6}) == []
+    assert reaches_above(p, "far", {}, "target")
+    assert not reaches_above(p, "far", {"target": 0.15 + 2e-6}, "target")
+    assert reaches_above(p, "target", {"far": 0.0}, "far")
+
+
+def test_hand_clearance_takes_absent_bases_as_the_table():
+    """The same for ``hand_clearance``: ``far`` (150 mm) beside ``target`` blocks the hand
+    grasping ``target`` on the table, whether the bases say so or leave both out; with
+    ``target`` 200 mm up, the fingertips are above ``far``, the palm too."""
+    p, poses = _overlap_scene()
+    poses["far"] = (0.45 + 0.0485, 0.0, 0.0)  # under the east finger
+    hand = (0.45, 0.0, 0.0)
+    for bases in (None, {}, {"far": 0.0, "target": 0.0}):
+        found = hand_clearance(p, poses, "target", hand, 2, bases)
+        assert [(v.rule, v.step, v.objects) for v in found] == [
+            ("hand-clearance", 2, ("target", "far"))
+        ]
+    assert hand_clearance(p, poses, "target", hand, 2, {"target": 0.2}) == []
+
+
+def test_a_released_object_stands_on_what_the_step_says():
+    """``step_bases``: a released object stands on ``on`` (the table when None), wherever the
+    world had it; a grasped one where it stands; the others where the world says."""
+    p = _scene()
+    support = dict(p.start_supports)  # d on s
+    assert step_bases(p, support, "d", "grasp", None)["d"] == pytest.approx(0.14)
+    assert step_bases(p, support, "d", "release", None)["d"] == 0.0
+    assert step_bases(p, support, "target", "release", "s")["target"] == pytest.approx(0.14)
+    assert step_bases(p, support, "target", "release", "d")["target"] == pytest.approx(0.17)
+    assert step_bases(p, support, "target", "release", "d")["d"] == pytest.approx(0.14)
+    assert step_bases(p, {}, "d", "release", "s") == {
+        "target": 0.0,
+        "s": 0.0,
+        "d": pytest.approx(0.14),
+        "far": 0.0,
+    }
+
+
+# ----------------------------------------------- the tower's region (a grounding choice)
+
+
+def _tower_goal_scene() -> Problem:
+    """Tower domain: the stack goal ``l`` (a compound: a 40 x 20 mm box and an 8 mm disc
+    30 mm east of its origin), ``c`` (a 25 mm cylinder) at (0.5, -0.1); ``x`` has a goal of
+    its own, which is no tower."""
+    data = op_problem(3, 0).model_dump(mode="json", exclude_none=True)
+    compound = {
+        "type": "compound",
+        "parts": [
+            {"type": "box", "size": [0.04, 0.02], "height": 0.03},
+            {"type": "circle", "center": [0.03, 0.0], "radius": 0.008, "height": 0.03},
+        ],
+    }
+    data["domain"] = "tower"
+    data["objects"] = [
+        {"name": "l", "shape": compound, "start": [0.3, -0.2, 0]},
+        {"name": "c", "shape": {"type": "cylinder", "radius": 0.025, "height": 0.02}},
+        {"name": "x", "shape": {"type": "box", "size": [0.03, 0.03, 0.03]}, "start": [0.3, 0.2, 0]},
+    ]
+    data["objects"][1]["start"] = [0.6, 0.2, 0]
+    data["goals"] = [
+        {"object": "x", "pose": [0.7, 0.2, 0.0]},
+        {"stack": ["l", "c"], "pose": [0.5, -0.1, 0.0]},
+    ]
+    return Problem.model_validate(data)
+
+
+def test_the_tower_region_covers_every_member_at_either_quarter_turn():
+    """``tower_regions`` (docs/families.md): the rectangle any member of a stack goal, centred
+    at the goal pose at either quarter turn (+pi/2: the disc of ``l`` to the north), can
+    cover; nothing for a goal that is not a stack. x: 0.475 (``c``) to 0.538 (the disc at 0);
+    y: -0.125 (``c``) to -0.062 (the disc at +pi/2)."""
+    p = _tower_goal_scene()
+    ((bottom, region),) = tower_regions(p)
+    assert bottom == "l"
+    shown = (region.cx, region.cy, region.w, region.d)
+    assert shown == pytest.approx(((0.475 + 0.538) / 2, (-0.125 - 0.062) / 2, 0.063, 0.063))
+
+
+@pytest.mark.parametrize(
+    ("pose", "inside"),
+    [((0.5, -0.05, 0.0), True), ((0.5, -0.03, 0.0), False), ((0.56, -0.1, 0.0), False)],
+)
+def test_an_object_intrudes_on_the_tower_region_where_they_intersect(pose, inside):
+    """``x`` (30 mm) 12 mm into the region from the north is in it; 8 mm clear of it, or
+    beside it to the east, is not."""
+    p = _tower_goal_scene()
+    assert in_tower_region(p, "x", pose) == ("l" if inside else None)
+
+
+def test_blocking_primitive_names_the_primitive_and_the_top_that_reaches_it():
+    """``blocking_primitive``: base heights default to the table (0); it returns the first hand
+    primitive ``far`` blocks and the height of ``far``'s top (150 mm), from the table or from
+    wherever ``far`` stands; a ``target`` held high enough is not blocked."""
+    p, poses = _overlap_scene()
+    target, far = p.by_name["target"], p.by_name["far"]
+    east = (0.45 + 0.0485, 0.0, 0.0)
+    hand = (0.45, 0.0, 0.0)
+    hp, top = blocking_primitive(p.hand, target, hand, far, east)
+    assert (hp.name, top) == ("finger-right", pytest.approx(0.15))
+    hp, top = blocking_primitive(p.hand, target, hand, far, east, 0.0, 0.05)
+    assert top == pytest.approx(0.2)
+    assert blocking_primitive(p.hand, target, hand, far, east, 0.2, 0.0) is None
+    assert blocking_primitive(p.hand, target, hand, far, (0.25, 0.2, 0.0)) is None
+
+
+def test_check_step_without_support_has_everything_on_the_table():
+    """``check_step``'s ``support`` absent: everything stands on the table, so nothing stands
+    on the pillar ``s`` and grasping it breaks no rule; with the problem's support (``d`` on
+    ``s``), it is covered."""
+    p = _scene()
+    poses = dict(p.start_poses)
+    hand = (*poses["s"][:2], 0.0)
+    assert check_step(p, poses, "s", "grasp", hand, poses["s"], 0) == []
+    covered = check_step(p, poses, "s", "grasp", hand, poses["s"], 0, p.start_supports)
+    assert [(v.rule, v.objects) for v in covered] == [("covered", ("s", "d"))]

@@ -115,8 +115,11 @@ def steps(plan: Plan) -> Steps:
 
 def _check(problem: Problem, plan: Plan, task: GroundedTask) -> list[Violation]:
     """Validate ``plan`` with its stats as a solver would write them for its actions, so that
-    a perturbed plan breaks only the rule the test is about (the stats rule has its own)."""
-    return validate(problem, restated(plan), task)
+    a perturbed plan breaks only the rule the test is about (the stats rule has its own).
+    Every violation also says what is wrong, in words."""
+    found = validate(problem, restated(plan), task)
+    assert all(isinstance(v.message, str) and v.message.strip() for v in found), found
+    return found
 
 
 def restated(plan: Plan) -> Plan:

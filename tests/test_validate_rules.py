@@ -17,7 +17,7 @@ from typing import Any
 
 import pytest
 
-from tamp_core.domains import ground, interpret
+from tamp_core.domains import GroundedTask, ground, interpret, problem_pddl
 from tamp_core.grounding import GroundedStep, World, ee_displacement, on_location
 from tamp_core.model import Pose, Problem
 from tamp_core.model.problem import problem_from_dict
@@ -49,10 +49,23 @@ def scene(objects: list[dict], goals: list[dict], domain: str = "op") -> Problem
     return problem_from_dict(doc)
 
 
+_TASKS: dict[tuple, GroundedTask] = {}
+
+
+def task_of(problem: Problem) -> GroundedTask:
+    """``ground(problem)``, once per PDDL problem: the scenes of a test differ in poses and
+    sizes, which the ground task does not depend on (it is the slow part of a validation)."""
+    regions = frozenset(g.bottom for g in problem.goals if g.region is not None)
+    key = (problem.domain, problem_pddl(problem), problem.fixed, regions)
+    if key not in _TASKS:
+        _TASKS[key] = ground(problem)
+    return _TASKS[key]
+
+
 def plan_of(problem: Problem, steps: list[tuple[str, Pose]]) -> Plan:
     """A solved plan of these actions at these hand poses, every object pose recorded as the
     rigid grasp puts it and the stats as a solver writes them."""
-    task = ground(problem)
+    task = task_of(problem)
     world, actions = World.initial(problem), []
     for i, (name, hand) in enumerate(steps):
         role = interpret(task.action(name))
@@ -68,7 +81,10 @@ def plan_of(problem: Problem, steps: list[tuple[str, Pose]]) -> Plan:
 
 
 def rules(problem: Problem, plan: Plan) -> list[tuple[str, int, tuple[str, ...]]]:
-    return [(v.rule, v.step, v.objects) for v in validate(problem, plan)]
+    """The violations as (rule, step, objects); each also says what is wrong, in words."""
+    found = validate(problem, plan, task_of(problem))
+    assert all(isinstance(v.message, str) and v.message.strip() for v in found), found
+    return [(v.rule, v.step, v.objects) for v in found]
 
 
 A_START, A_GOAL = (0.45, 0.0, 0.0), (0.45, 0.2, 0.0)
@@ -88,7 +104,8 @@ def pick_place(hand_at_goal: Pose = A_GOAL) -> list[tuple[str, Pose]]:
 
 
 def test_the_base_plan_is_valid(one_box: Problem) -> None:
-    assert rules(one_box, plan_of(one_box, pick_place())) == []
+    """Validated as ``tamp validate`` does, grounding the problem itself."""
+    assert validate(one_box, plan_of(one_box, pick_place())) == []
 
 
 # --------------------------------------------------------------------- status, symbolic
@@ -111,7 +128,7 @@ def test_symbolic_step_is_the_failing_action_not_its_first_namesake(one_box: Pro
 
 def plan_of_unchecked(problem: Problem, steps: list[tuple[str, Pose]]) -> Plan:
     """Like :func:`plan_of` for a symbolically broken plan: object poses as the hand's."""
-    task = ground(problem)
+    task = task_of(problem)
     actions = []
     for i, (name, hand) in enumerate(steps):
         role = interpret(task.action(name))
@@ -303,7 +320,7 @@ def test_a_release_sticks_out_of_the_table_by_at_most_1e_6(one_box, out: float, 
 # --------------------------------------------------------------------- hand-clearance
 
 
-@pytest.mark.parametrize(("above", "ok"), [(0.9 * TOL, True), (1.1 * TOL, False)])
+@pytest.mark.parametrize(("above", "ok"), [(0.9 * TOL, True), (TOL, True), (1.1 * TOL, False)])
 def test_a_top_blocks_a_primitive_when_more_than_1e_6_above_it(above: float, ok: bool) -> None:
     """``n`` beside ``a`` under the palm only; the palm's underside is at 10 + 55 mm when the
     hand holds ``a`` (30 mm tall): ``n``'s top 0.9 um above it passes, 1.1 um above blocks."""
@@ -391,10 +408,18 @@ def test_an_upper_object_may_end_turned_by_any_quarter_turn(turn: float) -> None
 # --------------------------------------------------------------------- stats
 
 
+def said(problem: Problem, plan: Plan) -> list[str]:
+    """The violations' messages: each says what is wrong (for ``stats``, which figure, and
+    the value claimed)."""
+    return [v.message for v in validate(problem, plan, task_of(problem))]
+
+
 def test_makespan_must_be_the_number_of_actions(one_box: Problem) -> None:
     plan = plan_of(one_box, pick_place())
     plan.stats.makespan = 3
     assert rules(one_box, plan) == [("stats", 2, ())]
+    ((message),) = said(one_box, plan)
+    assert "makespan" in message and "3" in message
 
 
 @pytest.mark.parametrize(("error", "ok"), [(0.9 * TOL, True), (2 * TOL, False)])
@@ -403,6 +428,20 @@ def test_ee_displacement_is_the_hand_path_within_1e_6(one_box, error: float, ok:
     assert plan.stats.ee_displacement_m == pytest.approx(0.2)
     plan.stats.ee_displacement_m = 0.2 + error
     assert rules(one_box, plan) == ([] if ok else [("stats", 2, ())])
+    assert all("ee_displacement_m" in m and "0.200002" in m for m in said(one_box, plan))
+
+
+def test_ee_displacement_may_be_off_by_exactly_1e_6() -> None:
+    """A hand that never moves (the goal is where ``a`` stands) travels 0 m: a claimed 1e-6 m
+    is within the tolerance, the next double above it is not."""
+    problem = scene(
+        [box("a", (0.03, 0.03, 0.03), A_START)], [{"object": "a", "pose": list(A_START)}]
+    )
+    for claimed, ok in ((TOL, True), (math.nextafter(TOL, 1.0), False)):
+        plan = plan_of(problem, [("pick(a)", A_START), ("place(a)", A_START)])
+        assert plan.stats.ee_displacement_m == 0.0
+        plan.stats.ee_displacement_m = claimed
+        assert rules(problem, plan) == ([] if ok else [("stats", 2, ())]), claimed
 
 
 def test_missing_stats_of_a_solved_plan_are_wrong(one_box: Problem) -> None:
@@ -410,18 +449,22 @@ def test_missing_stats_of_a_solved_plan_are_wrong(one_box: Problem) -> None:
     plan = plan_of(one_box, pick_place())
     plan.stats.makespan = plan.stats.ee_displacement_m = None
     assert rules(one_box, plan) == [("stats", 2, ())] * 2
+    first, second = said(one_box, plan)
+    assert "makespan" in first and "ee_displacement_m" in second
 
 
 def test_objective_optimal_needs_an_objective(one_box: Problem) -> None:
     plan = plan_of(one_box, pick_place())
     plan.stats.objective_optimal = True
     assert rules(one_box, plan) == [("stats", 2, ())]
+    assert ["objective_optimal" in m for m in said(one_box, plan)] == [True]
 
 
 def test_objective_bound_needs_an_objective(one_box: Problem) -> None:
     plan = plan_of(one_box, pick_place())
     plan.stats.objective_bound = 0.1
     assert rules(one_box, plan) == [("stats", 2, ())]
+    assert ["objective_bound" in m for m in said(one_box, plan)] == [True]
 
 
 @pytest.mark.parametrize(
@@ -434,6 +477,7 @@ def test_objective_bound_is_at_most_the_objective(one_box: Problem, bound: float
     plan.stats.objective, plan.stats.objective_optimal = 0.5, False
     plan.stats.objective_bound = bound
     assert rules(one_box, plan) == ([] if ok else [("stats", 2, ())])
+    assert [str(bound) in m and "0.5" in m for m in said(one_box, plan)] == ([] if ok else [True])
 
 
 @pytest.mark.parametrize(("recorded", "ok"), [(QUARTER, True), (QUARTER + 1.8 * TOL, False)])
@@ -665,10 +709,11 @@ def overhang_release_scene(above: float) -> Problem:
     )
 
 
-@pytest.mark.parametrize(("above", "ok"), [(0.9 * TOL, True), (1.1 * TOL, False)])
+@pytest.mark.parametrize(("above", "ok"), [(0.9 * TOL, True), (TOL, True), (1.1 * TOL, False)])
 def test_a_released_object_clashes_with_a_top_more_than_1e_6_above_its_base(above, ok) -> None:
     """The released object comes down from above: another object's footprint counts when its
-    top is more than 1e-6 m above the released object's base (here ``t2``'s, on ``t1``)."""
+    top is more than 1e-6 m above the released object's base (here ``t2``'s, on ``t1``);
+    exactly 1e-6 m above is not more."""
     problem = overhang_release_scene(above)
     plan = plan_of(problem, stack_steps(A_GOAL))
     assert rules(problem, plan) == ([] if ok else [("object-overlap", 3, ("t2", "n"))])
@@ -880,3 +925,19 @@ def test_a_hand_theta_is_bounded_by_1e6_rad(one_box: Problem, sign: float) -> No
     ):
         plan = _with_hand_theta(plan_of(one_box, pick_place()), {1: theta})
         assert rules(one_box, plan) == [(rule, 1, ("a",))], theta
+
+
+def test_a_box_the_replay_would_turn_off_a_quarter_turn_is_a_violation_not_a_crash() -> None:
+    """A box may start 1e-6 rad off a quarter turn (within the tolerance); turned by pi it
+    would land 1e-6 rad and a rounding off pi, which no box can be: the replay stops there
+    with a hand-orientation violation at the release, as for a hand turned off a quarter."""
+    problem = scene(
+        [box("a", (0.03, 0.03, 0.03), (*A_START[:2], TOL))],
+        [{"object": "a", "pose": list(A_GOAL)}],
+    )
+    plan = plan_of_unchecked(problem, [("pick(a)", A_START), ("place(a)", (*A_GOAL[:2], math.pi))])
+    plan.actions[0].object_pose = (*A_START[:2], TOL)
+    plan.actions[1].object_pose = (*A_GOAL[:2], TOL + math.pi)
+    plan.stats.ee_displacement_m = 0.2
+    assert rules(problem, plan) == [("hand-orientation", 1, ("a",))]
+    assert "cannot be replayed" in validate(problem, plan, task_of(problem))[0].message

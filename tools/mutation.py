@@ -1,0 +1,274 @@
+"""Mutation testing of the core's promises with mutmut (``docs/reliability.md``, "Mutation testing").
+
+    python tools/mutation.py PROFILE [--jobs N] [--min-score PERCENT] [--fresh] [--list]
+
+A profile names the modules to mutate and the tests that mirror them (``PROFILES`` below). Each
+profile runs in a folder of its own, ``.mutation/PROFILE`` (ignored by git and ruff), holding
+links to ``tamp_core`` and ``tests`` and a ``pyproject.toml`` with this profile's
+``[tool.mutmut]``; mutmut copies the sources into ``mutants/`` there and never touches the
+working tree. Results are kept, so a second run only tries mutants whose code or tests changed
+(``--fresh`` starts over).
+
+The score is killed / (mutants - equivalent): a mutant counts as killed when a test fails or
+times out under it, and ``EQUIVALENT`` lists, by function and mutated line, the mutants that
+change no behaviour (each with its reason). A surviving mutant is printed with its diff. With
+``--min-score`` the command fails (exit 1) when a module's score is below it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import difflib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from fnmatch import fnmatch
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+WORK = ROOT / ".mutation"
+
+
+@dataclass(frozen=True)
+class Profile:
+    modules: tuple[str, ...]
+    """Files under tamp_core to mutate."""
+    tests: tuple[str, ...]
+    """The tests (pytest arguments) that mirror them."""
+    skip_lines: tuple[str, ...] = ()
+    """Regular expressions of source lines not to mutate (mutmut's do_not_mutate_patterns)."""
+    disable: tuple[str, ...] = ()
+    """mutmut mutation types not to make."""
+    functions: tuple[str, ...] = ()
+    """Only the mutants of these functions (mutmut's names, globs allowed); all when empty."""
+    links: tuple[str, ...] = field(default=("tamp_core", "tests"))
+
+
+QUICK_RULES = ("blocking_primitive", "placement", "reaches_above", "step_bases", "stacking")
+QUICK_VALIDATE = ("_same_pose", "_pose_defect", "replay_hand")
+QUICK_PLANS = (
+    "the_base_plan_is_valid",
+    "the_hand_is_at_the_object_within_1e_6_on_each_axis",
+    "object_pose_at_a_grasp_is_the_pose_modulo_2pi",
+    "object_pose_at_a_release_box",
+    "a_recorded_object_pose_is_the_replayed_one_within_1e_6",
+    "a_released_object_pose_theta_within_1e_6",
+    "a_hand_theta_is_a_quarter_turn_within_1e_6",
+    "hand_turns_count_as_whole_quarter_turns",
+    "a_pose_with_a_non_finite_number_is_an_action_violation",
+    "poses_are_bounded_by_1e3_m_and_1e6_rad",
+    "a_hand_theta_is_bounded_by_1e6_rad",
+    "a_released_object_clashes_with_a_top_more_than_1e_6_above_its_base",
+    "footprints_overlap_by_a_depth_of_more_than_1e_6",
+    "a_top_blocks_a_primitive_when_more_than_1e_6_above_it",
+    "a_stacked_object_is_centred_within_1e_6",
+    "an_object_is_grasped_once_nothing_stands_on_it",
+)
+
+HAND_MADE = ("tests/test_rules.py", "tests/test_validate_rules.py")
+
+PROFILES = {
+    "rules": Profile(("rules.py",), HAND_MADE),
+    "validate": Profile(
+        ("validate.py",), (*HAND_MADE, "tests/test_validate.py", "tests/families/test_tower.py")
+    ),
+    "loop": Profile(("loop.py",), ("tests/test_loop.py", "tests/test_supervise.py")),
+    "cli": Profile(("cli.py",), ("tests/test_cli.py", "tests/test_cli_escapes.py")),
+    "files": Profile(("files.py",), ("tests/test_files.py", "tests/test_files_writes.py")),
+    "contracts": Profile(("contracts.py",), ("tests/test_contracts.py",)),
+    # CI's short pass (make mutation-quick): the geometric rules and the validator's checks of
+    # recorded poses, against the hand-made plans that test them directly (no solver, and of
+    # test_validate_rules.py only the plans the rules or the pose checks decide)
+    "quick": Profile(
+        ("rules.py", "validate.py"),
+        (
+            "tests/test_rules.py",
+            "--deselect=tests/test_rules.py::test_validator_rejects_grasping_a_covered_block",
+            "--deselect=tests/test_rules.py::test_validator_rejects_a_stack_off_its_support",
+            *(f"tests/test_validate_rules.py::test_{name}" for name in QUICK_PLANS),
+        ),
+        functions=tuple(
+            [f"tamp_core.rules.x_{f}__mutmut_*" for f in QUICK_RULES]
+            + [f"tamp_core.validate.x_{f}__mutmut_*" for f in QUICK_VALIDATE]
+        ),
+    ),
+}
+
+EQUIVALENT: dict[tuple[str, str], str] = {}
+"""(mangled function, the mutated line as mutmut writes it, stripped) -> why the mutant changes
+no behaviour. Filled from the full runs; see docs/reliability.md."""
+
+
+def prepare(name: str, profile: Profile, fresh: bool) -> Path:
+    work = WORK / name
+    if fresh and work.exists():
+        shutil.rmtree(work)
+    work.mkdir(parents=True, exist_ok=True)
+    for link in profile.links:
+        path = work / link
+        if not path.is_symlink():
+            path.symlink_to(ROOT / link)
+    config = {
+        "source_paths": ["tamp_core"],
+        "only_mutate": [f"tamp_core/{m}" for m in profile.modules],
+        "pytest_add_cli_args_test_selection": list(profile.tests),
+        # one process per mutant: no xdist, no cache written into the copied tests
+        "pytest_add_cli_args": ["-p", "no:xdist", "-p", "no:cacheprovider"],
+        "do_not_mutate_patterns": list(profile.skip_lines),
+        "disable_mutation_types": list(profile.disable),
+        "use_git_change_detection": False,
+    }
+    lines = ["", "[tool.mutmut]"]
+    lines += [f"{key} = {json.dumps(value)}" for key, value in config.items()]
+    text = (ROOT / "pyproject.toml").read_text(encoding="utf-8") + "\n".join(lines) + "\n"
+    target = work / "pyproject.toml"
+    if not target.exists() or target.read_text(encoding="utf-8") != text:
+        target.write_text(text, encoding="utf-8")
+    return work
+
+
+def run(work: Path, profile: Profile, jobs: int) -> int:
+    env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1", HYPOTHESIS_PROFILE="ci")
+    command = [sys.executable, "-m", "mutmut", "run", "--max-children", str(jobs)]
+    command += profile.functions
+    with open(work / "run.log", "w", encoding="utf-8") as log:
+        done = subprocess.run(command, cwd=work, env=env, stdout=log, stderr=subprocess.STDOUT)
+    return done.returncode
+
+
+def mutant_sources(path: Path) -> dict[str, dict[str, str]]:
+    """Per mangled function, its original (``orig``) and each mutant's source (by number)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    out: dict[str, dict[str, str]] = {}
+    nodes = [n for n in ast.walk(tree) if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef)]
+    for node in nodes:
+        head, sep, tail = node.name.partition("__mutmut_")
+        if sep:
+            node.name = "f"
+            out.setdefault(head, {})[tail] = ast.unparse(node)
+    return out
+
+
+def mutated_line(sources: dict[str, str], number: str) -> tuple[str, str]:
+    """The first line of the original that the mutant changes, and what it becomes (empty when
+    the mutant deletes it)."""
+    a, b = sources["orig"].splitlines(), sources[number].splitlines()
+    matcher = difflib.SequenceMatcher(a=a, b=b, autojunk=False)
+    for tag, i1, _, j1, j2 in matcher.get_opcodes():
+        if tag != "equal":
+            return a[i1].strip() if i1 < len(a) else "", b[j1].strip() if j1 < j2 else ""
+    return "", ""
+
+
+@dataclass
+class Tally:
+    total: int = 0
+    killed: int = 0
+    equivalent: int = 0
+    wording: list[tuple[str, str]] = field(default_factory=list)
+    survived: list[tuple[str, str]] = field(default_factory=list)
+    not_checked: int = 0
+
+    @property
+    def score(self) -> float:
+        """Killed, of the mutants that change a behaviour (neither equivalent nor wording)."""
+        scored = self.total - self.equivalent - len(self.wording)
+        return 100.0 * self.killed / scored if scored else 100.0
+
+
+def is_wording(original: str, mutated: str) -> bool:
+    """Whether the mutant only rewrites the words of a message or a help text: a string with a
+    space in it wrapped in ``XX`` or put in another case. (An identifier has no space: a rule's
+    name, a flag, a field; a mutant of one is a behaviour.)"""
+    for a, b in zip(ast.walk(ast.parse(original)), ast.walk(ast.parse(mutated)), strict=False):
+        if isinstance(a, ast.Constant) and isinstance(b, ast.Constant) and a.value != b.value:
+            same = b.value in (f"XX{a.value}XX", str(a.value).upper(), str(a.value).lower())
+            return isinstance(a.value, str) and " " in a.value.strip() and same
+    return False
+
+
+KILLED = {1, 3, 36, 24, -24, 152, 255}  # a test failed, pytest's internal error, a timeout
+
+
+def tally(work: Path, profile: Profile) -> dict[str, Tally]:
+    out = {}
+    for module in profile.modules:
+        mutated = work / "mutants" / "tamp_core" / module
+        meta = json.loads(mutated.with_name(module + ".meta").read_text(encoding="utf-8"))
+        sources = mutant_sources(mutated)
+        t = Tally()
+        for key, code in sorted(meta["exit_code_by_key"].items()):
+            if profile.functions and not any(fnmatch(key, f) for f in profile.functions):
+                continue
+            function, _, number = key.rpartition(".")[2].partition("__mutmut_")
+            before, line = mutated_line(sources[function], number)
+            t.total += 1
+            if code in KILLED:
+                t.killed += 1
+            elif (function, line) in EQUIVALENT:
+                t.equivalent += 1
+            elif code is None:
+                t.not_checked += 1
+                t.survived.append((key, f"[not checked] {line}"))
+            elif _parses(before) and _parses(line) and is_wording(before, line):
+                t.wording.append((key, line))
+            else:
+                t.survived.append((key, line if code == 0 else f"[exit {code}] {line}"))
+        out[module] = t
+    return out
+
+
+def _parses(line: str) -> bool:
+    try:
+        ast.parse(line)
+    except SyntaxError:
+        return False
+    return True
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("profile", choices=sorted(PROFILES))
+    parser.add_argument("--jobs", type=int, default=1, help="mutants tried at once (default 1)")
+    parser.add_argument("--min-score", type=float, help="fail below this score, in percent")
+    parser.add_argument("--fresh", action="store_true", help="forget earlier results")
+    parser.add_argument("--list", action="store_true", help="only report the last run")
+    parser.add_argument("--wording", action="store_true", help="also list wording mutants")
+    args = parser.parse_args(argv)
+    profile = PROFILES[args.profile]
+    work = prepare(args.profile, profile, args.fresh)
+    start = time.monotonic()
+    if not args.list:
+        code = run(work, profile, args.jobs)
+        if code != 0:
+            print((work / "run.log").read_text(encoding="utf-8")[-4000:], file=sys.stderr)
+            print(f"mutation: mutmut failed (exit {code}), see {work / 'run.log'}", file=sys.stderr)
+            return 2
+    failed = False
+    for module, t in tally(work, profile).items():
+        for key, line in t.wording if args.wording else ():
+            print(f"  wording {key}: {line}")
+        for key, line in t.survived:
+            print(f"  survived {key}: {line}")
+        print(
+            f"mutation: tamp_core/{module}: {t.total} mutants, {t.killed} killed, "
+            f"{len(t.survived)} survived ({t.not_checked} not checked), {t.equivalent} "
+            f"equivalent, {len(t.wording)} wording: score {t.score:.1f} % "
+            f"({100.0 * t.killed / max(t.total, 1):.1f} % of all)"
+        )
+        if args.min_score is not None and t.score < args.min_score:
+            print(
+                f"mutation: tamp_core/{module} scores below {args.min_score:g} %", file=sys.stderr
+            )
+            failed = True
+    print(f"mutation: profile {args.profile} in {time.monotonic() - start:.0f} s")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
