@@ -33,23 +33,28 @@ from tamp_core.model import Problem
 from tamp_core.roles import Grounder, OptionError, StepCheck
 from tamp_core.rules import check_world_step
 from tamp_core.skeleton import Skeleton
-from tamp_grounder_opt.export import ProgramExport, program_size
-from tamp_grounder_opt.freespace import free_space
-from tamp_grounder_opt.iis import SEARCHES, IisTimeout, deletion_filter
-from tamp_grounder_opt.model import GroundingModel, Group, ModelBuilder, Shape, path_cost
-from tamp_grounder_opt.outcome import Outcome
-from tamp_grounder_opt.packing import cliques
-from tamp_grounder_opt.points import LonePoints, lone_points
-from tamp_grounder_opt.relax import (
+from tamp_grounder_opt.backends import Outcome, make_solver, run, scip_iis
+from tamp_grounder_opt.formulation.freespace import free_space
+from tamp_grounder_opt.formulation.model import (
+    GroundingModel,
+    Group,
+    ModelBuilder,
+    Shape,
+    path_cost,
+)
+from tamp_grounder_opt.search.confined import ConfinedSearch
+from tamp_grounder_opt.search.iis import SEARCHES, IisTimeout, deletion_filter
+from tamp_grounder_opt.search.packing import packings
+from tamp_grounder_opt.search.points import LonePoints, lone_points
+from tamp_grounder_opt.search.relax import (
     NO_BUFFER,
     Screening,
     add_cuts,
     cuts_of,
     screen,
 )
-from tamp_grounder_opt.search import ConfinedSearch
-from tamp_grounder_opt.solve import make_solver, run
-from tamp_grounder_opt.warmstart import carry_over
+from tamp_grounder_opt.search.warmstart import carry_over
+from tamp_grounder_opt.tools.export import ProgramExport, program_size
 
 log = logging.getLogger("tamp.grounder.opt")
 """One debug record per program solved (``tamp solve -vv`` prints them): where a grounding
@@ -228,10 +233,10 @@ class _OptimizationGrounder(Grounder):
     def _points(
         self, skeleton: Skeleton, gm: GroundingModel, deadline: float
     ) -> GroundingResult | None:
-        """The grounding where :mod:`points` applies: each lone buffer placed exactly, and
-        where the optima of two buffers that stand at once collide, one solve of the whole
-        program (small: the search of :mod:`search` confines buffers it does not have, and
-        on TRLB's discs its rounds took 19 s where this one solve takes 0.6). Infeasible with
+        """The grounding where :mod:`.search.points` applies: each lone buffer placed exactly,
+        and where the optima of two buffers that stand at once collide, one solve of the whole
+        program (small: the search of :mod:`.search.confined` confines buffers it does not have,
+        and on TRLB's discs its rounds took 19 s where this one solve takes 0.6). Infeasible with
         the IIS of a buffer that has no place. None: the usual search decides."""
         if self.shape != "circle" or not self.options.points:
             return None
@@ -311,10 +316,11 @@ class _OptimizationGrounder(Grounder):
         return True
 
     def solver_for(self, gm: GroundingModel, name: str):
-        """A solver kept for ``gm``: CP-SAT gets the packings of its boxes (:mod:`packing`)."""
+        """A solver kept for ``gm``: CP-SAT gets the packings of its boxes
+        (:mod:`tamp_grounder_opt.search.packing`)."""
         solver = self._make_solver(name)
         if name == "cpsat":
-            solver.packings = partial(cliques, gm)
+            solver.packings = partial(packings, gm)
         return solver
 
     def solve_once(
@@ -328,7 +334,7 @@ class _OptimizationGrounder(Grounder):
         """One solve of ``gm`` as its groups are set, by a solver kept for this model (a
         persistent interface then updates, instead of rebuilding, between solves), from the
         grounding of ``gm.start`` with ``start``. With ``export_programs``, the program is
-        written first, named by ``kind`` (:mod:`export`)."""
+        written first, named by ``kind`` (:mod:`.tools.export`)."""
         name = gm.solver_name or self.options.solver
         if gm.solver is None:
             gm.solver = self.solver_for(gm, name)
@@ -506,12 +512,9 @@ class _OptimizationGrounder(Grounder):
 def scip_iis_groups(gm: GroundingModel, solver) -> list[Group]:
     """The groups whose constraints SCIP's ``generateIIS`` puts in its IIS."""
     owner = {id(block): group for group, block in gm.groups.items()}
-    by_name = {scip.name: con for con, scip in solver._pyomo_con_to_solver_con_map.items()}
-    subscip = solver._solver_model.generateIIS().getSubscip()
     found = []
-    for cons in subscip.getConss():
-        con = by_name.get(cons.name)
-        group = owner.get(id(con.parent_block())) if con is not None else None
+    for con in scip_iis(solver):
+        group = owner.get(id(con.parent_block()))
         if group is not None and group not in found:
             found.append(group)
     return found

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tamp_grounder_opt.bounds import Convex, implied_boxes, least_total, moves
-from tamp_grounder_opt.freespace import free_space
+from tamp_grounder_opt.formulation.bounds import Convex, implied_boxes, least_total, moves
+from tamp_grounder_opt.formulation.freespace import free_space
+from tamp_grounder_opt.formulation.model import ModelBuilder
 from tamp_grounder_opt.grounder import AabbMipGrounder, OptOptions
-from tamp_grounder_opt.model import ModelBuilder
 from tamp_grounder_sampling.sampler import SamplingGrounder, SamplingOptions
 from tamp_sim_planar.backend import PlanarBackend
 

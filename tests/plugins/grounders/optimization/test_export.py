@@ -9,11 +9,11 @@ import time
 
 import pyomo.environ as pyo
 import pytest
-from tamp_grounder_opt import compare
-from tamp_grounder_opt.export import INDEX, ProgramExport
+from tamp_grounder_opt.backends.program import START_SUFFIX, from_file, read_start
+from tamp_grounder_opt.backends.solve import make_solver
 from tamp_grounder_opt.grounder import AabbMipGrounder, OptOptions
-from tamp_grounder_opt.program import START_SUFFIX, from_file, read_start
-from tamp_grounder_opt.solve import make_solver
+from tamp_grounder_opt.tools import compare
+from tamp_grounder_opt.tools.export import INDEX, ProgramExport
 
 from tamp_core.cli import main
 from tamp_core.domains import ground

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from tamp_grounder_opt.backends.solve import make_solver, run
+from tamp_grounder_opt.formulation.model import path_cost
 from tamp_grounder_opt.grounder import AabbMipGrounder, OptOptions
-from tamp_grounder_opt.model import path_cost
-from tamp_grounder_opt.solve import make_solver, run
 from tamp_grounder_sampling.sampler import SamplingGrounder, SamplingOptions
 from tamp_sim_planar.backend import PlanarBackend
 

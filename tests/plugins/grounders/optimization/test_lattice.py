@@ -7,10 +7,10 @@ import pyomo.environ as pyo
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tamp_grounder_opt.cpsat import CpSatSolver
-from tamp_grounder_opt.lattice import LatticeError, translate
-from tamp_grounder_opt.program import from_file, from_pyomo, mark_valid, write
-from tamp_grounder_opt.solve import make_solver, run
+from tamp_grounder_opt.backends.cpsat import CpSatSolver
+from tamp_grounder_opt.backends.lattice import LatticeError, translate
+from tamp_grounder_opt.backends.program import from_file, from_pyomo, mark_valid, write
+from tamp_grounder_opt.backends.solve import make_solver, run
 
 STEP = 1e-3
 """Far above HiGHS's MIP feasibility tolerance (1e-6), which makes its optima up to that much

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from pyomo.core.expr.visitor import identify_variables
-from tamp_grounder_opt.model import Affine, Placed, Position, place_at
+from tamp_grounder_opt.formulation.model import Affine, Placed, Position, place_at
 
 from tamp_core.model.geometry import Rect
 

@@ -13,13 +13,13 @@ import math
 import time
 
 import pytest
-import tamp_grounder_opt.search as search_module
+import tamp_grounder_opt.search.confined as search_module
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from tamp_grounder_opt.backends.program import from_pyomo
+from tamp_grounder_opt.formulation.model import MARGIN_M, ModelBuilder, Placed, Position
 from tamp_grounder_opt.grounder import AabbMipGrounder, OptOptions
-from tamp_grounder_opt.model import MARGIN_M, ModelBuilder, Placed, Position
-from tamp_grounder_opt.packing import Box, cliques, lattice_box
-from tamp_grounder_opt.program import from_pyomo
+from tamp_grounder_opt.search.packing import Box, cliques, lattice_box
 
 from tamp_core.domains import ground
 from tamp_core.loop import solve

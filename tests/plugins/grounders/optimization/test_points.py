@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from tamp_grounder_opt.backends.solve import make_solver, run
+from tamp_grounder_opt.formulation.model import ModelBuilder
 from tamp_grounder_opt.grounder import CircleMiqcpGrounder, OptOptions
-from tamp_grounder_opt.model import ModelBuilder
-from tamp_grounder_opt.points import Disc, PointProgram, lone_points
-from tamp_grounder_opt.solve import make_solver, run
+from tamp_grounder_opt.search.points import Disc, PointProgram, lone_points
 
 from tamp_core.domains import ground
 from tamp_core.families.rearrange import RearrangeFamily, dependency_graph
@@ -84,7 +84,7 @@ def test_the_decomposition_applies_to_rearrange_and_not_with_a_hand():
 
 
 def _random_program(rng: np.random.Generator, discs: int) -> PointProgram:
-    from tamp_grounder_opt.model import Group
+    from tamp_grounder_opt.formulation.model import Group
 
     region = Group(1, "place-buffer(a)", "a", None, "table-region")
     program = PointProgram(1, (-0.5, 0.5, -0.5, 0.5), region, (-0.4, 0.4, -0.4, 0.4))
@@ -161,8 +161,8 @@ def _region(program: PointProgram, spacing: float) -> np.ndarray:
 def test_two_coupled_buffers_are_apart_exactly_when_their_regions_allow(seed, discs, reach):
     """The pair test is exact: when it says no, no two grid points of the two regions stand
     ``reach`` apart; when it says yes, two do, up to the grid's spacing."""
-    from tamp_grounder_opt.model import Group
-    from tamp_grounder_opt.points import Coupling, LonePoints
+    from tamp_grounder_opt.formulation.model import Group
+    from tamp_grounder_opt.search.points import Coupling, LonePoints
 
     rng = np.random.default_rng(seed)
     a, b = _random_program(rng, discs), _random_program(rng, discs)
@@ -187,8 +187,8 @@ def test_two_coupled_buffers_are_apart_exactly_when_their_regions_allow(seed, di
 
 
 def test_a_coupling_left_out_of_the_active_groups_does_not_count():
-    from tamp_grounder_opt.model import Group
-    from tamp_grounder_opt.points import Coupling, LonePoints
+    from tamp_grounder_opt.formulation.model import Group
+    from tamp_grounder_opt.search.points import Coupling, LonePoints
 
     rng = np.random.default_rng(3)
     a, b = _random_program(rng, 0), _random_program(rng, 0)
@@ -241,8 +241,8 @@ def test_an_iis_found_by_geometry_is_irreducible_for_scip(n, seed, parked):
 
 
 def test_the_parts_are_the_coupled_components_and_lone_buffers():
-    from tamp_grounder_opt.model import Group
-    from tamp_grounder_opt.points import Coupling, LonePoints
+    from tamp_grounder_opt.formulation.model import Group
+    from tamp_grounder_opt.search.points import Coupling, LonePoints
 
     rng = np.random.default_rng(5)
     programs = [_random_program(rng, 2) for _ in range(3)]

@@ -8,8 +8,8 @@ strip left of the obstacle, and its nearest corner is the optimum.
 from __future__ import annotations
 
 import pytest
-from tamp_grounder_opt.freespace import free_space
-from tamp_grounder_opt.model import MARGIN_M, ModelBuilder
+from tamp_grounder_opt.formulation.freespace import free_space
+from tamp_grounder_opt.formulation.model import MARGIN_M, ModelBuilder
 
 from tamp_core.domains import ground
 from tamp_core.pipeline import PipelineSpec
@@ -79,7 +79,7 @@ def test_free_space_confines_a_region_goal_to_its_region():
 
 def test_bounds_far_from_the_region_make_the_program_empty_not_invalid():
     """A guessed cost whose bounds miss the region: no grounding within them (gm.empty)."""
-    from tamp_grounder_opt.bounds import Box
+    from tamp_grounder_opt.formulation.bounds import Box
 
     problem = region_problem()
     skeleton = Skeleton.from_actions(ground(problem), PICK_PLACE)

@@ -5,11 +5,11 @@ from __future__ import annotations
 import time
 
 import pytest
-from tamp_grounder_opt.bounds import Bounds
+from tamp_grounder_opt.backends.solve import make_solver, run
+from tamp_grounder_opt.formulation.bounds import Bounds
+from tamp_grounder_opt.formulation.model import MARGIN_M
 from tamp_grounder_opt.grounder import AabbMipGrounder, OptOptions
-from tamp_grounder_opt.model import MARGIN_M
-from tamp_grounder_opt.relax import NO_BUFFER, Rows, coupled, cuts_of, lower_bound
-from tamp_grounder_opt.solve import make_solver, run
+from tamp_grounder_opt.search.relax import NO_BUFFER, Rows, coupled, cuts_of, lower_bound
 
 from tamp_core.domains import ground
 from tamp_core.grounding import GroundingStatus

@@ -9,7 +9,7 @@ optimum that the same problem reaches without the limit.
 from __future__ import annotations
 
 import pytest
-import tamp_grounder_opt.solve as solve_module
+import tamp_grounder_opt.backends.solve as solve_module
 from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 

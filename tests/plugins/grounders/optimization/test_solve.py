@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 from pyomo.common.tee import capture_output
-from tamp_grounder_opt.solve import SILENT, _options, solver_output_discarded
+from tamp_grounder_opt.backends.solve import SILENT, _options, solver_output_discarded
 
 from tamp_core.cli import main
 

@@ -7,8 +7,8 @@ import time
 
 import pyomo.environ as pyo
 import pytest
+from tamp_grounder_opt.backends.solve import make_solver, run
 from tamp_grounder_opt.grounder import AabbMipGrounder, OptOptions
-from tamp_grounder_opt.solve import make_solver, run
 
 from tamp_core.domains import ground
 from tamp_core.grounding import GroundingStatus
@@ -181,7 +181,7 @@ def test_highs_searches_as_the_grounder_sets_it():
     renamed option would otherwise leave HiGHS's own search running, unnoticed (HiGHS only
     logs an unknown name)."""
     import highspy
-    from tamp_grounder_opt.highs import HIGHS_SEARCH, quiet_highs
+    from tamp_grounder_opt.backends.highs import HIGHS_SEARCH, quiet_highs
 
     h = quiet_highs()
     for name, value in HIGHS_SEARCH.items():

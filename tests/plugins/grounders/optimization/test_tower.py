@@ -5,8 +5,8 @@ from __future__ import annotations
 import time
 
 import pytest
+from tamp_grounder_opt.formulation.model import ModelBuilder
 from tamp_grounder_opt.grounder import AabbMipGrounder, OptOptions
-from tamp_grounder_opt.model import ModelBuilder
 from tamp_sim_planar.backend import PlanarBackend
 
 from tamp_core.families.tower import SKELETON

@@ -7,10 +7,10 @@ import time
 
 import pyomo.environ as pyo
 import pytest
-from tamp_grounder_opt.bounds import Bounds
-from tamp_grounder_opt.model import GroundingModel
-from tamp_grounder_opt.solve import run
-from tamp_grounder_opt.warmstart import carry_over
+from tamp_grounder_opt.backends.solve import run
+from tamp_grounder_opt.formulation.bounds import Bounds
+from tamp_grounder_opt.formulation.model import GroundingModel
+from tamp_grounder_opt.search.warmstart import carry_over
 
 from tests.plugins.grounders.optimization.test_bounds import _final
 from tests.plugins.grounders.optimization.test_relax import _grounder

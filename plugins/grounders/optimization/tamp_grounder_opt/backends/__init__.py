@@ -2,9 +2,48 @@
 (:mod:`.solve`), and OR-Tools CP-SAT on an integer lattice (:mod:`.cpsat`, :mod:`.lattice`).
 
 A back end takes a Pyomo model, any model, and knows nothing of grounding: it solves what it
-is given and says what came of it, an :class:`~.outcome.Outcome`. :mod:`.program` reads a
-linear program as arrays (from a model or from an MPS file), :mod:`.highs` holds HiGHS as the
-grounder runs it.
+is given and says what came of it. The grounder and the search use the back ends through this
+package only, and this is all of it:
 
-May import: nothing of the other layers (``tamp_core`` and third-party libraries only).
+- :func:`make_solver` ``(name, lattice_m, workers)``: a solver that keeps a model (Pyomo's
+  persistent interfaces; CP-SAT's translation), or ValueError saying why there is none;
+- :func:`run` ``(solver, name, model, time_limit, gap, nodes, start)``: one solve, and what
+  came of it, an :class:`Outcome`: optimal only when proven (to :data:`PROOF_GAP`), a time
+  limit or a solver that cannot take the model an outcome with a reason, never an exception;
+- :func:`mark_valid`: a constraint component marked as valid inequalities (cuts that every
+  feasible point satisfies, not rules), which CP-SAT's proof of an exact lattice may leave out;
+- a CP-SAT solver's ``packings`` (sets of boxes to keep apart, as lattice :class:`Box`\\ es of
+  :class:`Side`\\ s, at least :data:`PACKING_MIN` of them) and ``stall`` (stop once its
+  solutions stop improving);
+- :func:`scip_iis`: the constraints of SCIP's own IIS of an infeasible model;
+- :data:`HIGHS_SEARCH`, :func:`quiet_highs`: HiGHS as the grounder runs it, for programs
+  handed to highspy as arrays (the relaxations over buffers).
+
+Its modules: :mod:`.solve` (the Pyomo back ends, and the dispatch), :mod:`.cpsat` and
+:mod:`.lattice` (CP-SAT on a lattice, and when that is exact), :mod:`.program` (a linear
+program as arrays, from a model or from an MPS file), :mod:`.highs`, :mod:`.outcome`.
+
+May import: nothing of the other layers (``tamp_core`` and third-party libraries only). The
+tools may import its modules directly.
 """
+
+from tamp_grounder_opt.backends.highs import HIGHS_SEARCH, quiet_highs
+from tamp_grounder_opt.backends.lattice import PACKING_MIN, Box, Side
+from tamp_grounder_opt.backends.outcome import Outcome, Status
+from tamp_grounder_opt.backends.program import mark_valid
+from tamp_grounder_opt.backends.solve import PROOF_GAP, make_solver, run, scip_iis
+
+__all__ = [
+    "HIGHS_SEARCH",
+    "PACKING_MIN",
+    "PROOF_GAP",
+    "Box",
+    "Outcome",
+    "Side",
+    "Status",
+    "make_solver",
+    "mark_valid",
+    "quiet_highs",
+    "run",
+    "scip_iis",
+]

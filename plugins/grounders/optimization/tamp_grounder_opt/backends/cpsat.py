@@ -1,19 +1,19 @@
 """``solver: cpsat``: a grounding program solved by OR-Tools CP-SAT on an integer lattice.
 
 The Pyomo model the grounder built (its active constraints and blocks, as any solver sees them)
-is read as arrays (:mod:`tamp_grounder_opt.program`), put on the lattice of ``lattice_m``
-metres with big-M rows turned into indicator rows (:mod:`tamp_grounder_opt.lattice`), solved by
-CP-SAT with ``workers`` parallel workers, and the solution is written back into the Pyomo
-variables, so the grounder reads it as it reads HiGHS's.
+is read as arrays (:mod:`.program`), put on the lattice of ``lattice_m`` metres with big-M rows
+turned into indicator rows (:mod:`.lattice`), solved by CP-SAT with ``workers`` parallel
+workers, and the solution is written back into the Pyomo variables, so the grounder reads it as
+it reads HiGHS's.
 
 What is reported, and why it is honest:
 
 - every point CP-SAT returns satisfies the continuous rows (rows are faithful or rounded
   conservatively, see :mod:`lattice`); the grounder still replays it under the validator's rules;
 - ``optimal`` only when CP-SAT proves the lattice optimum (gap 0) *and* the program is
-  :attr:`~tamp_grounder_opt.lattice.Lattice.exact`, whose proof (the lattice optimum equals
-  the continuous one) is in :mod:`lattice`; otherwise a proven lattice optimum is ``feasible``
-  with the reason "optimal on the ... m lattice";
+  :attr:`~tamp_grounder_opt.backends.lattice.Lattice.exact`, whose proof (the lattice optimum
+  equals the continuous one) is in :mod:`lattice`; otherwise a proven lattice optimum is
+  ``feasible`` with the reason "optimal on the ... m lattice";
 - ``infeasible`` only for an exact program; a lattice program of data off the lattice may be
   infeasible when the continuous one is not, which is reported as an ``error`` saying so.
 """
@@ -27,14 +27,17 @@ from collections.abc import Callable
 import numpy as np
 from ortools.sat.python import cp_model
 
-from tamp_grounder_opt.lattice import Lattice, LatticeError, translate
-from tamp_grounder_opt.model import Placed
-from tamp_grounder_opt.outcome import Outcome
-from tamp_grounder_opt.packing import MIN_SIZE, Box, lattice_box
-from tamp_grounder_opt.program import LinearProgram, from_pyomo
+from tamp_grounder_opt.backends.lattice import PACKING_MIN, Box, Lattice, LatticeError, translate
+from tamp_grounder_opt.backends.outcome import Outcome
+from tamp_grounder_opt.backends.program import LinearProgram, from_pyomo
 
 LATTICE_M = 1e-5
 WORKERS = 2
+
+Packings = Callable[[dict[int, int], float], list[list[Box]]]
+"""Given the program's columns (a Pyomo variable's id to its column) and the lattice step, the
+sets of boxes that its rows keep pairwise apart, on the lattice: CP-SAT's ``NoOverlap2D``
+constraints, beside the rows. Whoever built the model knows which boxes these are."""
 
 
 class CpSatSolver:
@@ -45,9 +48,9 @@ class CpSatSolver:
     def __init__(self, lattice_m: float = LATTICE_M, workers: int = WORKERS) -> None:
         self.lattice_m, self.workers = lattice_m, workers
         self.rows: dict = {}
-        self.packings: Callable[[], list[list[Placed]]] | None = None
+        self.packings: Packings | None = None
         """The sets of boxes the model keeps pairwise apart, as its groups are now set
-        (:func:`packing.cliques`); none: the rows alone."""
+        (:func:`tamp_grounder_opt.search.packing.packings`); none: the rows alone."""
         self.stall = False
         """Stop once the solutions stop improving (:class:`_Stall`), not at a proof."""
 
@@ -60,10 +63,7 @@ class CpSatSolver:
             return Outcome("error", reason=f"cpsat: {err}")
         packings = []
         if self.packings is not None:
-            column = {id(v): j for j, v in enumerate(lp.columns)}
-            for clique in self.packings():
-                boxes = [lattice_box(p, column, lat.step) for p in clique]
-                packings.append([b for b in boxes if b is not None])
+            packings = self.packings({id(v): j for j, v in enumerate(lp.columns)}, lat.step)
         outcome, z = solve_lattice(
             lp, lat, time_limit, self.workers, gap, packings, stall=self.stall
         )
@@ -86,7 +86,7 @@ def build(lat: Lattice, packings: list[list[Box]] = ()) -> tuple[cp_model.CpMode
             col, value = row.literal
             ct.only_enforce_if(z[col] if value == 1 else ~z[col])
     for boxes in packings:
-        if len(boxes) >= MIN_SIZE:
+        if len(boxes) >= PACKING_MIN:
             xs, ys = zip(*(_intervals(cp, z, box) for box in boxes), strict=True)
             cp.add_no_overlap_2d(xs, ys)
     if lat.objective:

@@ -1,7 +1,8 @@
 """HiGHS as the grounder runs it: its search settings, and an instance that logs nothing.
 
 Shared by the Pyomo back end (:mod:`solve`), the programs that call highspy directly
-(:mod:`program`, :mod:`relax`) and the comparison tool; it imports nothing of the grounder.
+(:mod:`program`; the search's relaxations, :mod:`tamp_grounder_opt.search.relax`) and the
+comparison tool; it imports nothing of the grounder.
 """
 
 from __future__ import annotations

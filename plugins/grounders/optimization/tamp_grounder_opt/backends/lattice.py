@@ -1,8 +1,9 @@
 """A linear mixed-integer program on an integer lattice, and when its optimum is exact.
 
-CP-SAT solves integer programs only. A grounding program (:mod:`tamp_grounder_opt.model`) is
-put on a lattice of step ``s`` metres: every continuous variable becomes ``x = s·z`` with ``z``
-an integer, every row is scaled to integer coefficients, and big-M rows become indicator rows.
+CP-SAT solves integer programs only. A grounding program
+(:mod:`tamp_grounder_opt.formulation.model`) is put on a lattice of step ``s`` metres: every
+continuous variable becomes ``x = s·z`` with ``z`` an integer, every row is scaled to integer
+coefficients, and big-M rows become indicator rows.
 
 **Rows.** A row ``a·x >= r`` (each side of a two-sided row apart) in lattice units is
 ``Σ a_j u_j z_j >= r`` with ``u_j = s`` for a continuous column and 1 for an integer one. It is
@@ -25,8 +26,8 @@ half-plane).
 
 **Bounds.** Continuous bounds are widened outwards to the lattice (a bound on it, within noise,
 is kept). In a grounding program no rule is a variable bound: the table is a group of rows, and
-bounds only *confine* buffers near the hand's path (:mod:`tamp_grounder_opt.bounds`), an
-argument that holds for any box containing the implied one; so widening keeps every rule and the
+bounds only *confine* buffers near the hand's path (:mod:`tamp_grounder_opt.formulation.bounds`),
+an argument that holds for any box containing the implied one; so widening keeps every rule and the
 confinement exact. A variable without an upper bound is allowed when it is an *epigraph*
 variable ``t``: minimised (objective coefficient >= 0) and met only in rows ``t >= l(x)`` with
 no other epigraph variable (the L1 objective's ``u >= ±(x' - x)``). It gets the upper bound
@@ -58,9 +59,9 @@ difference constraints, the dual of a minimum-cost flow. A non-empty integral po
 lattice point, so the lattice program is feasible exactly when the continuous one is. Taking
 the minimum over the integer variables' values: **the lattice program's optimum equals the
 continuous optimum, and it is infeasible exactly when the continuous program is.** Rows marked
-valid inequalities (:func:`tamp_grounder_opt.program.mark_valid`: cuts that every feasible point
-satisfies) leave the argument alone: without them the continuous optimum is the same, and, since
-lattice points of the program are feasible points, they cut off none of those either.
+valid inequalities (:func:`.program.mark_valid`: cuts that every feasible point satisfies)
+leave the argument alone: without them the continuous optimum is the same, and, since lattice
+points of the program are feasible points, they cut off none of those either.
 
 **A cap on the cost.** A row ``c·x <= B`` whose coefficients are the objective's (the row
 "costs at most the budget" that the grounder's guesses add) is not translated as a row: it
@@ -84,7 +85,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from tamp_grounder_opt.program import LinearProgram
+from tamp_grounder_opt.backends.program import LinearProgram
 
 NOISE = 1e-6
 """Float noise, in lattice units (plus ``REL_NOISE`` times the value): a number within it of
@@ -458,3 +459,29 @@ def _objective(lp: LinearProgram, lat: Lattice) -> None:
     lat.objective = {int(j): int(v) for j, v in zip(nz, np.round(o[nz] * scale), strict=True)}
     lat.objective_scale = 1.0 / scale
     lat.inexact.append("the objective's coefficients were rounded")
+
+
+PACKING_MIN = 3
+"""Fewer boxes than this in a packing are no more than the pairwise rows already say."""
+
+
+@dataclass(frozen=True)
+class Side:
+    """One side of a box on one axis in lattice units, ``const + per_turn·t`` where ``t`` is
+    the box's turn (a binary column, or none), at the column ``base`` (none: fixed)."""
+
+    base: int | None
+    const: int
+    per_turn: int
+
+
+@dataclass(frozen=True)
+class Box:
+    """A box of a packing on the lattice, which CP-SAT keeps apart from the packing's other
+    boxes (``NoOverlap2D``): per axis its low and high side. Whoever makes one rounds it so
+    that two boxes the program keeps apart are apart here too
+    (:func:`tamp_grounder_opt.search.packing.lattice_box`)."""
+
+    turn: int | None
+    low: tuple[Side, Side]
+    high: tuple[Side, Side]

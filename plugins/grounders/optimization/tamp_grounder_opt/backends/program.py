@@ -1,7 +1,7 @@
 """A linear mixed-integer program as arrays: from a Pyomo model or from an MPS file.
 
-Solvers that are not driven through Pyomo (CP-SAT on a lattice, :mod:`tamp_grounder_opt.cpsat`)
-and the comparison of solvers on exported programs (:mod:`tamp_grounder_opt.compare`) read the
+Solvers that are not driven through Pyomo (CP-SAT on a lattice, :mod:`.cpsat`) and the
+comparison of solvers on exported programs (:mod:`tamp_grounder_opt.tools.compare`) read the
 same form, so a program solved inside the grounder and the same program read back from its
 MPS file go through exactly the same translation.
 
@@ -134,7 +134,7 @@ def write(lp: LinearProgram, path: Path) -> None:
     exactly the program a solver got (a program without objective gets a zero one)."""
     import highspy
 
-    from tamp_grounder_opt.highs import quiet_highs
+    from tamp_grounder_opt.backends.highs import quiet_highs
 
     h = quiet_highs()
     m, n = lp.shape
@@ -216,7 +216,7 @@ def from_file(path: Path) -> LinearProgram:
     :func:`write` names marked ones) are marked valid inequalities."""
     import highspy
 
-    from tamp_grounder_opt.highs import quiet_highs
+    from tamp_grounder_opt.backends.highs import quiet_highs
 
     h = quiet_highs()
     status = h.readModel(str(path))

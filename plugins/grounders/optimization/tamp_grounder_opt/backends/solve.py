@@ -21,8 +21,8 @@ from pyomo.contrib.solver.common.factory import SolverFactory
 from pyomo.contrib.solver.common.results import SolutionStatus, TerminationCondition
 from pyomo.core.expr.visitor import identify_variables
 
-from tamp_grounder_opt.highs import HIGHS_SEARCH
-from tamp_grounder_opt.outcome import Outcome
+from tamp_grounder_opt.backends.highs import HIGHS_SEARCH
+from tamp_grounder_opt.backends.outcome import Outcome
 
 SOLVERS = {"highs": "highs", "scip": "scip_persistent", "gurobi": "gurobi_persistent"}
 """Solvers driven through Pyomo's persistent interfaces; ``cpsat`` is ours (:mod:`cpsat`)."""
@@ -49,7 +49,7 @@ def make_solver(name: str, lattice_m: float = 1e-5, workers: int = 2):
     none."""
     if name == "cpsat":
         try:
-            from tamp_grounder_opt.cpsat import CpSatSolver
+            from tamp_grounder_opt.backends.cpsat import CpSatSolver
         except ImportError as err:
             raise ValueError(f"solver 'cpsat' is not available ({INSTALL[name]}): {err}") from None
         return CpSatSolver(lattice_m, workers)
@@ -233,8 +233,17 @@ def run(
     return Outcome("error", reason=f"{name}: termination {tc.name}")
 
 
+def scip_iis(solver) -> list:
+    """The Pyomo constraints whose rows SCIP's own ``generateIIS`` puts in an irreducible
+    infeasible subset, for the model that ``solver`` (a ``scip`` solver of
+    :func:`make_solver`) last found infeasible; in SCIP's order."""
+    by_name = {scip.name: con for con, scip in solver._pyomo_con_to_solver_con_map.items()}
+    subscip = solver._solver_model.generateIIS().getSubscip()
+    return [by_name[cons.name] for cons in subscip.getConss() if cons.name in by_name]
+
+
 def _size_limited(model) -> str:
-    from tamp_grounder_opt.program import from_pyomo
+    from tamp_grounder_opt.backends.program import from_pyomo
 
     rows, columns = from_pyomo(model).shape
     return (

@@ -1,5 +1,5 @@
 """Where a buffer may stand, as far as the objects that stand still decide: the regions that
-give the least costs of :mod:`tamp_grounder_opt.bounds` (boxes only).
+give the least costs of :mod:`tamp_grounder_opt.formulation.bounds` (boxes only).
 
 A buffer placed at step ``t`` stays until it is picked again. Meanwhile it must clear every
 object standing still at ``t`` (its footprint, and the hand releasing it), every object later
@@ -20,8 +20,8 @@ from tamp_core.grounding import support_in
 from tamp_core.model import Problem
 from tamp_core.model.geometry import Rect
 from tamp_core.skeleton import Skeleton, SkeletonStep
-from tamp_grounder_opt.bounds import Box, Free, Region
-from tamp_grounder_opt.model import as_shape, parity_of, place_at
+from tamp_grounder_opt.formulation.bounds import Box, Free, Region
+from tamp_grounder_opt.formulation.model import as_shape, parity_of, place_at
 
 Fixed = tuple[float, float, int]
 """A position that no variable decides: x, y and the parity of the object's orientation."""

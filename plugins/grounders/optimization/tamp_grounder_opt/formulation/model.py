@@ -36,7 +36,7 @@ from tamp_core.model.geometry import Circle, Primitive, Rect, intersects, quarte
 from tamp_core.model.problem import stack_bases
 from tamp_core.rules import reaches_above, tower_regions
 from tamp_core.skeleton import Skeleton
-from tamp_grounder_opt.bounds import Anchor, Box
+from tamp_grounder_opt.formulation.bounds import Anchor, Box
 
 MARGIN_M = 1e-5
 """Clearance the program keeps between primitives, above the validator's 1e-6 m tolerance, so a
@@ -218,7 +218,7 @@ class GroundingModel:
     """Per step, the buffer placement whose variables decide the hand's position (or None)."""
     start: GroundingModel | None = None
     """A solved model of the same skeleton whose grounding every solve of this one starts
-    from (:mod:`tamp_grounder_opt.warmstart`)."""
+    from (:mod:`tamp_grounder_opt.search.warmstart`)."""
     forbids: dict[tuple[int, int], Group] = field(default_factory=dict)
     """(binary's id, value) -> a group that forbids that value of that binary by itself."""
 
@@ -245,7 +245,7 @@ class GroundingModel:
     table's only: over the whole table they are constant conflicts)."""
     apart: dict[Group, tuple[Placed, Placed]] = field(default_factory=dict)
     """Groups over a variable position that keep exactly two boxes apart, with the boxes:
-    what CP-SAT's packings are made of (:mod:`tamp_grounder_opt.packing`)."""
+    what CP-SAT's packings are made of (:mod:`tamp_grounder_opt.search.packing`)."""
     lazy: dict[Group, list[tuple[Placed, Placed]]] = field(default_factory=dict)
     """Groups over variable positions, with their primitive pairs: they can start inactive and
     be switched on when a solution violates them (see :meth:`violated`)."""

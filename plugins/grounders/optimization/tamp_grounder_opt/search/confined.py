@@ -1,12 +1,16 @@
 """The optimum of one skeleton's program, searched within the bounds guessed costs imply.
 
-Every buffer has a least cost (:mod:`tamp_grounder_opt.bounds`); a cost guessed above their
-sum confines every buffer to a box, and a program within the boxes is small. Guesses climb from
-the least cost until one has a grounding, and that grounding is then proven optimal over the
-whole table, or bettered, by the program within the bounds its own cost implies, with the
-relaxations over pairs of buffers (:mod:`tamp_grounder_opt.relax`) when that program is hard.
-Every answer is exact: an optimum within a guess's bounds that is no dearer than the guess is
-the optimum over the whole table, since anything cheaper would lie within them.
+Every buffer has a least cost (:mod:`tamp_grounder_opt.formulation.bounds`); a cost guessed
+above their sum confines every buffer to a box, and a program within the boxes is small.
+Guesses climb from the least cost until one has a grounding, and that grounding is then proven
+optimal over the whole table, or bettered, by the program within the bounds its own cost
+implies, with the relaxations over pairs of buffers (:mod:`tamp_grounder_opt.search.relax`)
+when that program is hard. Every answer is exact: an optimum within a guess's bounds that is no
+dearer than the guess is the optimum over the whole table, since anything cheaper would lie
+within them.
+
+The search decides which programs to solve; the grounder that runs it builds and solves them,
+with its options and its solvers (:class:`Grounding`).
 """
 
 from __future__ import annotations
@@ -14,12 +18,12 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, Protocol
 
-from tamp_grounder_opt.bounds import Bounds
-from tamp_grounder_opt.model import GroundingModel
-from tamp_grounder_opt.outcome import Outcome
-from tamp_grounder_opt.relax import (
+from tamp_grounder_opt.backends import PROOF_GAP, Outcome
+from tamp_grounder_opt.formulation.bounds import Bounds, Box, Free
+from tamp_grounder_opt.formulation.model import GroundingModel, ModelBuilder
+from tamp_grounder_opt.search.relax import (
     SAFETY,
     Cut,
     coupled,
@@ -27,14 +31,75 @@ from tamp_grounder_opt.relax import (
     lower_bound,
     others_bounds,
 )
-from tamp_grounder_opt.solve import PROOF_GAP
 
 if TYPE_CHECKING:
     from tamp_core.skeleton import Skeleton
-    from tamp_grounder_opt.grounder import _OptimizationGrounder
 
 Found = tuple[GroundingModel, Outcome]
 """A model that holds a solution, and that solution's outcome."""
+
+
+class SearchOptions(Protocol):
+    """The grounder's options that the search reads
+    (:class:`tamp_grounder_opt.grounder.OptOptions`)."""
+
+    @property
+    def confine(self) -> bool: ...
+    @property
+    def objective(self) -> str: ...
+    @property
+    def proof_solver(self) -> str | None: ...
+
+
+class Grounding(Protocol):
+    """What the search asks of the grounder that runs it
+    (:class:`tamp_grounder_opt.grounder._OptimizationGrounder`, which the search may not import:
+    it lies above): its options, its builder of programs, and its solves, each with the
+    grounder's solvers, exports and lazy rounds."""
+
+    options: SearchOptions
+    builder: ModelBuilder
+
+    def free_space_of(self, skeleton: Skeleton, turns: Any = None) -> Free: ...
+
+    def solve_within(
+        self,
+        skeleton: Skeleton,
+        boxes: dict[int, Box],
+        cuts: list[Cut],
+        deadline: float,
+        budget: float | None = None,
+        nodes: int | None = None,
+        solver: str | None = None,
+        start: GroundingModel | None = None,
+    ) -> Found: ...
+
+    def solve_model(
+        self,
+        gm: GroundingModel,
+        cuts: list[Cut],
+        deadline: float,
+        budget: float | None = None,
+        nodes: int | None = None,
+    ) -> Outcome: ...
+
+    def solve_lazily(
+        self, gm: GroundingModel, deadline: float, nodes: int | None = None, kind: str = "table"
+    ) -> Outcome: ...
+
+    def solve_once(
+        self,
+        gm: GroundingModel,
+        deadline: float,
+        nodes: int | None = None,
+        kind: str = "table",
+        start: bool = False,
+    ) -> Outcome: ...
+
+    def solver_for(self, gm: GroundingModel, name: str) -> Any: ...
+
+    def decides(self) -> bool: ...
+
 
 GUESS_SLACK = 0.04
 """The first guessed cost: this fraction above the least cost, plus ``GUESS_MIN``."""
@@ -69,7 +134,7 @@ class ConfinedSearch:
 
     def __init__(
         self,
-        grounder: _OptimizationGrounder,
+        grounder: Grounding,
         skeleton: Skeleton,
         whole: GroundingModel,
         deadline: float,
@@ -95,7 +160,7 @@ class ConfinedSearch:
 
     def _search(self) -> Found:
         """Solve within the bounds guessed costs imply, so the programs stay small, and prove
-        the result optimal for the whole table (see :mod:`bounds`).
+        the result optimal for the whole table (see :mod:`tamp_grounder_opt.formulation.bounds`).
 
         The guesses climb from the least cost; the program within each guess's bounds is
         solved: infeasible, nothing costs that little; an optimum no dearer than the guess is

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
-from tamp_grounder_opt.model import Group
+from tamp_grounder_opt.formulation.model import Group
 
 Feasible = Callable[[Sequence[Group]], bool]
 """Whether the model with exactly these groups active is feasible (raises IisTimeout)."""

@@ -25,36 +25,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from dataclasses import dataclass
 
 from tamp_core.model.geometry import Rect
-from tamp_grounder_opt.model import MARGIN_M, GroundingModel, Placed
+from tamp_grounder_opt.backends import PACKING_MIN, Box, Side
+from tamp_grounder_opt.formulation.model import MARGIN_M, GroundingModel, Placed
 
 MAX_CLIQUES = 64
 """Packings handed to CP-SAT at most (the largest first): each is one global constraint."""
-MIN_SIZE = 3
-"""Fewer boxes than this are no more than the pairwise rows already say."""
-
-
-@dataclass(frozen=True)
-class Side:
-    """One side of a box on one axis in lattice units, ``const + per_turn·t`` where ``t`` is
-    the box's turn (a binary column, or none), at the column ``base`` (none: fixed)."""
-
-    base: int | None
-    const: int
-    per_turn: int
-
-
-@dataclass(frozen=True)
-class Box:
-    """A box of a packing on the lattice: per axis its low and high side, rounded inwards
-    (and the high side extended by the margin), so that two boxes the program keeps apart
-    are apart here too."""
-
-    turn: int | None
-    low: tuple[Side, Side]
-    high: tuple[Side, Side]
 
 
 def _key(p: Placed) -> tuple:
@@ -64,7 +41,7 @@ def _key(p: Placed) -> tuple:
 
 def cliques(gm: GroundingModel) -> list[list[Placed]]:
     """Sets of moving boxes that the active groups of ``gm`` keep pairwise apart (maximal
-    cliques of at least ``MIN_SIZE`` boxes, the largest first)."""
+    cliques of at least ``PACKING_MIN`` boxes, the largest first)."""
     items: dict[tuple, Placed] = {}
     edges: dict[tuple, set[tuple]] = {}
     for group, (a, b) in gm.apart.items():
@@ -75,9 +52,20 @@ def cliques(gm: GroundingModel) -> list[list[Placed]]:
         items.setdefault(kb, b)
         edges.setdefault(ka, set()).add(kb)
         edges.setdefault(kb, set()).add(ka)
-    found = [c for c in _maximal_cliques(edges) if len(c) >= MIN_SIZE]
+    found = [c for c in _maximal_cliques(edges) if len(c) >= PACKING_MIN]
     found.sort(key=len, reverse=True)
     return [[items[k] for k in c] for c in found[:MAX_CLIQUES]]
+
+
+def packings(gm: GroundingModel, column: dict[int, int], step: float) -> list[list[Box]]:
+    """The packings of ``gm`` as its groups are now set (:func:`cliques`), on the lattice of
+    ``step`` (``column``: a Pyomo variable's id to its column in the program solved): what a
+    CP-SAT solver is handed (``CpSatSolver.packings``, :mod:`tamp_grounder_opt.backends.cpsat`)."""
+    out = []
+    for clique in cliques(gm):
+        boxes = (lattice_box(p, column, step) for p in clique)
+        out.append([b for b in boxes if b is not None])
+    return out
 
 
 def _maximal_cliques(edges: dict[tuple, set[tuple]]) -> Iterable[list[tuple]]:
@@ -99,7 +87,9 @@ def _maximal_cliques(edges: dict[tuple, set[tuple]]) -> Iterable[list[tuple]]:
 
 def lattice_box(p: Placed, column: dict[int, int], step: float) -> Box | None:
     """``p`` on the lattice of ``step`` (``column``: a Pyomo variable's id to its column), or
-    None when its position or turn is neither a constant nor a column of the program."""
+    None when its position or turn is neither a constant nor a column of the program: per
+    axis its low and high side rounded inwards, and the high side extended by the margin, so
+    that two boxes the program keeps apart are apart on the lattice too."""
     rect = p.local
     if not isinstance(rect, Rect):
         return None

@@ -42,7 +42,7 @@ import pyomo.environ as pyo
 import pyscipopt
 
 from tamp_core.model import Circle, Problem
-from tamp_grounder_opt.model import MARGIN_M, GroundingModel, Group
+from tamp_grounder_opt.formulation.model import MARGIN_M, GroundingModel, Group
 
 EPS = 1e-9
 """Slack on feasibility of a candidate: far below the program's own clearance (``MARGIN_M``,
@@ -371,7 +371,7 @@ def _apart(
 
 
 APART_OPTIONS = {
-    "numerics/feastol": 1e-9,  # as the grounding model's (solve.py): rows on squared distances
+    "numerics/feastol": 1e-9,  # as in backends/solve.py: rows on squared distances
     "heuristics/multistart/freq": -1,
     "heuristics/subnlp/freq": -1,
 }

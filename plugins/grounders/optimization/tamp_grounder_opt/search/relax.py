@@ -29,10 +29,8 @@ import numpy as np
 import pyomo.environ as pyo
 from pyomo.core.expr.visitor import identify_variables
 
-from tamp_grounder_opt.highs import HIGHS_SEARCH, quiet_highs
-from tamp_grounder_opt.model import GroundingModel, Group
-from tamp_grounder_opt.outcome import Outcome
-from tamp_grounder_opt.program import mark_valid
+from tamp_grounder_opt.backends import HIGHS_SEARCH, Outcome, mark_valid, quiet_highs
+from tamp_grounder_opt.formulation.model import GroundingModel, Group
 
 Solve = Callable[[GroundingModel], Outcome]
 """Solves the model as its groups and weights are set (the grounder's solver and deadline)."""
@@ -223,7 +221,7 @@ def _relax(gm: GroundingModel, s: frozenset[int] | None) -> tuple[int, ...]:
 
 def lower_bound(n_moves: int, cuts: Iterable[Cut]) -> float:
     """The least total cost of the moves that the cuts allow: an LP over one cost per move."""
-    import highspy  # a dependency of the distribution; imported late, as in solve.py
+    import highspy  # a dependency of the distribution; imported late, as in backends/solve.py
 
     cuts = list(cuts)
     if not cuts:

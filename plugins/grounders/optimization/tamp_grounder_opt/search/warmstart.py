@@ -1,6 +1,6 @@
 """A grounding already found, handed to the solver of a wider program as its start.
 
-A proof solves the program within the bounds of the incumbent's cost (:mod:`search`), and the
+A proof solves the program within the bounds of the incumbent's cost (:mod:`.confined`), and the
 incumbent is a solution of that program too. Without it, HiGHS finds that solution again only
 at the end of its search: on OP-7's last program (seed 8107) the optimum, already known from
 the program before, turns up after 259 of 265 nodes; with it as a start, 49 nodes prove it.
@@ -15,7 +15,7 @@ from __future__ import annotations
 import pyomo.environ as pyo
 from pyomo.core.expr.visitor import identify_variables
 
-from tamp_grounder_opt.model import GroundingModel
+from tamp_grounder_opt.formulation.model import GroundingModel
 
 HOLDS = 1e-7
 """How far a half-plane may miss at the incumbent's values and still be chosen: the solver's

@@ -7,13 +7,14 @@
 ``DIR`` is a folder written by ``tamp solve --export-programs DIR``. Without ``FILE`` names,
 the minimisation programs of its index are taken; ``--final`` keeps those of the last skeleton
 (the one the plan grounds). Each solver gets one thread and a relative gap of 0: HiGHS (with
-the grounder's search settings, :data:`highs.HIGHS_SEARCH`; ``highs-defaults``: its own) and
-SCIP read the MPS file themselves, Gurobi too (when gurobipy and a licence are here), and CP-SAT
-solves the file's program through the grounder's own lattice translation (``--lattice-m``), once
-per ``--workers`` value. Times are wall-clock seconds of the solve alone (for CP-SAT: the
-translation and the solve), not counting reading the file. A program that the grounder
-solved from a start (the incumbent, for a proof) has it beside it (``.mst``): HiGHS, SCIP and
-Gurobi get the same start (``--no-starts``: none), CP-SAT none, as in the grounder.
+the grounder's search settings, :data:`~tamp_grounder_opt.backends.highs.HIGHS_SEARCH`;
+``highs-defaults``: its own) and SCIP read the MPS file themselves, Gurobi too (when gurobipy
+and a licence are here), and CP-SAT solves the file's program through the grounder's own
+lattice translation (``--lattice-m``), once per ``--workers`` value. Times are wall-clock
+seconds of the solve alone (for CP-SAT: the translation and the solve), not counting reading
+the file. A program that the grounder solved from a start (the incumbent, for a proof) has it
+beside it (``.mst``): HiGHS, SCIP and Gurobi get the same start (``--no-starts``: none),
+CP-SAT none, as in the grounder.
 """
 
 from __future__ import annotations
@@ -27,12 +28,12 @@ from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 
-from tamp_grounder_opt.cpsat import LATTICE_M, solve_lattice
-from tamp_grounder_opt.export import INDEX
-from tamp_grounder_opt.highs import HIGHS_SEARCH, quiet_highs
-from tamp_grounder_opt.lattice import LatticeError, translate
-from tamp_grounder_opt.program import START_SUFFIX, from_file, read_start
-from tamp_grounder_opt.solve import GUROBI_LIMIT
+from tamp_grounder_opt.backends.cpsat import LATTICE_M, solve_lattice
+from tamp_grounder_opt.backends.highs import HIGHS_SEARCH, quiet_highs
+from tamp_grounder_opt.backends.lattice import LatticeError, translate
+from tamp_grounder_opt.backends.program import START_SUFFIX, from_file, read_start
+from tamp_grounder_opt.backends.solve import GUROBI_LIMIT
+from tamp_grounder_opt.tools.export import INDEX
 
 
 @dataclass(frozen=True)
@@ -103,7 +104,7 @@ def scip(path: Path, limit: float, start: Start = None) -> Result:
         m.addSol(sol)
     m.setParam("limits/time", limit)
     m.setParam("limits/gap", 0.0)
-    m.setParam("numerics/feastol", 1e-9)  # as the grounder sets it (solve.py)
+    m.setParam("numerics/feastol", 1e-9)  # as the grounder sets it (backends/solve.py)
     started = time.monotonic()
     m.optimize()
     seconds = time.monotonic() - started

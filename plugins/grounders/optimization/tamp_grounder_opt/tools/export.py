@@ -1,10 +1,11 @@
 """Every grounding program the grounder solves, written to a folder (option ``export_programs``,
 ``tamp solve --export-programs DIR``), so that any solver can be compared on exactly these
-programs (:mod:`tamp_grounder_opt.compare`).
+programs (:mod:`tamp_grounder_opt.tools.compare`).
 
 A linear program (the AABB model with the L1 objective) is written through HiGHS from the same
-arrays CP-SAT's translation reads (:mod:`program`); a quadratic one (the circle model, or the
-squared objective) as LP only, by Pyomo's writer (with a zero objective for an IIS check).
+arrays CP-SAT's translation reads (:mod:`tamp_grounder_opt.backends.program`); a quadratic one
+(the circle model, or the squared objective) as LP only, by Pyomo's writer (with a zero
+objective for an IIS check).
 
 Each program is written, just before it is solved, as MPS and LP, named
 ``s{skeleton}-n{solve}-a{actions}-{kind}-{sense}``: the skeleton's number in this run, the
@@ -12,12 +13,13 @@ solve's number within the skeleton, the skeleton's length, which solve it is, an
 objective) or ``feas`` (none: an IIS check). ``kind`` is ``guess`` (within the bounds a guessed
 cost implies), ``proof`` (a guess after the relaxations over pairs, with the row "costs at
 most the guess"), ``table`` (over the whole table), ``relax`` (a relaxation over a buffer or
-two, :mod:`relax`), ``iis`` (a check of the IIS search) or ``polish`` (the solution's binaries
-fixed, a linear program that returns its exact vertex); a lazy solve's rounds each add a
-program of the same kind. A program solved from a start (a proof, from the incumbent:
-:mod:`warmstart`) also gets ``….mst``: the start's integer values, one ``name value`` line
-each, as Gurobi's MIP-start files have them. ``index.csv`` gets one row per program once it
-is solved, so a run stopped by its timeout still leaves a valid index.
+two, :mod:`tamp_grounder_opt.search.relax`), ``iis`` (a check of the IIS search) or ``polish``
+(the solution's binaries fixed, a linear program that returns its exact vertex); a lazy solve's
+rounds each add a program of the same kind. A program solved from a start (a proof, from the
+incumbent: :mod:`tamp_grounder_opt.search.warmstart`) also gets ``….mst``: the start's integer
+values, one ``name value`` line each, as Gurobi's MIP-start files have them. ``index.csv``
+gets one row per program once it is solved, so a run stopped by its timeout still leaves a
+valid index.
 
 Every file is written whole or not at all, never through a symlink
 (:func:`tamp_core.files.replacing`): the index is rewritten, as a new file renamed onto the old
@@ -39,9 +41,9 @@ from pyomo.core.expr.visitor import identify_variables
 from tamp_core.errors import InputError
 from tamp_core.files import output_dir, replacing, write_text
 from tamp_core.roles import OptionError
-from tamp_grounder_opt.outcome import Outcome
-from tamp_grounder_opt.program import START_SUFFIX, from_pyomo, write, write_start
-from tamp_grounder_opt.solve import run
+from tamp_grounder_opt.backends.outcome import Outcome
+from tamp_grounder_opt.backends.program import START_SUFFIX, from_pyomo, write, write_start
+from tamp_grounder_opt.backends.solve import run
 
 INDEX = "index.csv"
 FIELDS = [
@@ -93,9 +95,9 @@ class ProgramExport:
         nodes: int | None = None,
         start: bool = False,
     ) -> Outcome:
-        """Write the program, then solve it as :func:`solve.run` does until ``deadline`` (the
-        writing is not counted in the solve time it records). A node limit given to the solver
-        is not part of the file."""
+        """Write the program, then solve it as :func:`tamp_grounder_opt.backends.run` does until
+        ``deadline`` (the writing is not counted in the solve time it records). A node limit
+        given to the solver is not part of the file."""
         self.solves += 1
         stem = f"s{self.skeleton:03d}-n{self.solves:03d}-a{self.actions}-{kind}"
         file, sense, size = _write(model, self.folder, stem, start)
