@@ -18,7 +18,6 @@ solve's child process (``tamp_core.supervise``), where z3 runs, and not the comm
 from __future__ import annotations
 
 import contextlib
-import json
 import math
 import os
 import queue
@@ -145,7 +144,7 @@ class Run:
             start_new_session=True,
             preexec_fn=ignore if ignore_sigint else None,
         )
-        self.lines: queue.Queue[str] = queue.Queue()
+        self.lines: queue.Queue[str | None] = queue.Queue()
         self.err: list[str] = []
         self.out: list[str] = []
         self.cpu_s: float | None = None  # the CPU time it and its children spent, once ended
@@ -161,6 +160,8 @@ class Run:
             into.append(line.rstrip("\n"))
             if stream is self.proc.stderr:
                 self.lines.put(line.rstrip("\n"))
+        if stream is self.proc.stderr:
+            self.lines.put(None)  # the end: no more lines will come
 
     def in_check(self) -> None:
         """Return once z3's check has started and run for ``IN_CHECK_CPU_S`` of CPU."""
@@ -171,6 +172,10 @@ class Run:
             except queue.Empty:
                 self.stop()
                 pytest.fail(f"no z3 check began; stderr: {self.err}")
+            if line is None:
+                pytest.fail(
+                    f"ended before a z3 check began; stdout: {self.out}; stderr: {self.err}"
+                )
             if line == STARTS:
                 break
         began = _cpu_s(self.proc.pid)
@@ -221,11 +226,11 @@ def _tamp_solve(hard: tuple[Path, Path], out: Path, timeout_s: float, **kwargs) 
 
 @pytest.mark.slow
 def test_an_ignored_sigint_does_not_reach_z3(hard: tuple[Path, Path], tmp_path: Path) -> None:
-    """SIGINT ignored, a SIGINT to the group every half second (start-up, grounding, then the
-    long check, into which some surely fall): the solve runs to its own timeout, which its
-    stats account for in full."""
-    timeout_s = 10.0
-    run = _tamp_solve(hard, tmp_path, timeout_s, ignore_sigint=True)
+    """SIGINT ignored, a SIGINT to the group every half second from the start (start-up,
+    grounding, then the long check): four of them, and 2 s of CPU, into the check, the check
+    still runs, the only one begun, and no plan is written. Had z3 caught a SIGINT, its check
+    would have ended as if its time were up, and the solve with it (status ``timeout``)."""
+    run = _tamp_solve(hard, tmp_path, 3600.0, ignore_sigint=True)
     sent = [0]
     ended = threading.Event()
 
@@ -239,18 +244,22 @@ def test_an_ignored_sigint_does_not_reach_z3(hard: tuple[Path, Path], tmp_path: 
 
     sender = threading.Thread(target=interrupt, daemon=True)
     sender.start()
-    run.in_check()
-    before_check = sent[0]
+    try:
+        run.in_check()
+        during, began = sent[0], _cpu_s(run.proc.pid)
+        guard = time.monotonic() + GUARD_S
+        while sent[0] < during + 4 or _cpu_s(run.proc.pid) < began + 2.0:
+            assert run.running(), f"the check ended under SIGINT; stderr: {run.err}"
+            assert time.monotonic() < guard, "z3's check spends no CPU"
+            time.sleep(0.05)
+        assert run.running() and run.err == [STARTS]  # one check, no traceback
+    finally:
+        ended.set()
+        sender.join()
+        run.stop()
     run.wait()
-    ended.set()
-    sender.join()
-    assert sent[0] > before_check, "no SIGINT was sent during z3's check"
-    assert run.proc.returncode == 1, run.err
-    assert run.err == [STARTS]  # one check, no traceback
-    plan = json.loads((tmp_path / "plan.json").read_text())
-    assert (plan["status"], plan["message"]) == ("timeout", "the overall timeout was reached")
-    spent = plan["stats"]["setup_s"] + plan["stats"]["total_s"]
-    assert spent >= timeout_s - 0.3, f"ended after {spent:.1f} s of a {timeout_s} s limit"
+    assert run.proc.returncode == -signal.SIGKILL  # ours: it never ended by itself
+    assert not (tmp_path / "plan.json").exists()
 
 
 @pytest.mark.slow
