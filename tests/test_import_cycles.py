@@ -31,13 +31,18 @@ def _owner(name: str, modules: dict[str, Path]) -> str | None:
     return name or None
 
 
-def _imports(tree: ast.AST) -> list[str]:
-    """Every absolute module an import statement names, skipping ``TYPE_CHECKING`` blocks;
-    ``from a import b`` names ``a`` and ``a.b`` (b may be a submodule)."""
+def _imports(tree: ast.AST, type_checking: bool = False) -> list[str]:
+    """Every absolute module an import statement names, skipping ``TYPE_CHECKING`` blocks
+    unless ``type_checking``; ``from a import b`` names ``a`` and ``a.b`` (b may be a
+    submodule)."""
     found: list[str] = []
 
     def visit(node: ast.AST) -> None:
-        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+        if (
+            not type_checking
+            and isinstance(node, ast.If)
+            and "TYPE_CHECKING" in ast.unparse(node.test)
+        ):
             for child in node.orelse:
                 visit(child)
             return
@@ -53,11 +58,14 @@ def _imports(tree: ast.AST) -> list[str]:
     return found
 
 
-def import_graph() -> dict[str, set[str]]:
+def import_graph(type_checking: bool = False) -> dict[str, set[str]]:
+    """Each project module's project imports; with ``type_checking``, those made for type
+    checkers only too (no cycle, but a dependency all the same: the layers of a package count
+    them, ``tests/plugins/grounders/optimization/test_layers.py``)."""
     modules = _modules()
     graph: dict[str, set[str]] = {m: set() for m in modules}
     for name, path in modules.items():
-        for imported in _imports(ast.parse(path.read_text(), str(path))):
+        for imported in _imports(ast.parse(path.read_text(), str(path)), type_checking):
             target = _owner(imported, modules)
             if target is not None and target != name:
                 graph[name].add(target)
@@ -129,3 +137,4 @@ def test_a_lazy_import_counts_and_a_type_checking_one_does_not():
     )
     names = _imports(tree)
     assert "tamp_core.model.problem" in names and "tamp_core.loop" not in names
+    assert "tamp_core.loop" in _imports(tree, type_checking=True)
