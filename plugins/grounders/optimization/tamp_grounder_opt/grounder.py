@@ -15,7 +15,7 @@ import time
 from dataclasses import replace
 from functools import partial
 from pathlib import Path
-from typing import ClassVar, Literal
+from typing import Any, ClassVar, Literal
 
 import pyomo.environ as pyo
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
@@ -74,65 +74,115 @@ MAX_WORKERS = 256
 """The most CP-SAT workers (``workers: 1e20`` was a TypeError inside OR-Tools)."""
 
 
+Layer = Literal["formulation", "search", "backends", "tools"]
+"""The layer of the grounder that reads an option (the packages of :mod:`tamp_grounder_opt`)."""
+SetBy = Literal["user", "research"]
+"""Who sets an option: a user (what to solve, with what, where the programs go), or research
+(a knob of the search or of the proof, for ablations and measurements: its default is the
+measured best)."""
+
+
+def _option(layer: Layer, set_by: SetBy, description: str, **field) -> Any:
+    """A field of :class:`OptOptions` of ``layer``, set by ``set_by``. Both open its
+    description (``[user, backends] ...``), which is what the docs' option tables and ``tamp
+    plugins --verbose`` show, and are kept in its JSON schema as ``layer`` and ``set_by``."""
+    extra = {"layer": layer, "set_by": set_by}
+    return Field(description=f"[{set_by}, {layer}] {description}", json_schema_extra=extra, **field)
+
+
 class OptOptions(BaseModel):
+    """The optimization grounders' options, grouped by the layer that reads them: the
+    formulation, the back ends, the search, the tools.
+
+    A user sets ``objective``, ``solver`` (with ``solver: cpsat``, also ``workers`` and
+    ``lattice_m``) and ``export_programs``. The others (``proof_solver`` and the search's
+    ``confine``, ``points``, ``decide``, ``lazy``, ``iis``) are research knobs: each changes how a
+    skeleton's program is settled, and its default is the measured best (docs/grounders.md)."""
+
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
-    solver: Literal["highs", "scip", "cpsat", "gurobi"] = Field(
+    # ---- the formulation: the program itself
+    objective: Literal["squared", "l1"] = _option(
+        "formulation",
+        "user",
+        "sum of squared hand moves between steps (the paper's), or their L1 length",
+        default="squared",
+    )
+
+    # ---- the back ends: what solves the programs
+    solver: Literal["highs", "scip", "cpsat", "gurobi"] = _option(
+        "backends",
+        "user",
+        "highs, scip, gurobi (optional, through Pyomo) or cpsat (OR-Tools CP-SAT on an integer "
+        "lattice of lattice_m metres; AABB model with objective l1 only)",
         default="scip",
-        description="highs, scip, gurobi (optional, through Pyomo) or cpsat (OR-Tools CP-SAT "
-        "on an integer lattice of lattice_m metres; AABB model with objective l1 only)",
     )
-    proof_solver: Literal["highs", "scip", "cpsat", "gurobi"] | None = Field(
-        default=None,
-        description="the solver of the last, hardest program of a skeleton (the proof of its "
-        "optimum after the pairs' relaxations); none: the solver",
+    workers: int = _option(
+        "backends", "user", "cpsat: parallel search workers", default=2, ge=1, le=MAX_WORKERS
     )
-    decide: Literal["cpsat"] | None = Field(
-        default="cpsat",
-        description="the guesses of a cost that the solver does not settle in a few thousand "
-        "nodes, near the optimum of a hard skeleton, decided one by one by CP-SAT with its "
-        "packing constraint (see search.py); none: the proof_solver proves the optimum",
-    )
-    lattice_m: float = Field(
+    lattice_m: float = _option(
+        "backends",
+        "user",
+        "cpsat: the lattice step in metres (see backends/cpsat.py)",
         default=1e-5,
         ge=MIN_LATTICE_M,
         le=MAX_LATTICE_M,
-        description="cpsat: the lattice step in metres (see cpsat.py)",
     )
-    workers: int = Field(
-        default=2, ge=1, le=MAX_WORKERS, description="cpsat: parallel search workers"
-    )
-    export_programs: str | None = Field(
+    proof_solver: Literal["highs", "scip", "cpsat", "gurobi"] | None = _option(
+        "backends",
+        "research",
+        "the solver of the last, hardest program of a skeleton (the proof of its optimum "
+        "after the pairs' relaxations); none: the solver",
         default=None,
-        description="a folder: every program solved is written there as MPS and LP, with an "
-        "index.csv (tamp solve --export-programs DIR sets it; see export.py)",
-    )
-    objective: Literal["squared", "l1"] = Field(
-        default="squared",
-        description="sum of squared hand moves between steps (the paper's), or their L1 length",
-    )
-    iis: Literal["quickxplain", "deletion", "scip", "none"] = Field(
-        default="quickxplain",
-        description="how an IIS of groups is found: QuickXplain or a deletion filter on the "
-        "persistent model, SCIP's own generateIIS (then made irreducible over groups), or not",
-    )
-    lazy: bool = Field(
-        default=False,
-        description="add pairwise groups over buffer positions only when a solution violates "
-        "them (exact; much faster on long skeletons)",
     )
 
-    points: bool = Field(
+    # ---- the search: how a skeleton's program is settled (research knobs)
+    confine: bool = _option(
+        "search",
+        "research",
+        "solve with each buffer bounded near the hand's path by a guessed cost, then prove the "
+        "optimum for the whole table (exact, and much smaller programs); false solves over the "
+        "whole table at once",
         default=True,
-        description="circle-miqcp: place lone buffers of centred discs exactly by enumeration "
-        "when the hand blocks nothing (points.py), the solver only where buffers interact; "
-        "false: every program goes to the solver",
     )
-    confine: bool = Field(
+    points: bool = _option(
+        "search",
+        "research",
+        "circle-miqcp: place lone buffers of centred discs exactly by enumeration when the hand "
+        "blocks nothing (search/points.py), the solver only where buffers interact; false: "
+        "every program goes to the solver",
         default=True,
-        description="solve with each buffer bounded near the hand's path by a guessed cost, "
-        "then prove the optimum for the whole table (exact, and much smaller programs); "
-        "false solves over the whole table at once",
+    )
+    decide: Literal["cpsat"] | None = _option(
+        "search",
+        "research",
+        "the guesses of a cost that the solver does not settle in a few thousand nodes, near "
+        "the optimum of a hard skeleton, decided one by one by CP-SAT with its packing "
+        "constraint (see search/confined.py); none: the proof_solver proves the optimum",
+        default="cpsat",
+    )
+    lazy: bool = _option(
+        "search",
+        "research",
+        "add pairwise groups over buffer positions only when a solution violates them (exact; "
+        "much faster on long skeletons)",
+        default=False,
+    )
+    iis: Literal["quickxplain", "deletion", "scip", "none"] = _option(
+        "search",
+        "research",
+        "how an IIS of groups is found: QuickXplain or a deletion filter on the persistent "
+        "model, SCIP's own generateIIS (then made irreducible over groups), or not",
+        default="quickxplain",
+    )
+
+    # ---- the tools: the programs written out
+    export_programs: str | None = _option(
+        "tools",
+        "user",
+        "a folder: every program solved is written there as MPS and LP, with an index.csv "
+        "(tamp solve --export-programs DIR sets it; see tools/export.py)",
+        default=None,
     )
 
     @field_validator("export_programs")
@@ -480,6 +530,8 @@ class _OptimizationGrounder(Grounder):
             parts = lone.parts(groups) if lone is not None else None
             if parts is not None and len(parts) > 1:
                 groups = next((p for p in parts if not feasible(p)), groups)
+            if lone is not None:
+                groups = _couplings_last(groups, lone, self.options.iis)
             if self.options.iis == "scip":
                 # SCIP finds an irreducible set of rows; the groups owning them are infeasible
                 # together, and a deletion filter over those few makes them irreducible
@@ -566,3 +618,14 @@ class CircleMiqcpGrounder(_OptimizationGrounder):
 
     name = "circle-miqcp"
     shape = "circle"
+
+
+def _couplings_last(groups: list[Group], lone: LonePoints, search: str) -> list[Group]:
+    """``groups`` ordered so that the IIS search keeps two buffers' coupling only when no
+    buffer fails alone: one buffer's feasibility is plane geometry (milliseconds; a coupling
+    needs SCIP), and its IIS becomes a stay, a proof. QuickXplain keeps the groups first in
+    its order where it can; the deletion filter drops them first."""
+    coupled = {c.group for c in lone.couplings}
+    alone = [g for g in groups if g not in coupled]
+    pairs = [g for g in groups if g in coupled]
+    return pairs + alone if search == "deletion" else alone + pairs

@@ -5,19 +5,22 @@ Top down: the grounder (the package's own modules: the plugin hook, ``grounder``
 the tools, the search, and at the bottom the formulation and the back ends, which import
 nothing of each other. Imports inside functions count, and so do those for type checkers only
 (``import_graph(type_checking=True)``): a type-only import of a layer above is a dependency all
-the same.
+the same. The grounder's options are grouped by the layer that reads them, and say (as
+docs/grounders.md does) which a user sets and which are research knobs.
 """
 
 from __future__ import annotations
 
 import ast
 import importlib
+import re
 from pathlib import Path
 
 import pytest
 
 from tests.test_import_cycles import import_graph
 
+ROOT = Path(__file__).resolve().parents[4]
 PACKAGE = "tamp_grounder_opt"
 ORDER = ("grounder", "tools", "search", "formulation", "backends")
 """The layers, top down."""
@@ -155,3 +158,39 @@ def test_the_documented_comparison_command_is_the_tool() -> None:
     assert shim.main is tool.main
     tree = ast.parse(Path(shim.__file__).read_text())
     assert any(isinstance(n, ast.If) and "__main__" in ast.unparse(n.test) for n in tree.body)
+
+
+def _options() -> dict:
+    from tamp_grounder_opt.grounder import OptOptions
+
+    return OptOptions.model_fields
+
+
+def test_the_options_are_grouped_by_layer_and_say_who_sets_them() -> None:
+    """Each option names its layer and who sets it (a user, or research) in its schema and at
+    the start of its description, and each layer's options are declared together."""
+    layers = []
+    for name, info in _options().items():
+        extra = info.json_schema_extra or {}
+        assert extra.get("layer") in ORDER[1:], name
+        assert extra.get("set_by") in ("user", "research"), name
+        assert info.description.startswith(f"[{extra['set_by']}, {extra['layer']}] "), name
+        layers.append(extra["layer"])
+    groups = [a for i, a in enumerate(layers) if i == 0 or layers[i - 1] != a]
+    assert len(groups) == len(set(groups)), f"the options' layers are interleaved: {layers}"
+
+
+def test_the_docs_say_which_options_a_user_sets() -> None:
+    """docs/grounders.md's "Which options to set": the user's options, then the research
+    knobs, each option once."""
+    text = (ROOT / "docs" / "grounders.md").read_text()
+    paragraph = next(p for p in text.split("\n\n") if p.startswith("**Which options to set.**"))
+    users, research = paragraph.split("research knobs", 1)
+    by = {n: info.json_schema_extra["set_by"] for n, info in _options().items()}
+    assert _named(users) == {n for n, who in by.items() if who == "user"}
+    assert _named(research) == {n for n, who in by.items() if who == "research"}
+
+
+def _named(text: str) -> set[str]:
+    """The names in backticks of ``text`` (`solver: cpsat` names none)."""
+    return set(re.findall(r"`([a-z_]+)`", text))
