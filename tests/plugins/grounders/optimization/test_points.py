@@ -259,3 +259,28 @@ def test_the_parts_are_the_coupled_components_and_lone_buffers():
     assert lone.parts([g for g in everything if g != join]) is not None
     assert len(lone.parts([g for g in everything if g != join])) == 3
     assert lone.parts([Group(9, "x", "x", None, "goal")]) is None
+
+
+def test_the_iis_search_keeps_a_coupling_only_when_no_buffer_fails_alone():
+    """Two buffers that stand at once (a coupling) where one of them fails alone: with the
+    couplings last, QuickXplain returns that buffer's own IIS (a stay: a proof), and the
+    deletion filter, which drops its first groups first, does too."""
+    from types import SimpleNamespace
+
+    from tamp_grounder_opt.formulation.model import Group
+    from tamp_grounder_opt.grounder import _couplings_last
+    from tamp_grounder_opt.search.iis import deletion_filter, quickxplain
+
+    table = Group(1, "place-buffer(a)", "a", None, "table-region")
+    start = Group(1, "place-buffer(a)", "a", "c", "object-overlap")
+    pair = Group(3, "place-buffer(b)", "b", "a", "object-overlap")
+    lone = SimpleNamespace(couplings=[SimpleNamespace(group=pair)])
+
+    def feasible(active):  # a fails alone ({table, start}); so does a beside b ({table, pair})
+        return not ({table, start} <= set(active) or {table, pair} <= set(active))
+
+    groups = [table, pair, start]  # the model's order: by step, the coupling in between
+    assert quickxplain(groups, feasible) == [table, pair]
+    assert quickxplain(_couplings_last(groups, lone, "quickxplain"), feasible) == [table, start]
+    ordered = _couplings_last(groups, lone, "deletion")
+    assert sorted(deletion_filter(ordered, feasible), key=groups.index) == [table, start]
