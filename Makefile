@@ -23,7 +23,7 @@ SHELL := /bin/bash
 PIP := PYTHONWARNINGS="ignore:Editable installation" $(BIN)/python -m pip
 QUIET_INDEXES := 2>&1 | sed "/^WARNING: Location 'file:.*' is ignored: it is neither a file nor a directory\.$$/d"
 
-.PHONY: install demo test lint format clean render-setup test-render
+.PHONY: install demo test lint format clean render-setup mutation-quick test-render
 
 install: $(STAMP)
 
@@ -43,6 +43,15 @@ test: $(STAMP)
 	$(BIN)/ruff format --check .
 	$(BIN)/mkdocs build --strict --quiet
 	HYPOTHESIS_PROFILE=ci $(BIN)/python -m pytest -q -n auto
+
+# A short mutation pass (mutmut, tools/mutation.py, docs/reliability.md "Mutation testing"):
+# the rules and the validator's pose checks against the hand-made plans that test them. Fails
+# when a module's score (killed, of the mutants that change a behaviour) is below the minimum.
+# About a minute and a half on the 2-core machine with both cores.
+MUTATION_JOBS ?= 2
+MUTATION_MIN_SCORE ?= 90
+mutation-quick: $(STAMP)
+	$(BIN)/python tools/mutation.py quick --fresh --jobs $(MUTATION_JOBS) --min-score $(MUTATION_MIN_SCORE)
 
 format: $(STAMP)
 	$(BIN)/ruff format .
@@ -65,4 +74,4 @@ test-render: $(STAMP)
 	TAMP_REQUIRE_RENDER=1 $(BIN)/python -m pytest -q tests/plugins/sims/sapien/test_render.py
 
 clean:
-	rm -rf $(VENV) demo out site .pytest_cache .ruff_cache
+	rm -rf $(VENV) demo out site .pytest_cache .ruff_cache .mutation

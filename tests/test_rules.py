@@ -103,6 +103,8 @@ def test_a_stack_is_centred_on_its_support():
     x, y, _ = poses["s"]
     off = check_step(p, poses, "d", "release", (x + 0.004, y, 0.0), (x + 0.004, y, 0.0), 0, {}, "s")
     assert "stack-pose" in {v.rule for v in off}
+    (message,) = [v.message for v in off if v.rule == "stack-pose"]
+    assert "released at (0.4910, 0.0370), not centred on 's' at (0.4870, 0.0370)" in message
 
 
 def test_the_world_carries_the_support_relation():
@@ -201,6 +203,7 @@ def test_hand_clearance_takes_absent_bases_as_the_table():
         assert [(v.rule, v.step, v.objects) for v in found] == [
             ("hand-clearance", 2, ("target", "far"))
         ]
+        assert "(top at 0.150 m, primitive bottom at 0.010 m)" in found[0].message
     assert hand_clearance(p, poses, "target", hand, 2, {"target": 0.2}) == []
 
 

@@ -87,6 +87,12 @@ def rules(problem: Problem, plan: Plan) -> list[tuple[str, int, tuple[str, ...]]
     return [(v.rule, v.step, v.objects) for v in found]
 
 
+def said(problem: Problem, plan: Plan) -> list[str]:
+    """The violations' messages: each says what is wrong (which figure, for ``stats``, and the
+    value claimed; the heights that clash, for ``hand-clearance``)."""
+    return [v.message for v in validate(problem, plan, task_of(problem))]
+
+
 A_START, A_GOAL = (0.45, 0.0, 0.0), (0.45, 0.2, 0.0)
 
 
@@ -334,6 +340,7 @@ def test_a_top_blocks_a_primitive_when_more_than_1e_6_above_it(above: float, ok:
     )
     plan = plan_of(problem, pick_place())
     assert rules(problem, plan) == ([] if ok else [("hand-clearance", 0, ("a", "n"))])
+    assert all("palm" in m and "bottom at 0.065 m" in m for m in said(problem, plan))
 
 
 def short_on_support(support_width: float, others: list[dict]) -> Problem:
@@ -359,6 +366,7 @@ def test_fingertips_stop_at_the_base_of_a_short_stacked_object(n_top: float, ok:
     problem = short_on_support(0.04, [box("n", (0.02, 0.02, n_top), (0.498, 0.0, 0.0))])
     plan = plan_of(problem, UNSTACK_U)
     assert rules(problem, plan) == ([] if ok else [("hand-clearance", 0, ("u", "n"))])
+    assert all("primitive bottom at 0.100 m" in m for m in said(problem, plan))
 
 
 def test_the_support_does_not_block_the_fingers() -> None:
@@ -406,12 +414,6 @@ def test_an_upper_object_may_end_turned_by_any_quarter_turn(turn: float) -> None
 
 
 # --------------------------------------------------------------------- stats
-
-
-def said(problem: Problem, plan: Plan) -> list[str]:
-    """The violations' messages: each says what is wrong (for ``stats``, which figure, and
-    the value claimed)."""
-    return [v.message for v in validate(problem, plan, task_of(problem))]
 
 
 def test_makespan_must_be_the_number_of_actions(one_box: Problem) -> None:
@@ -808,6 +810,7 @@ def test_an_object_is_not_grasped_while_something_stands_on_it() -> None:
     pick = GroundedStep(0, "pick(s)", "s", "grasp", "start", A_START, A_START)
     found = check_world_step(problem, world, pick)
     assert [(v.rule, v.step, v.objects) for v in found] == [("covered", 0, ("s", "u"))]
+    assert "'s' cannot be grasped: 'u' stands on it" in found[0].message
 
 
 def test_nothing_is_stacked_onto_an_object_something_stands_on() -> None:
@@ -837,6 +840,7 @@ def test_nothing_is_stacked_onto_an_object_something_stands_on() -> None:
         )
         found = check_world_step(problem, world, release)
         assert [(v.rule, v.step, v.objects) for v in found] == expected, onto
+        assert all("cannot be stacked onto" in v.message for v in found if v.rule == "covered")
 
 
 # --------------------------------------------------------------------- action

@@ -74,9 +74,7 @@ HAND_MADE = ("tests/test_rules.py", "tests/test_validate_rules.py")
 
 PROFILES = {
     "rules": Profile(("rules.py",), HAND_MADE),
-    "validate": Profile(
-        ("validate.py",), (*HAND_MADE, "tests/test_validate.py", "tests/families/test_tower.py")
-    ),
+    "validate": Profile(("validate.py",), HAND_MADE),
     "loop": Profile(("loop.py",), ("tests/test_loop.py", "tests/test_supervise.py")),
     "cli": Profile(("cli.py",), ("tests/test_cli.py", "tests/test_cli_escapes.py")),
     "files": Profile(("files.py",), ("tests/test_files.py", "tests/test_files_writes.py")),
@@ -99,9 +97,31 @@ PROFILES = {
     ),
 }
 
-EQUIVALENT: dict[tuple[str, str], str] = {}
-"""(mangled function, the mutated line as mutmut writes it, stripped) -> why the mutant changes
-no behaviour. Filled from the full runs; see docs/reliability.md."""
+EXACTLY_1E_6 = (
+    "no input makes this distance exactly 1e-6 m in doubles: the difference of two coordinates "
+    "is a multiple of their unit in the last place, which 1e-6 is not for coordinates of 2^-19 m "
+    "and more, and nearer 0 a primitive would be below the 1e-5 m bound"
+)
+
+EQUIVALENT: dict[tuple[str, str], str] = {
+    (
+        "x_check_world_step",
+        "return check_step(problem, world.poses, step.object, step.kind, step.hand_pose, "
+        "step.object_pose, step.step, support=world.support, on=support_in(step.location) "
+        "if step.kind == 'release' or True else None)",
+    ): "check_step reads `on` at a release only (step_bases, stacking): a grasp's is ignored",
+    ("x_placement", "if sticking_out >= TOLERANCE_M:"): EXACTLY_1E_6,
+    (
+        "x_check_step",
+        "violations = stacking(None, poses, support, obj, kind, hand_pose, on, step)",
+    ): "stacking() does not read its problem argument",
+    (
+        "x_stacking",
+        "if max(abs(hand_pose[0] - x), abs(hand_pose[1] - y)) >= TOLERANCE_M:",
+    ): EXACTLY_1E_6,
+}
+"""(mangled function, the mutated line as :func:`mutated_line` shows it) -> why the mutant
+changes no behaviour; docs/reliability.md groups them."""
 
 
 def prepare(name: str, profile: Profile, fresh: bool) -> Path:
@@ -223,6 +243,24 @@ def tally(work: Path, profile: Profile) -> dict[str, Tally]:
     return out
 
 
+def verify(work: Path, profile: Profile, survivors: list[str]) -> list[str]:
+    """The survivors that the tests as they are now still let live: each is run against the
+    profile's tests (the working tree's, copied over mutmut's copy) the way mutmut runs it,
+    in its copy of the sources with MUTANT_UNDER_TEST naming it."""
+    mutants = work / "mutants"
+    shutil.copytree(ROOT / "tests", mutants / "tests", dirs_exist_ok=True)
+    alive = []
+    for name in survivors:
+        env = dict(os.environ, MUTANT_UNDER_TEST=name, HYPOTHESIS_PROFILE="ci")
+        command = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:xdist"]
+        command += ["-p", "no:cacheprovider", "--rootdir=.", *profile.tests]
+        done = subprocess.run(command, cwd=mutants, env=env, capture_output=True)
+        if done.returncode == 0:
+            alive.append(name)
+        print(f"  verified {name}: {'survives' if done.returncode == 0 else 'killed'}")
+    return alive
+
+
 def _parses(line: str) -> bool:
     try:
         ast.parse(line)
@@ -239,6 +277,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fresh", action="store_true", help="forget earlier results")
     parser.add_argument("--list", action="store_true", help="only report the last run")
     parser.add_argument("--wording", action="store_true", help="also list wording mutants")
+    parser.add_argument(
+        "--verify", action="store_true", help="run each survivor against the tests as they are"
+    )
     args = parser.parse_args(argv)
     profile = PROFILES[args.profile]
     work = prepare(args.profile, profile, args.fresh)
@@ -250,7 +291,13 @@ def main(argv: list[str] | None = None) -> int:
             print(f"mutation: mutmut failed (exit {code}), see {work / 'run.log'}", file=sys.stderr)
             return 2
     failed = False
-    for module, t in tally(work, profile).items():
+    tallies = tally(work, profile)
+    if args.verify:
+        for t in tallies.values():
+            alive = set(verify(work, profile, [key for key, _ in t.survived]))
+            t.killed += len(t.survived) - len(alive)
+            t.survived = [(key, line) for key, line in t.survived if key in alive]
+    for module, t in tallies.items():
         for key, line in t.wording if args.wording else ():
             print(f"  wording {key}: {line}")
         for key, line in t.survived:
