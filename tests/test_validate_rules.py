@@ -896,6 +896,7 @@ def test_a_pose_with_a_non_finite_number_is_an_action_violation(one_box, pose, v
     numbers[index] = value
     setattr(plan.actions[1], pose, tuple(numbers))
     assert rules(one_box, plan) == [("action", 1, ("a",))]
+    assert "non-finite" in validate(one_box, plan, task_of(one_box))[0].message
 
 
 LIMIT_M, LIMIT_RAD = 1e3, 1e6
@@ -945,3 +946,43 @@ def test_a_box_the_replay_would_turn_off_a_quarter_turn_is_a_violation_not_a_cra
     plan.stats.ee_displacement_m = 0.2
     assert rules(problem, plan) == [("hand-orientation", 1, ("a",))]
     assert "cannot be replayed" in validate(problem, plan, task_of(problem))[0].message
+
+
+def test_the_replay_goes_on_from_where_the_object_really_is(one_box: Problem) -> None:
+    """A recorded pose that is wrong is one violation at its step: the replay holds the object
+    as it stood (a grasp recorded turned by a quarter turn does not turn what is released) and
+    puts it where the hand releases it (a release recorded 5 cm off the goal still reaches it,
+    at the step and at the end)."""
+    plan = plan_of(one_box, pick_place())
+    x, y, theta = plan.actions[0].object_pose
+    plan.actions[0].object_pose = (x, y, theta + QUARTER)
+    assert rules(one_box, plan) == [("grasp-pose", 0, ("a",))]
+    plan = plan_of(one_box, pick_place())
+    x, y, theta = plan.actions[1].object_pose
+    plan.actions[1].object_pose = (x + 0.05, y, theta)
+    assert rules(one_box, plan) == [("release-pose", 1, ("a",))]
+
+
+@pytest.mark.parametrize(
+    ("off", "ok"), [(TOL, True), (-TOL, True), (math.nextafter(TOL, 1.0), False)]
+)
+def test_exactly_1e_6_off_is_within_the_tolerance(one_box: Problem, off: float, ok: bool) -> None:
+    """At y = 0 a coordinate can be exactly 1e-6 m off: the hand over ``a`` (grasp-pose), the
+    recorded pose at the grasp (grasp-pose), and a stacked object over its support
+    (stack-pose) are within the tolerance there, the next double beyond is not."""
+    plan = plan_of(one_box, pick_place())
+    plan.actions[0].hand_pose = (A_START[0], off, 0.0)
+    plan.stats.ee_displacement_m = round(ee_displacement([a.grounded() for a in plan.actions]), 6)
+    assert rules(one_box, plan) == ([] if ok else [("grasp-pose", 0, ("a",))])
+    plan = plan_of(one_box, pick_place())
+    plan.actions[0].object_pose = (A_START[0], off, 0.0)
+    assert rules(one_box, plan) == ([] if ok else [("grasp-pose", 0, ("a",))])
+    problem = scene(
+        [box("t1", (0.04, 0.04, 0.03), (0.3, -0.2, 0.0)), box("t2", (0.03, 0.03, 0.03), A_GOAL)],
+        [{"stack": ["t1", "t2"], "pose": [0.6, 0.0, 0.0]}],
+        domain="tower",
+    )
+    steps = [("pick(t1)", (0.3, -0.2, 0.0)), ("place(t1)", (0.6, 0.0, 0.0))]
+    steps += [("pick(t2)", A_GOAL), ("stack(t2, t1)", (0.6, off, 0.0))]
+    plan = plan_of(problem, steps)
+    assert rules(problem, plan) == ([] if ok else [("stack-pose", 3, ("t2", "t1"))])

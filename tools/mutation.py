@@ -68,6 +68,11 @@ QUICK_PLANS = (
     "a_top_blocks_a_primitive_when_more_than_1e_6_above_it",
     "a_stacked_object_is_centred_within_1e_6",
     "an_object_is_grasped_once_nothing_stands_on_it",
+    "an_object_is_not_grasped_while_something_stands_on_it",
+    "nothing_is_stacked_onto_an_object_something_stands_on",
+    "a_release_sticks_out_of_the_table_by_at_most_1e_6",
+    "nothing_is_released_under_an_overhang_where_a_start_may_be",
+    "exactly_1e_6_off_is_within_the_tolerance",
 )
 
 HAND_MADE = ("tests/test_rules.py", "tests/test_validate_rules.py")
@@ -98,9 +103,10 @@ PROFILES = {
 }
 
 EXACTLY_1E_6 = (
-    "no input makes this distance exactly 1e-6 m in doubles: the difference of two coordinates "
-    "is a multiple of their unit in the last place, which 1e-6 is not for coordinates of 2^-19 m "
-    "and more, and nearer 0 a primitive would be below the 1e-5 m bound"
+    "no input makes how far a footprint sticks out exactly 1e-6 m in doubles: the difference of "
+    "two coordinates is a multiple of their unit in the last place, which 1e-6 is not for "
+    "coordinates of 2^-19 m and more, and a table edge and a primitive's side both that near 0 "
+    "would make a primitive below the 1e-5 m bound"
 )
 
 EQUIVALENT: dict[tuple[str, str], str] = {
@@ -115,10 +121,6 @@ EQUIVALENT: dict[tuple[str, str], str] = {
         "x_check_step",
         "violations = stacking(None, poses, support, obj, kind, hand_pose, on, step)",
     ): "stacking() does not read its problem argument",
-    (
-        "x_stacking",
-        "if max(abs(hand_pose[0] - x), abs(hand_pose[1] - y)) >= TOLERANCE_M:",
-    ): EXACTLY_1E_6,
 }
 """(mangled function, the mutated line as :func:`mutated_line` shows it) -> why the mutant
 changes no behaviour; docs/reliability.md groups them."""
