@@ -9,8 +9,9 @@ from ``table.md`` at the time, see docs/notebook.md), so it is not generated her
 
 ``rearrange``: the table of results.md's "Rearrange" section, one row per cell (family, size
 and density) in Table I's order, from ``docs/data/rearrange/``. A cell that several runs
-measured is taken from the latest of them, the order of ``RUNS`` (``runs-first.jsonl``, then
-``runs-quiet.jsonl``, which re-ran three of its four cells alone on the machine). With
+measured is taken from the latest of them, the order of ``RUNS`` (``runs-first.jsonl`` and
+``runs-quiet.jsonl`` at ``e1366c5``, then ``runs-stays-d60.jsonl`` at ``7f03dc1`` and
+``runs-final.jsonl`` at ``385832a``). With
 ``--table-i`` the same records are printed in Table I's layout as well, as ``tamp bench``
 writes ``table.md`` (:func:`tamp_core.bench.table.table_markdown`).
 """
@@ -39,6 +40,8 @@ RUNS = {
     "rearrange": (
         ROOT / "docs/data/rearrange/runs-first.jsonl",
         ROOT / "docs/data/rearrange/runs-quiet.jsonl",
+        ROOT / "docs/data/rearrange/runs-stays-d60.jsonl",
+        ROOT / "docs/data/rearrange/runs-final.jsonl",
     ),
 }
 """Per data set, its runs oldest first: a later run's cell replaces an earlier run's."""
@@ -86,7 +89,8 @@ def _timeout(runs: list[dict]) -> str:
 
 
 def rearrange_table(records: list[dict]) -> str:
-    """One row per cell: solved runs, makespans at the lower bound, groundings proven optimal,
+    """One row per cell: solved runs, makespans at the lower bound, makespans proven optimal
+    (``stats.makespan_optimal``), groundings proven optimal,
     total time (median / max), setup + total (median), mean makespan, median EE displacement,
     all over the solved runs. One method per table (the section's is OPT-IIS)."""
     methods = sorted({r["method"] for r in records}, key=method_order)
@@ -96,10 +100,10 @@ def rearrange_table(records: list[dict]) -> str:
     lines = [
         f"Method: {', '.join(methods)}.",
         "",
-        f"| cell | success{_timeout(records)} | at bound | grounding proven optimal "
-        "| total (s) median / max | setup + total (s) median | makespan (mean) "
-        "| EE displacement (m, median) |",
-        "|---|---|---|---|---|---|---|---|",
+        f"| cell | success{_timeout(records)} | at bound | makespan proven "
+        "| grounding proven optimal | total (s) median / max | setup + total (s) median "
+        "| makespan (mean) | EE displacement (m, median) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for suite in sorted(groups, key=suite_order):
         runs = groups[suite]
@@ -118,6 +122,7 @@ def rearrange_table(records: list[dict]) -> str:
             _cell_name(suite),
             f"{len(ok)}/{len(runs)}",
             at_bound(ok),
+            _makespan_proven(ok),
             optimality(ok),
             total,
             setup,
@@ -126,6 +131,13 @@ def rearrange_table(records: list[dict]) -> str:
         ]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _makespan_proven(solved: list[dict]) -> str:
+    """Solved runs whose plan says ``makespan_optimal`` (records before the field: "-")."""
+    if not solved or all("makespan_optimal" not in r for r in solved):
+        return "-"
+    return f"{sum(1 for r in solved if r.get('makespan_optimal'))}/{len(solved)}"
 
 
 TABLES = {"rearrange": rearrange_table}
