@@ -3,7 +3,8 @@
 A directed graph here is a mapping from each vertex to the set of vertices its arcs point to.
 Two users: the ``rearrange`` family's makespan lower bound (the objects of a minimum feedback
 vertex set of its dependency graph each need a buffer), and the SMT planner, which skips the
-horizons that the same argument rules out for the dependencies it has learnt.
+horizons that the same argument rules out for the dependencies it has learnt. Their cyclic
+components also find import cycles (``tests/test_import_cycles.py``).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ def bounded_minimum_feedback_vertex_set(graph: Graph, budget: int | None) -> set
     wherever it was made."""
     left = [budget]
     chosen: set[str] = set()
-    for component in _cyclic_components(graph):
+    for component in cyclic_components(graph):
         sub = {v: graph[v] & component for v in component}
         for k in range(1, len(component) + 1):
             try:
@@ -108,7 +109,7 @@ def _shortest_cycle(graph: Graph) -> list[str]:
     return best
 
 
-def _cyclic_components(graph: Graph) -> list[set[str]]:
+def cyclic_components(graph: Graph) -> list[set[str]]:
     """The strongly connected components that hold a cycle: more than one vertex, or one with
     a self-loop (Tarjan's, iteratively)."""
     index: dict[str, int] = {}

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from tamp_core.graphs import cyclic_components
+
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = [ROOT / "tamp_core", *sorted(p for p in ROOT.glob("plugins/*/*/tamp_*") if p.is_dir())]
 
@@ -73,38 +75,8 @@ def import_graph(type_checking: bool = False) -> dict[str, set[str]]:
 
 
 def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
-    """The strongly connected components with more than one module (Tarjan)."""
-    index: dict[str, int] = {}
-    low: dict[str, int] = {}
-    stack: list[str] = []
-    on_stack: set[str] = set()
-    out: list[list[str]] = []
-
-    def strong(v: str) -> None:
-        index[v] = low[v] = len(index)
-        stack.append(v)
-        on_stack.add(v)
-        for w in sorted(graph[v]):
-            if w not in index:
-                strong(w)
-                low[v] = min(low[v], low[w])
-            elif w in on_stack:
-                low[v] = min(low[v], index[w])
-        if low[v] == index[v]:
-            component = []
-            while True:
-                w = stack.pop()
-                on_stack.discard(w)
-                component.append(w)
-                if w == v:
-                    break
-            if len(component) > 1:
-                out.append(sorted(component))
-
-    for v in sorted(graph):
-        if v not in index:
-            strong(v)
-    return out
+    """The import cycles: strongly connected components of more than one module, sorted."""
+    return sorted(sorted(c) for c in cyclic_components(graph))
 
 
 def test_the_project_has_no_import_cycle():
