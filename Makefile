@@ -47,7 +47,7 @@ test: $(STAMP)
 # A short mutation pass (mutmut, tools/mutation.py, docs/reliability.md "Mutation testing"):
 # the rules and the validator's pose checks against the hand-made plans that test them. Fails
 # when a module's score (killed, of the mutants that change a behaviour) is below the minimum.
-# About a minute and a half on the 2-core machine with both cores.
+# About 2 min of CPU: a little over a minute on the 2-core machine with both cores.
 MUTATION_JOBS ?= 2
 MUTATION_MIN_SCORE ?= 90
 mutation-quick: $(STAMP)

@@ -49,7 +49,7 @@ class Profile:
     links: tuple[str, ...] = field(default=("tamp_core", "tests"))
 
 
-QUICK_RULES = ("blocking_primitive", "placement", "reaches_above", "step_bases", "stacking")
+QUICK_RULES = ("placement", "reaches_above", "step_bases", "stacking")
 QUICK_VALIDATE = ("_same_pose", "_pose_defect", "replay_hand")
 QUICK_PLANS = (
     "the_base_plan_is_valid",
@@ -95,6 +95,9 @@ PROFILES = {
             "--deselect=tests/test_rules.py::test_validator_rejects_a_stack_off_its_support",
             *(f"tests/test_validate_rules.py::test_{name}" for name in QUICK_PLANS),
         ),
+        # a call with an argument left out is a TypeError the first test meets: the full
+        # profiles make those mutants, this pass keeps its time for the others
+        disable=("argument.removal",),
         functions=tuple(
             [f"tamp_core.rules.x_{f}__mutmut_*" for f in QUICK_RULES]
             + [f"tamp_core.validate.x_{f}__mutmut_*" for f in QUICK_VALIDATE]
