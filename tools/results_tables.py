@@ -11,7 +11,7 @@ from ``table.md`` at the time, see docs/notebook.md), so it is not generated her
 and density) in Table I's order, from ``docs/data/rearrange/``. A cell that several runs
 measured is taken from the latest of them, the order of ``RUNS`` (``runs-first.jsonl`` and
 ``runs-quiet.jsonl`` at ``e1366c5``, then ``runs-stays-d60.jsonl`` at ``7f03dc1`` and
-``runs-final.jsonl`` at ``385832a``). With
+``runs-final.jsonl`` and ``runs-final-d60.jsonl`` at ``385832a``). With
 ``--table-i`` the same records are printed in Table I's layout as well, as ``tamp bench``
 writes ``table.md`` (:func:`tamp_core.bench.table.table_markdown`).
 """
@@ -42,6 +42,7 @@ RUNS = {
         ROOT / "docs/data/rearrange/runs-quiet.jsonl",
         ROOT / "docs/data/rearrange/runs-stays-d60.jsonl",
         ROOT / "docs/data/rearrange/runs-final.jsonl",
+        ROOT / "docs/data/rearrange/runs-final-d60.jsonl",
     ),
 }
 """Per data set, its runs oldest first: a later run's cell replaces an earlier run's."""
