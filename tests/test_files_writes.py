@@ -38,10 +38,10 @@ def temporaries(folder: Path) -> list[Path]:
     return sorted(folder.glob(f".*{TEMPORARY_SUFFIX}"))
 
 
-def unwritable_folder(tmp_path: Path) -> Path:
-    """A folder that exists and cannot be written in, whoever runs the test: one without write
-    permission, or (as root, whom permissions do not stop) /sys, where no file can be made."""
-    folder = tmp_path / "read-only"
+def unwritable(folder: Path) -> Path | None:
+    """A folder that exists and cannot be written in, whoever runs the test: ``folder`` made
+    without write permission, or (as root, whom permissions do not stop) /sys, where no file
+    can be made; None when neither refuses a new file."""
     folder.mkdir()
     folder.chmod(0o500)
     for candidate in (folder, Path("/sys")):
@@ -50,7 +50,15 @@ def unwritable_folder(tmp_path: Path) -> Path:
         except OSError:
             return candidate
         (candidate / ".probe").unlink()
-    pytest.skip("no folder here refuses a new file (root, and /sys is writable)")
+    return None
+
+
+def unwritable_folder(tmp_path: Path) -> Path:
+    """:func:`unwritable` in ``tmp_path``, or the test is skipped."""
+    found = unwritable(tmp_path / "read-only")
+    if found is None:
+        pytest.skip("no folder here refuses a new file (root, and /sys is writable)")
+    return found
 
 
 # --------------------------------------------------------------------- whole or not at all

@@ -41,6 +41,7 @@ from hypothesis import strategies as st
 
 from tamp_core.cli import main
 from tamp_core.errors import escaped
+from tests.test_files_writes import unwritable
 
 CI_CASES = 25
 CASES = int(os.environ.get("TAMP_FUZZ_CASES", "0")) or CI_CASES
@@ -149,25 +150,35 @@ def _address_space() -> int:
     raise RuntimeError("no VmSize in /proc/self/status")
 
 
+def in_process(call) -> tuple[int, str, str, float]:
+    """``call()`` (a ``tamp`` command run in-process) under the fuzz limits, with its output
+    captured: its exit code, stdout, stderr and CPU seconds; counted in :data:`FIGURES`."""
+    out, err = io.StringIO(), io.StringIO()
+    started = _cpu_s()
+    with limits(), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = call()
+    elapsed = _cpu_s() - started
+    FIGURES.cases += 1
+    FIGURES.codes[str(code)] = FIGURES.codes.get(str(code), 0) + 1
+    return code, out.getvalue(), err.getvalue(), elapsed
+
+
 def run_case(argv: list[str], *files: Path | str) -> int:
     """Run ``tamp ARGV`` in-process and assert the property; an error must name one of
     ``files``, the inputs the command reads (the mutated one, or the other when the mutation
     makes them disagree, e.g. a plan for another problem). Returns the exit code."""
-    out, err = io.StringIO(), io.StringIO()
-    started = _cpu_s()
-    with limits(), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+
+    def call() -> int:
         try:
-            code = main(argv)
+            return main(argv)
         except SystemExit as exit_:  # argparse: the argv is fixed, so never expected
-            code = exit_.code
-    elapsed = _cpu_s() - started
-    stdout, stderr = out.getvalue(), err.getvalue()
+            return exit_.code
+
+    code, stdout, stderr, elapsed = in_process(call)
     if LOG:
         with open(LOG, "a") as log:
             first = (stderr or stdout).splitlines()[:1] or [""]
             log.write(json.dumps([argv[0], code, round(elapsed, 2), first[0][:200]]) + "\n")
-    FIGURES.cases += 1
-    FIGURES.codes[str(code)] = FIGURES.codes.get(str(code), 0) + 1
     if elapsed > FIGURES.slowest_s:
         FIGURES.slowest_s, FIGURES.slowest = elapsed, " ".join(argv[:1])
     shown = f"tamp {' '.join(argv)}\nexit {code}\nstdout: {stdout[:800]}\nstderr: {stderr[:800]}"
@@ -501,25 +512,18 @@ def test_fuzzed_records(data: st.DataObject, tmp_path_factory) -> None:
     runs.write_bytes(text)
     argv = ["bench", "--suite", "op-3", "--methods", "smp2", "--trials", "3", "--timeout", "5"]
     argv += ["--jobs", "1", "--resume", "--out", str(out)]
-    stdout, stderr = io.StringIO(), io.StringIO()
-    started = _cpu_s()
-    with limits(), contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
-        code = main(argv)
-    elapsed = _cpu_s() - started
-    FIGURES.cases += 1
-    FIGURES.codes[str(code)] = FIGURES.codes.get(str(code), 0) + 1
-    shown = f"{text[:600]!r}\nexit {code}\nstdout: {stdout.getvalue()[:400]}\nstderr: "
-    shown += stderr.getvalue()[:800]
+    code, stdout, stderr, elapsed = in_process(lambda: main(argv))
+    shown = f"{text[:600]!r}\nexit {code}\nstdout: {stdout[:400]}\nstderr: {stderr[:800]}"
     assert elapsed <= MAX_S, f"took {elapsed:.1f} s\n{shown}"
     assert code in (0, 2), shown
-    err = stderr.getvalue().splitlines()
+    err = stderr.splitlines()
     if code == 2:
         assert len(err) == 1 and len(err[0]) <= MAX_LINE, shown
         heads = (f"tamp: error: {runs}:", "tamp: error: tamp bench: --timeout: ")
         assert err[0].startswith(heads), shown
     else:
         assert len(err) == 1 and " runs to do " in err[0], shown
-        assert stdout.getvalue().startswith("| Problem |"), shown
+        assert stdout.startswith("| Problem |"), shown
 
 
 # --------------------------------------------------------------------- outputs
@@ -537,19 +541,6 @@ WRITERS = {
     "solve-out": ("--out", "o", True),  # ... or to DIR itself
     "export": ("--export-programs", "programs", True),
 }
-
-
-def _unwritable(folder: Path) -> Path | None:
-    """An existing folder no file can be made in: a read-only one, or /sys for root."""
-    folder.mkdir()
-    folder.chmod(0o500)
-    for candidate in (folder, Path("/sys")):
-        try:
-            (candidate / ".probe").touch()
-        except OSError:
-            return candidate
-        (candidate / ".probe").unlink()
-    return None
 
 
 @pytest.mark.slow
@@ -572,7 +563,7 @@ def test_fuzzed_output(corpus: Corpus, data: st.DataObject, tmp_path_factory) ->
     problem.write_text(yaml.safe_dump(corpus.problems["op"], sort_keys=False))
     parent = case / "out"
     if kind == "unwritable":
-        found = _unwritable(case / "read-only")
+        found = unwritable(case / "read-only")
         hypothesis_assume(found is not None)
         parent = found
     elif kind == "under-a-file":
@@ -602,14 +593,8 @@ def test_fuzzed_output(corpus: Corpus, data: st.DataObject, tmp_path_factory) ->
     }[command]
     if command in ("solve", "solve-out", "export"):
         argv += ["--timeout", SOLVE_TIMEOUT]
-    stdout, stderr = io.StringIO(), io.StringIO()
-    started = _cpu_s()
-    with limits(), contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
-        code = main(argv)
-    elapsed = _cpu_s() - started
-    FIGURES.cases += 1
-    FIGURES.codes[str(code)] = FIGURES.codes.get(str(code), 0) + 1
-    out, err = stdout.getvalue(), stderr.getvalue().splitlines()
+    code, out, stderr, elapsed = in_process(lambda: main(argv))
+    err = stderr.splitlines()
     shown = f"{kind}: tamp {' '.join(argv)}\nexit {code}\nstdout: {out[:400]}\nstderr: {err}"
     assert elapsed <= MAX_S, f"took {elapsed:.1f} s\n{shown}"
     assert "".join(out.splitlines() + err).isprintable(), shown
