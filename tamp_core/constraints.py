@@ -30,7 +30,7 @@ class Constraint:
     skeletons under such constraints proves the problem infeasible."""
 
     def __str__(self) -> str:
-        lits = " & ".join(sorted(a if v else f"!{a}" for a, v in self.literals)) or "true"
+        lits = _text(self.literals) or "true"
         scope = "" if self.horizon is None else f" (horizon {self.horizon})"
         return f"[{lits}] -> !{self.action}{scope}"
 
@@ -59,8 +59,11 @@ class StayConstraint:
     """Stays hold in every skeleton (the field mirrors :attr:`Constraint.horizon`)."""
 
     def __str__(self) -> str:
-        lits = " & ".join(sorted(a if v else f"!{a}" for a, v in self.seen))
-        return f"[{self.during}: some time {lits}] -> false"
+        return f"[{self.during}: some time {_text(self.seen)}] -> false"
+
+
+def _text(literals: frozenset[Literal_]) -> str:
+    return " & ".join(sorted(a if v else f"!{a}" for a, v in literals))
 
 
 Feedback = Constraint | StayConstraint

@@ -241,13 +241,13 @@ class _Replay:
         changed = {(atom, True) for atom in self.state}
         marks = self._marks(frozenset(), self.state, changed)
         self.marks: frozenset[tuple[int, int]] = frozenset() if marks is None else marks
-        self.dead = marks is None
+        self.broken = marks is None
         """The initial state already breaks a stay: no plan at all."""
 
     def step(self, action: GroundAction) -> _Replay | None:
         """The replay after ``action``, or None when the action is not allowed here."""
         state = self.state
-        if self.dead or any((atom in state) != value for atom, value in action.pre):
+        if self.broken or any((atom in state) != value for atom, value in action.pre):
             return None
         if any(
             all((atom in state) == value for atom, value in c.literals)
