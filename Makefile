@@ -6,6 +6,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+VIEWER_JS := tamp_core/viz/vendor/three.js
 PYPROJECTS := pyproject.toml requirements.txt $(wildcard plugins/*/*/pyproject.toml examples/*/pyproject.toml)
 
 # `make install` prints no warnings. Two kinds come from outside the project:
@@ -23,9 +24,16 @@ SHELL := /bin/bash
 PIP := PYTHONWARNINGS="ignore:Editable installation" $(BIN)/python -m pip
 QUIET_INDEXES := 2>&1 | sed "/^WARNING: Location 'file:.*' is ignored: it is neither a file nor a directory\.$$/d"
 
-.PHONY: install demo test lint format clean render-setup mutation-quick test-render
+.PHONY: install demo test lint format clean render-setup mutation-quick test-render browser-setup test-browser
 
-install: $(STAMP)
+install: $(STAMP) $(VIEWER_JS)
+
+# The HTML viewer's three.js (`tamp show --html`, docs/design-notes.md): the npm packages pinned
+# in web/package-lock.json (with their integrity hashes; `npm ci` refuses a mismatch), bundled by
+# esbuild into one script, package data that git does not keep. Needs Node.js and npm.
+$(VIEWER_JS): web/package.json web/package-lock.json web/three-entry.js
+	cd web && npm ci --ignore-scripts --no-audit --no-fund --loglevel=error >/dev/null
+	cd web && npm run --silent build -- --log-level=warning
 
 $(STAMP): $(PYPROJECTS)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -33,12 +41,12 @@ $(STAMP): $(PYPROJECTS)
 	$(PIP) install --quiet -r requirements.txt $(QUIET_INDEXES)
 	touch $@
 
-demo: $(STAMP)
+demo: install
 	$(BIN)/tamp generate op --size 3 --seed 0 -o demo/problem.yaml
 	$(BIN)/tamp solve demo/problem.yaml --pipeline opt-iis --out demo --render
 	$(BIN)/tamp validate demo/problem.yaml demo/plan.json
 
-test: $(STAMP)
+test: install
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mkdocs build --strict --quiet
@@ -73,5 +81,14 @@ render-setup:
 test-render: $(STAMP)
 	TAMP_REQUIRE_RENDER=1 $(BIN)/python -m pytest -q tests/plugins/sims/sapien/test_render.py
 
+# The browser tests of the HTML viewer (tests/viz/test_viewer_browser.py) drive Debian's
+# chromium with Playwright (no browser is downloaded); `make test` skips them where chromium is
+# missing, `make test-browser` (TAMP_REQUIRE_BROWSER=1) fails instead. browser-setup needs root.
+browser-setup:
+	command -v chromium >/dev/null || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium)
+
+test-browser: install
+	TAMP_REQUIRE_BROWSER=1 $(BIN)/python -m pytest -q -n 0 tests/viz/test_viewer_browser.py
+
 clean:
-	rm -rf $(VENV) demo out site .pytest_cache .ruff_cache .mutation
+	rm -rf $(VENV) demo out site .pytest_cache .ruff_cache .mutation web/node_modules $(VIEWER_JS)

@@ -102,7 +102,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument(
         "--render",
         action="store_true",
-        help="also write DIR/storyboard.png (and DIR/animation.gif with a *-sapien pipeline)",
+        help="also write DIR/storyboard.png and DIR/plan.html (the 3-D viewer; and "
+        "DIR/animation.gif with a *-sapien pipeline)",
     )
     s.add_argument(
         "--execute", action="store_true", help="replay the plan in the motion backend's physics"
@@ -130,10 +131,18 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--pipeline", help="whose motion backend executes (default: the plan's)")
     s.set_defaults(run=cmd_validate)
 
-    s = sub.add_parser("show", help="draw a problem (and a plan as a storyboard)")
+    s = sub.add_parser("show", help="draw a problem (and a plan as a storyboard, or in 3-D)")
     s.add_argument("problem", type=Path)
     s.add_argument("plan", type=Path, nargs="?")
-    s.add_argument("-o", "--output", required=True, type=Path)
+    s.add_argument("-o", "--output", type=Path, help="a picture (-o, --html or both)")
+    s.add_argument(
+        "--html", type=Path, metavar="FILE", help="a self-contained 3-D viewer of the plan"
+    )
+    s.add_argument(
+        "--pipeline",
+        help="whose motion backend draws the arm in --html (default: the plan's, if built-in, "
+        "else opt-iis-sapien)",
+    )
     s.add_argument(
         "--3d", dest="three_d", action="store_true", help="render start and goal in 3D (sapien)"
     )
@@ -243,7 +252,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
     registry = load_registry()
     spec, label = load_pipeline(args.pipeline, registry)
     output_dir(args.out, "tamp solve", "--out")
-    written = ["plan.json"] + (["storyboard.png", "animation.gif"] if args.render else [])
+    written = ["plan.json"] + (
+        ["storyboard.png", "plan.html", "animation.gif"] if args.render else []
+    )
     for name in written:
         output_file(args.out / name, "tamp solve", "--out")
     if args.export_programs is not None:
@@ -271,11 +282,33 @@ def cmd_solve(args: argparse.Namespace) -> int:
             print(escaped(f"storyboard: {args.out / 'storyboard.png'}"))
         else:
             print(escaped(f"no storyboard: {why[1]}"), file=sys.stderr)
+        html = args.out / "plan.html"
+        write_html(
+            problem, plan, html, spec.motion, registry, args.pipeline, str(args.out / "plan.json")
+        )
         render_3d(problem, plan, spec.motion, registry, args.out / "animation.gif", True)
     executed = plan.status == "solved" and args.execute
     if executed and not execute_in_physics(problem, plan, spec.motion, registry, args.pipeline):
         return EXIT_NO_PLAN
     return EXIT_OK if plan.status == "solved" else EXIT_NO_PLAN
+
+
+def write_html(problem, plan, output: Path, motion, registry, pipeline: str, plan_file: str):
+    """Write the HTML viewer (:mod:`tamp_core.viz.viewer`), with the arm when ``motion`` (a
+    ComponentRef of ``pipeline``) draws one; False, after one line on stderr, when the viewer's
+    three.js is not built here."""
+    from tamp_core.viz.viewer import ViewerUnavailable, plan_arm, write_viewer
+
+    arm, why = plan_arm(problem, plan, motion, registry, pipeline, plan_file)
+    if why is not None:
+        print(escaped(f"no arm in the viewer: {why}"), file=sys.stderr)
+    try:
+        write_viewer(problem, plan, output, arm)
+    except ViewerUnavailable as err:
+        print(escaped(f"no HTML viewer: {err}"), file=sys.stderr)
+        return False
+    print(escaped(f"viewer: {output}"))
+    return True
 
 
 def render_3d(problem, plan, motion, registry, output: Path, animate: bool) -> bool:
@@ -462,6 +495,10 @@ def cmd_show(args: argparse.Namespace) -> int:
     from tamp_core.plan import check_plan_for, load_plan
     from tamp_core.viz import IMAGE_SUFFIXES, draw_problem, draw_storyboard, undrawable
 
+    if args.output is None and args.html is None:
+        raise InputError("tamp show", "-o", "give -o PICTURE, --html FILE, or both")
+    if args.three_d and args.output is None:
+        raise InputError("tamp show", "--3d", "needs -o PICTURE (the 3D picture)")
     problem = load_problem(args.problem)
     plan = None if args.plan is None else load_plan(args.plan)
     if plan is not None:
@@ -470,11 +507,17 @@ def cmd_show(args: argparse.Namespace) -> int:
             raise InputError(
                 str(args.plan), "status", f"the plan is {plan.status!r}: nothing to draw"
             )
-        why = undrawable(problem, plan)
+        why = undrawable(problem, plan, storyboard=args.output is not None)
         if why is not None:
             raise InputError(str(args.plan), *why)
+    if args.html is not None:
+        output_file(args.html, "tamp show", "--html", (".html", ".htm"))
+    if args.output is None:
+        return show_html(problem, plan, args)
     suffixes = (".png", ".jpg", ".jpeg") if args.three_d else IMAGE_SUFFIXES
     output_file(args.output, "tamp show", "-o", suffixes)
+    if args.html is not None and show_html(problem, plan, args) != EXIT_OK:
+        return EXIT_BAD_INPUT
     if args.three_d:
         from tamp_core.pipeline import load_pipeline
         from tamp_core.plugins import load_registry
@@ -488,6 +531,20 @@ def cmd_show(args: argparse.Namespace) -> int:
         draw_storyboard(problem, plan, args.output)
     print(escaped(f"wrote {args.output}"))
     return EXIT_OK
+
+
+def show_html(problem, plan, args: argparse.Namespace) -> int:
+    """``tamp show --html``: the arm drawn by the pipeline ``--pipeline`` names (else the
+    plan's, if built-in, else ``opt-iis-sapien``), which a plan file does not record."""
+    from tamp_core.pipeline import BUILTIN, load_pipeline
+    from tamp_core.plugins import load_registry
+
+    default = plan.pipeline if plan is not None and plan.pipeline in BUILTIN else "opt-iis-sapien"
+    name = args.pipeline or default
+    registry = load_registry()
+    motion = load_pipeline(name, registry)[0].motion
+    ok = write_html(problem, plan, args.html, motion, registry, name, str(args.plan))
+    return EXIT_OK if ok else EXIT_BAD_INPUT
 
 
 def _forget_the_current_folder() -> None:

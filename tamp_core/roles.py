@@ -132,6 +132,32 @@ class RenderUnavailable(Exception):
     """A backend can render but not here (no Vulkan device); the message says how to enable it."""
 
 
+LinkPose = tuple[float, float, float, float, float, float, float]
+"""A link's pose: position ``x, y, z`` (metres, z above the table top) and the quaternion
+``qw, qx, qy, qz``."""
+
+
+@dataclass(frozen=True)
+class ArmMotion:
+    """The arm along a plan's trajectories, as link poses: what the HTML viewer draws.
+
+    A plan records joint values only; turning them into link poses needs the robot model, which
+    only the motion backend has (:meth:`MotionBackend.arm_motion`). ``frames[k]`` holds the
+    link poses along action ``k``'s trajectory (one tuple per link, in the order of ``links``);
+    the held object and the hand follow the link ``tcp``, the fingertips' frame (z up the arm,
+    x the fingers' closing direction, as the hand's own frame).
+    """
+
+    robot: str
+    links: tuple[str, ...]
+    parents: tuple[int | None, ...]
+    """Each link's parent, an index into ``links`` (None at the root)."""
+    tcp: int
+    flange_height: float
+    """The hand's length, fingertips to flange: its primitives rise from ``bottom`` to here."""
+    frames: tuple[tuple[tuple[LinkPose, ...], ...], ...]
+
+
 class MotionBackend(Component):
     """Checks and plans the motions of a grounded skeleton."""
 
@@ -154,6 +180,14 @@ class MotionBackend(Component):
 
         A class method so that ``tamp validate --physics`` can run it on a plan file without
         building the rest of a pipeline; the simulator stays inside the plugin.
+        """
+        return None
+
+    @classmethod
+    def arm_motion(cls, problem: Problem, options: BaseModel, plan: Plan) -> ArmMotion | None:
+        """The arm's link poses along ``plan``'s trajectories; None when this backend has no
+        arm (or the plan no trajectories). A class method, like :meth:`render`, so that
+        ``tamp show --html`` can draw a plan file's arm with the robot model kept in the plugin.
         """
         return None
 

@@ -34,6 +34,7 @@ from tamp_core.files import replacing  # noqa: E402
 from tamp_core.grounding import World  # noqa: E402
 from tamp_core.model import Circle, Pose, Primitive, Problem, Rect  # noqa: E402
 from tamp_core.model.geometry import quarter_turns, transform  # noqa: E402
+from tamp_core.model.problem import Hand, HandPrimitive, Object  # noqa: E402
 from tamp_core.plan import Plan, PlanAction  # noqa: E402
 
 DPI = 120
@@ -86,18 +87,20 @@ def draw_problem(problem: Problem, path: Path | str) -> None:
     _save(problem_figure(problem), path)
 
 
-def undrawable(problem: Problem, plan: Plan) -> tuple[str, str] | None:
+def undrawable(problem: Problem, plan: Plan, storyboard: bool = True) -> tuple[str, str] | None:
     """Why ``plan`` cannot be drawn as a storyboard of ``problem`` (the plan's field and what
     is wrong with it), or None. A storyboard draws the poses the plan records, valid or not, so
-    they must be poses of the problem's objects; and one panel per action must fit a picture."""
-    if len(plan.actions) > MAX_STORYBOARD_ACTIONS:
+    they must be poses of the problem's objects; and one panel per action must fit a picture.
+    ``storyboard=False``: only what the HTML viewer needs, the objects, since it shows any
+    number of actions and boxes turned by any angle."""
+    if storyboard and len(plan.actions) > MAX_STORYBOARD_ACTIONS:
         n = len(plan.actions)
         return "actions", f"{n} actions: a storyboard draws at most {MAX_STORYBOARD_ACTIONS}"
     for i, action in enumerate(plan.actions):
         obj = problem.by_name.get(action.object)
         if obj is None:
             return f"actions[{i}].object", f"no object named {shown(action.object)}"
-        if obj.has_box and quarter_turns(action.object_pose[2]) is None:
+        if storyboard and obj.has_box and quarter_turns(action.object_pose[2]) is None:
             return f"actions[{i}].object_pose", "a box can only be turned by multiples of pi/2"
     return None
 
@@ -243,14 +246,14 @@ def _draw_objects(
         for prim, height in obj.footprint(pose):
             edge, lw = (HIGHLIGHT, 2.8) if hot else ("#222222", 0.8)
             style = {
-                "facecolor": CMAP(norm(height)),
+                "facecolor": face_colour(obj, height, norm),
                 "edgecolor": edge,
                 "lw": lw,
                 "zorder": 3 + 0.1 * _depth(obj.name, support),
                 "linestyle": "--" if stacked else "-",
             }
             if not obj.movable:
-                style |= {"facecolor": FIXED_FACE, "edgecolor": FIXED_EDGE, "hatch": "////"}
+                style |= {"edgecolor": FIXED_EDGE, "hatch": "////"}
             ax.add_patch(_patch(prim, **style))
         if obj.name not in carried:  # the top of its stack (or standing alone)
             text = "/".join(_column(obj.name, support))
@@ -382,10 +385,9 @@ def _draw_robot(ax: Axes, problem: Problem) -> None:
 
 def _draw_hand(ax: Axes, problem: Problem, pose: Pose) -> None:
     """Hand primitives at ``pose``: fingers (at the fingertips' level) solid, the palm pale."""
-    lowest = min(h.bottom for h in problem.hand.primitives)
     for part in sorted(problem.hand.primitives, key=lambda h: -h.bottom):  # palm below fingers
-        finger = part.bottom <= lowest
-        colour = FINGER if finger else PALM
+        colour = hand_colour(problem.hand, part)
+        finger = colour == FINGER
         style = {
             "facecolor": colors.to_rgba(colour, 0.45 if finger else 0.12),
             "edgecolor": colour,
@@ -439,6 +441,25 @@ def _rotated_corners(rect: Rect, pose: Pose) -> list[tuple[float, float]]:
 
 
 # --- colour, extent, legends ------------------------------------------------------------------
+
+
+def height_norm(problem: Problem) -> colors.Normalize:
+    """The height scale of the object colours: the problem's lowest part to its highest."""
+    return _height_norm(problem)
+
+
+def face_colour(obj: Object, height: float, norm: colors.Normalize) -> str:
+    """The fill of a part of ``obj`` reaching ``height``: by height on the colour scale, grey
+    for a fixed obstacle. One choice for every picture of a problem (the top-down drawings and
+    the HTML viewer), so they read alike."""
+    return FIXED_FACE if not obj.movable else colors.to_hex(CMAP(norm(height)))
+
+
+def hand_colour(hand: Hand, part: HandPrimitive) -> str:
+    """A hand primitive's colour: blue for the fingers (the lowest primitives), orange for the
+    palm above them."""
+    lowest = min(h.bottom for h in hand.primitives)
+    return FINGER if part.bottom <= lowest else PALM
 
 
 def _height_norm(problem: Problem) -> colors.Normalize:

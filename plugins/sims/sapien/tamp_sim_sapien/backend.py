@@ -26,7 +26,13 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from tamp_core.grounding import GroundedStep, Grounding, World
 from tamp_core.model import Problem
 from tamp_core.plan import Plan
-from tamp_core.roles import ExecutionReport, MotionBackend, MotionResult, StepFailure
+from tamp_core.roles import (
+    ArmMotion,
+    ExecutionReport,
+    MotionBackend,
+    MotionResult,
+    StepFailure,
+)
 from tamp_core.skeleton import Skeleton
 from tamp_sim_sapien.motions import Approach, Failure, Settings, StepMotions
 from tamp_sim_sapien.planning import PLANNERS
@@ -138,6 +144,16 @@ class SapienOmplBackend(MotionBackend):
             raise ValueError("an animation needs a plan")
         o = options
         return draw(problem, plan, output, o.arm, o.flange_height_m, o.table_height)
+
+    @classmethod
+    def arm_motion(cls, problem: Problem, options: BaseModel, plan: Plan) -> ArmMotion | None:
+        """Link poses along the plan's trajectories (:mod:`tamp_sim_sapien.links`): SAPIEN's
+        forward kinematics on CPU, no renderer needed."""
+        from tamp_sim_sapien.links import arm_motion
+
+        assert isinstance(options, Options)
+        o = options
+        return arm_motion(problem, plan, o.arm, o.flange_height_m, o.table_height)
 
     @classmethod
     def execute(cls, problem: Problem, options: BaseModel, plan: Plan) -> ExecutionReport:
