@@ -11,6 +11,11 @@ fails to import, declares an incompatible plugin API (:data:`~tamp_core.hookspec
 returns something other than a list of classes, or returns a bad component is recorded in
 :attr:`Registry.broken` by entry point and distribution, and everything else still loads.
 
+Discovery reads metadata only; an entry point is imported when the registry first needs it: a
+shipped name imports only the distribution that owns it, anything else all of them (see
+:class:`Registry`). A plugin's import, and what it imports, is then paid only by runs that use
+it: a planar solve never imports the SAPIEN plugin.
+
 Names: every component can be named ``distribution:name`` (``tamp-grounder-sampling:sampling``).
 A bare ``name`` means the component of that name when a single distribution provides it. A
 *shipped* name (:data:`PROVIDERS`, and tamp-core's own components) always means the shipped
@@ -24,8 +29,9 @@ from __future__ import annotations
 import inspect
 import os
 import re
-from dataclasses import dataclass, field
-from importlib.metadata import entry_points
+from collections.abc import Callable
+from dataclasses import dataclass
+from importlib.metadata import EntryPoint, entry_points
 from traceback import format_exc
 
 import pluggy
@@ -183,21 +189,82 @@ def api_problem(declared: object) -> str | None:
     return None
 
 
-@dataclass
 class Registry:
-    """Components by role and name, as the installed plugins registered them."""
+    """Components by role and name, as the installed plugins registered them.
 
-    entries: dict[tuple[str, str], Entry] = field(default_factory=dict)
-    """What each bare ``(role, name)`` means (absent when ambiguous)."""
-    components: list[Entry] = field(default_factory=list)
-    """Every registered component, in load order, including those only reachable qualified."""
-    broken: list[BrokenPlugin] = field(default_factory=list)
-    plugins: list[Plugin] = field(default_factory=list)
-    skipped: list[tuple[str, str]] = field(default_factory=list)
-    """Entry points (name, distribution) the controls below left out."""
-    controls: str = ""
-    """The control that skipped them: ``TAMP_PLUGINS=smt,planar`` or
-    ``TAMP_DISABLE_PLUGIN_AUTOLOAD=1``; empty when none is set."""
+    A registry from :func:`load_registry` loads its entry points lazily: asking for a shipped
+    name (:data:`PROVIDERS`, or one of tamp-core's own) imports only the distribution that owns
+    it, since no other distribution can change what that name means; asking for anything else,
+    or reading :attr:`entries`, :attr:`components`, :attr:`broken`, :attr:`plugins`,
+    :attr:`clashes` or :meth:`names`, loads every entry point first. So a solve with the planar
+    backend never imports the SAPIEN plugin, and what a reader sees is the same whatever was
+    asked before: the lists are kept in the fixed load order (by distribution, then entry
+    point), not in the order entry points happened to load.
+    """
+
+    def __init__(self) -> None:
+        self._entries: dict[tuple[str, str], Entry] = {}
+        self._components: list[Entry] = []
+        self._broken: list[BrokenPlugin] = []
+        self._plugins: list[Plugin] = []
+        self.skipped: list[tuple[str, str]] = []
+        """Entry points (name, distribution) the controls below left out."""
+        self.controls = ""
+        """The control that skipped them: ``TAMP_PLUGINS=smt,planar`` or
+        ``TAMP_DISABLE_PLUGIN_AUTOLOAD=1``; empty when none is set."""
+        self._pending: list[tuple[int, EntryPoint]] = []
+        """Entry points found but not loaded yet, with their rank in the load order."""
+        self._rank: dict[str, int] = {}
+        """Each loaded entry point's rank (by ``distribution:entry_point``); tamp-core's own
+        and components added by hand come first, in the order they were added."""
+        self._manager: pluggy.PluginManager | None = None
+
+    @property
+    def entries(self) -> dict[tuple[str, str], Entry]:
+        """What each bare ``(role, name)`` means (absent when ambiguous)."""
+        self.load_all()
+        return self._entries
+
+    @property
+    def components(self) -> list[Entry]:
+        """Every registered component, in load order, including those only reachable
+        qualified."""
+        self.load_all()
+        return self._components
+
+    @property
+    def broken(self) -> list[BrokenPlugin]:
+        self.load_all()
+        return self._broken
+
+    @property
+    def plugins(self) -> list[Plugin]:
+        self.load_all()
+        return self._plugins
+
+    def load_all(self) -> None:
+        """Load every entry point not loaded yet."""
+        self._load(lambda _dist: True)
+
+    def _load(self, wanted: Callable[[str], bool]) -> None:
+        """Load the pending entry points whose (normalized) distribution is ``wanted``."""
+        if not self._pending:
+            return
+        now = [(r, ep) for r, ep in self._pending if wanted(normalize(_dist_name(ep)))]
+        if not now:
+            return
+        self._pending = [(r, ep) for r, ep in self._pending if (r, ep) not in now]
+        manager = self._manager or _manager()
+        self._manager = manager
+        for rank, ep in now:
+            _load_entry_point(self, manager, ep, rank)
+        order = self._order
+        self._components.sort(key=lambda e: order(e.distribution, e.entry_point))
+        self._broken.sort(key=lambda b: order(b.distribution, b.entry_point))
+        self._plugins.sort(key=lambda p: order(p.distribution, p.entry_point))
+
+    def _order(self, dist: str, entry_point: str) -> int:
+        return self._rank.get(f"{normalize(dist)}:{entry_point}", -1)
 
     def add(self, cls: type, distribution: str, version: str, entry_point: str = "") -> Entry:
         """Register ``cls``; :class:`ComponentRejected` says why it cannot be."""
@@ -213,16 +280,17 @@ class Registry:
                     f"{role_label(entry.role)} named {entry.name!r} "
                     f"({other.cls.__module__}.{other.cls.__qualname__})"
                 )
-        self.components.append(entry)
+        self._components.append(entry)
         holder = self._holder(key)
         if holder is None:
-            self.entries.pop(key, None)
+            self._entries.pop(key, None)
         else:
-            self.entries[key] = holder
+            self._entries[key] = holder
         return entry
 
     def _all(self, key: tuple[str, str]) -> list[Entry]:
-        return [e for e in self.components if (e.role, e.name) == key]
+        """The components of ``key`` loaded so far."""
+        return [e for e in self._components if (e.role, e.name) == key]
 
     def _holder(self, key: tuple[str, str]) -> Entry | None:
         """The component a bare name means: the shipped one, else the only one."""
@@ -235,7 +303,8 @@ class Registry:
     @property
     def clashes(self) -> list[Clash]:
         """Every role and name that more than one distribution provides."""
-        keys = sorted({(e.role, e.name) for e in self.components})
+        self.load_all()
+        keys = sorted({(e.role, e.name) for e in self._components})
         out = []
         for key in keys:
             same = tuple(self._all(key))
@@ -258,6 +327,12 @@ class Registry:
         field = field or f"{role}.name"
         if ":" in name:
             return self._qualified(role, name, source, field)
+        owner = shipped_by((role, name), self._all((role, name)))
+        if owner is not None:  # only its owner can provide what the name means
+            self._load(lambda dist: dist == owner)
+            entry = self._entries.get((role, name))
+            if entry is not None and normalize(entry.distribution) == owner:
+                return entry
         entry = self.entries.get((role, name))
         if entry is not None:
             return entry
@@ -265,6 +340,10 @@ class Registry:
 
     def _qualified(self, role: str, name: str, source: str, field: str) -> Entry:
         dist, _, bare = name.rpartition(":")
+        self._load(lambda d: d == normalize(dist))
+        for e in self._all((role, bare)):
+            if normalize(e.distribution) == normalize(dist):
+                return e
         ours = [e for e in self.components if normalize(e.distribution) == normalize(dist)]
         for e in ours:
             if (e.role, e.name) == (role, bare):
@@ -356,40 +435,59 @@ def _controls() -> tuple[str, set[str] | None]:
 def load_registry() -> Registry:
     """Discover plugins through the ``tamp_core`` entry points and collect their components.
 
-    Never raises for a plugin's fault: see :attr:`Registry.broken`.
+    Discovery reads the installed distributions' metadata only; each entry point is imported
+    when the registry first needs it (see :class:`Registry`). Never raises for a plugin's
+    fault: see :attr:`Registry.broken`.
     """
-    manager = pluggy.PluginManager(hookspecs.PROJECT)
-    manager.add_hookspecs(hookspecs)
     registry = Registry()
     registry.controls, allowed = _controls()
     _register(registry, builtin, "core", CORE, _version(CORE))
     found = sorted(
         entry_points(group=hookspecs.PROJECT),
-        key=lambda ep: (normalize(ep.dist.name) if ep.dist else "", ep.name),
+        key=lambda ep: (normalize(_dist_name(ep)), ep.name),
     )
-    for ep in found:
-        dist = ep.dist.name if ep.dist else "?"
+    for rank, ep in enumerate(found):
+        dist = _dist_name(ep)
         if ep.name == "core" and normalize(dist) == CORE:
             continue
         if allowed is not None and ep.name not in allowed:
             registry.skipped.append((ep.name, dist))
             continue
-        version = ep.dist.version if ep.dist else "?"
-        try:
-            module = ep.load()
-            manager.register(module, name=f"{dist}:{ep.name}")
-        except Exception as err:  # noqa: BLE001 - any import error is reported, not raised
-            registry.broken.append(BrokenPlugin(ep.name, dist, _error(err), format_exc()))
-            continue
-        _register(registry, module, ep.name, dist, version)
+        registry._pending.append((rank, ep))
     return registry
+
+
+def _dist_name(ep: EntryPoint) -> str:
+    return ep.dist.name if ep.dist else "?"
+
+
+def _manager() -> pluggy.PluginManager:
+    manager = pluggy.PluginManager(hookspecs.PROJECT)
+    manager.add_hookspecs(hookspecs)
+    return manager
+
+
+def _load_entry_point(
+    registry: Registry, manager: pluggy.PluginManager, ep: EntryPoint, rank: int
+) -> None:
+    """Import one plugin and add its components, recording whatever is wrong with it."""
+    dist = _dist_name(ep)
+    registry._rank[f"{normalize(dist)}:{ep.name}"] = rank
+    version = ep.dist.version if ep.dist else "?"
+    try:
+        module = ep.load()
+        manager.register(module, name=f"{dist}:{ep.name}")
+    except Exception as err:  # noqa: BLE001 - any import error is reported, not raised
+        registry._broken.append(BrokenPlugin(ep.name, dist, _error(err), format_exc()))
+        return
+    _register(registry, module, ep.name, dist, version)
 
 
 def _register(registry: Registry, module: object, entry_point: str, dist: str, version: str):
     """Add the components of one plugin module, recording whatever is wrong with it."""
 
     def broken(message: str, traceback: str | None = None) -> None:
-        registry.broken.append(BrokenPlugin(entry_point, dist, message, traceback))
+        registry._broken.append(BrokenPlugin(entry_point, dist, message, traceback))
 
     declared = getattr(module, "TAMP_PLUGIN_API", None)
     if declared is not None and (problem := api_problem(declared)) is not None:
@@ -404,7 +502,7 @@ def _register(registry: Registry, module: object, entry_point: str, dist: str, v
     if not isinstance(components, list | tuple):
         kind = type(components).__name__
         return broken(f"tamp_components() returned a {kind}, expected a list of component classes")
-    registry.plugins.append(Plugin(entry_point, dist, version, declared))
+    registry._plugins.append(Plugin(entry_point, dist, version, declared))
     for cls in components:
         try:
             registry.add(cls, dist, version, entry_point)

@@ -436,13 +436,28 @@ def tamp_components():
     return [Mine]
 """
     reg = _load_with(monkeypatch, tmp_path, ("my-grounders", "mine_pipe", source))
-    calls = sys.modules["mine_pipe"].CALLS
     problem = op_problem(3, 0)
     spec, label = load_pipeline("smp2")
     assert solve(problem, spec, reg, label, timeout_s=60).status == "solved"
-    assert calls == []
+    # a shipped name loads only its owner: the other distribution is not even imported
+    assert "mine_pipe" not in sys.modules
     qualified = spec.model_dump()
     qualified["grounder"]["name"] = "my-grounders:sampling"
     plan = solve(problem, PipelineSpec.model_validate(qualified), reg, "mine", timeout_s=60)
     assert plan.status == "solved", plan.message
-    assert calls
+    assert sys.modules["mine_pipe"].CALLS
+
+
+def test_a_lookup_does_not_change_what_the_registry_lists():
+    """Entry points load lazily (a shipped name imports only its owner), but the lists read the
+    same, in the fixed load order, whatever was asked for first."""
+    asked = load_registry()
+    assert asked.get("motion", "planar").name == "planar"
+    fresh = load_registry()
+
+    def listed(reg):
+        return [(e.role, e.name, e.distribution, e.entry_point) for e in reg.components], [
+            p.entry_point for p in reg.plugins
+        ]
+
+    assert listed(asked) == listed(fresh)
