@@ -71,16 +71,12 @@ def steps(problem: Problem, plan: Plan | None) -> list[Json]:
     out = [_step(problem, world, {}, None, 0.0)]
     lifted: dict[str, float] = {}  # the held object: the height it was grasped from
     for action in plan.actions if plan is not None else ():
-        if action.kind == "grasp":
-            lifted = {action.object: world.bases(problem)[action.object]}
+        grasp = action.kind == "grasp"
+        lifted = {action.object: world.bases(problem)[action.object]} if grasp else {}
         world = world.apply(action.grounded())
-        base = (
-            lifted[action.object] if action.kind == "grasp" else world.bases(problem)[action.object]
-        )
+        base = lifted[action.object] if grasp else world.bases(problem)[action.object]
         level = problem.hand.grasp_level(problem.by_name[action.object])
         out.append(_step(problem, world, lifted, action, base + level))
-        if action.kind == "release":
-            lifted = {}
     return out
 
 

@@ -370,8 +370,8 @@
   away.normalize();
   // from the table's far side, a little to the right, high enough to see over the objects;
   // far enough back that an arm reaching up (~0.6 m) stays in the picture
-  const dist = Math.max(reach * 1.35, arm ? 1.7 : 0.5);
-  const high = arm ? 0.18 : 0.0;
+  const dist = Math.max(reach * 1.3, arm ? 1.25 : 0.5);
+  const high = arm ? 0.26 : 0.0;
   camera.position.set(
     cx + (away.x * 0.8 + away.y * 0.35) * dist,
     cy + (away.y * 0.8 - away.x * 0.35) * dist,
@@ -436,6 +436,17 @@
     armLinks() {
       return links.map((l) => l.joint.position.toArray());
     },
+    handPose() {
+      // [x, y, z, theta] of the fingertips as drawn, or null when no hand is shown
+      if (!hand.visible) return null;
+      const p = new T.Vector3(), q = new T.Quaternion(), s = new T.Vector3();
+      hand.matrix.decompose(p, q, s);
+      return [p.x, p.y, p.z, new T.Euler().setFromQuaternion(q, "ZYX").z];
+    },
+    caption() {
+      return caption.textContent;
+    },
+    revision: T.REVISION,
     ready: true,
   };
   resize();
