@@ -1,9 +1,9 @@
 """Independent replay validation of a plan against its problem.
 
 The validator trusts nothing a solver wrote but the actions' names and hand poses. The symbolic
-plan is checked by unified-planning's own plan validator on the lifted PDDL problem; what each
-action grasps or releases is re-derived from the domain; the geometry is replayed step by step
-under the rules of :mod:`tamp_core.rules` with an explicit tolerance; the stats that follow from
+plan is replayed on the lifted PDDL problem (the tests hold that replay to unified-planning's
+plan validator); what each action grasps or releases is re-derived from the domain; the
+geometry is replayed step by step under the rules of :mod:`tamp_core.rules` with an explicit tolerance; the stats that follow from
 the actions are recomputed. Every violation names the rule, the step and the objects, so a
 failing plan says exactly what is wrong with it. ``docs/formats.md`` ("What tamp validate
 checks") states each rule and tolerance this module applies, no more and no less.
@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from tamp_core.domains import GroundedTask, ground, interpret, parse, pddl_name
+from tamp_core.domains import GroundedTask, ground, interpret, pddl_name, read, strips
 from tamp_core.errors import shown
 from tamp_core.grounding import (
     GroundedStep,
@@ -177,20 +177,20 @@ def canonical(name: str) -> str:
 
 
 def _symbolic(problem: Problem, plan: Plan, task: GroundedTask) -> list[Violation]:
-    """The action sequence is executable and reaches the goal (unified-planning's validator)."""
-    import unified_planning.shortcuts as ups
-    from unified_planning.plans import ActionInstance, SequentialPlan
-
-    lifted, _ = parse(problem)
-    instances = []
+    """The action sequence is executable and reaches the goal, replayed on the lifted PDDL
+    problem (:mod:`tamp_core.domains.strips`: each action's schema on its arguments, not the
+    ground actions a planner was given; the tests hold it to unified-planning's validator)."""
+    lifted = read(problem)
+    schemas = lifted.domain.actions
+    state = lifted.init
     for i, action in enumerate(plan.actions):
         if action.step != i:
             return [Violation("action", i, (), f"action {i} is numbered step {action.step}")]
         schema, args = parse_action(action.name)
         known = (
-            lifted.has_action(schema)
+            schema in schemas
             and all(a in problem.by_name for a in args)
-            and len(args) == len(lifted.action(schema).parameters)
+            and len(args) == len(schemas[schema].parameters)
             and task.has_action(canonical(action.name))
         )
         if not known:
@@ -198,19 +198,14 @@ def _symbolic(problem: Problem, plan: Plan, task: GroundedTask) -> list[Violatio
             why = f": {fixed[0]!r} is a fixed obstacle (movable: false)" if fixed else ""
             message = f"{shown(action.name)} is not an action of the domain{why}"
             return [Violation("action", i, tuple(args), message)]
-        objects = [lifted.object(pddl_name(a)) for a in args]
-        instances.append(ActionInstance(lifted.action(schema), objects))
-    ups.get_environment().credits_stream = None
-    with ups.PlanValidator(name="sequential_plan_validator") as validator:
-        result = validator.validate(lifted, SequentialPlan(instances))
-    if result.status.name == "VALID":
+        objects = tuple(pddl_name(a) for a in args)
+        if not strips.applicable(lifted, schemas[schema], objects, state):
+            message = f"{action.name} is not applicable in the state reached"
+            return [Violation("symbolic", i, tuple(args), message)]
+        state = strips.apply(schemas[schema], objects, state)
+    if strips.holds(lifted, state):
         return []
-    if result.inapplicable_action is not None:  # the trace holds the states before it
-        step = len(result.trace) - 1
-        name = plan.actions[step].name
-        args = tuple(parse_action(name)[1])
-        return [Violation("symbolic", step, args, f"{name} is not applicable in the state reached")]
-    return [Violation("symbolic", len(instances), (), "the actions do not reach the goal")]
+    return [Violation("symbolic", len(plan.actions), (), "the actions do not reach the goal")]
 
 
 def _geometry(

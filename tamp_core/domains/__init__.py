@@ -1,22 +1,23 @@
 """Shipped PDDL domains, the PDDL problem written for a :class:`Problem`, and their grounding.
 
-Parsing and grounding go through unified-planning, so PDDL errors carry line and column and
-the grounded actions are the ones a standard planner would see. What the rest of the framework
+Reading and grounding are :mod:`tamp_core.domains.strips`'s, for the STRIPS fragment the
+shipped domains are written in, with unified-planning's semantics: the tests hold its ground
+actions to unified-planning's grounder, so they are the ones a standard planner would see (and
+a solve imports no planning library, see that module for why). What the rest of the framework
 needs from a ground action is small: its literals, and which object it grasps or releases at
 which abstract location; :func:`interpret` reads that off the action's effects.
 """
 
 from __future__ import annotations
 
-import tempfile
 from dataclasses import dataclass
 from functools import cache
 from importlib import resources
 from pathlib import Path
 from typing import Literal
 
+from tamp_core.domains import strips
 from tamp_core.errors import InputError
-from tamp_core.files import write_text
 from tamp_core.model import Problem
 from tamp_core.model.problem import SHIPPED, STACKING
 
@@ -145,67 +146,44 @@ def problem_pddl(problem: Problem) -> str:
     )
 
 
-def parse(problem: Problem):
-    """The lifted unified-planning problem for ``problem`` (used for grounding and validation)."""
-    from unified_planning.io import PDDLReader
+@cache
+def shipped_domain(name: str) -> strips.Domain:
+    """The shipped domain ``name``, read once per process."""
+    return strips.load_domain(domain_file(name))
 
-    text = problem_pddl(problem)
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "problem.pddl"
-        write_text(path, text)
-        return PDDLReader().parse_problem(str(domain_file(problem.domain)), str(path)), text
+
+def read(problem: Problem, text: str | None = None) -> strips.Task:
+    """The lifted PDDL task of ``problem``: its shipped domain and ``text``, its PDDL problem
+    (default: :func:`problem_pddl`)."""
+    text = problem_pddl(problem) if text is None else text
+    return strips.read_problem(shipped_domain(problem.domain), text, f"<problem {problem.name}>")
 
 
 def ground(problem: Problem) -> GroundedTask:
-    """Ground the problem's domain with unified-planning's grounder."""
-    import unified_planning.shortcuts as ups
-    from unified_planning.engines import CompilationKind
-    from unified_planning.plans import ActionInstance
-
-    ups.get_environment().credits_stream = None
-    lifted, text = parse(problem)
-    with ups.Compiler(name="up_grounder") as compiler:
-        result = compiler.compile(lifted, CompilationKind.GROUNDING)
-    grounded = result.problem
+    """Ground the problem's domain (:mod:`tamp_core.domains.strips`, with unified-planning's
+    semantics; the tests hold it to unified-planning's own grounder)."""
+    text = problem_pddl(problem)
+    lifted = read(problem, text)
     actions = []
-    for act in grounded.actions:
-        lifted_instance = result.map_back_action_instance(ActionInstance(act))
-        args = tuple(object_name(str(p)) for p in lifted_instance.actual_parameters)
-        pre = tuple(lit for p in act.preconditions for lit in _literals(p))
-        effects = []
-        for e in act.effects:
-            if not e.condition.is_true():
-                raise InputError(str(domain_file(problem.domain)), act.name, "conditional effects")
-            effects.append((_atom(e.fluent), e.value.bool_constant_value()))
-        name = f"{lifted_instance.action.name}({', '.join(args)})"
-        actions.append(GroundAction(name, lifted_instance.action.name, args, pre, tuple(effects)))
-    values = grounded.initial_values
-    atoms = tuple(sorted(_atom(f) for f in values))
-    init = frozenset(_atom(f) for f, v in values.items() if v.bool_constant_value())
-    goal = tuple(sorted(lit for g in grounded.goals for lit in _literals(g)))
-    # sorted: unified-planning's grounder may order actions by hash, and the SMT planner's
-    # search (so its plans) must not change from one process to the next
+    for act in strips.ground_all(lifted):
+        args = tuple(object_name(a) for a in act.args)
+        pre = tuple((_atom(atom), value) for atom, value in act.pre)
+        effects = tuple((_atom(atom), value) for atom, value in act.effects)
+        name = f"{act.schema}({', '.join(args)})"
+        actions.append(GroundAction(name, act.schema, args, pre, effects))
+    atoms = tuple(sorted(_atom(atom) for atom in strips.all_atoms(lifted)))
+    init = frozenset(_atom(atom) for atom in lifted.init)
+    goal = tuple(sorted((_atom((p, args)), value) for p, args, value in lifted.goal))
+    # sorted: the SMT planner's search (so its plans) must not depend on the order of schemas
     actions.sort(key=lambda a: a.name)
     regions = frozenset(g.bottom for g in problem.goals if g.region is not None)
     path = domain_file(problem.domain)
     return GroundedTask(atoms, init, goal, tuple(actions), path, text, problem.fixed, regions)
 
 
-def _atom(fluent) -> str:
+def _atom(atom: tuple[str, tuple[str, ...]]) -> str:
     """A ground atom such as ``at(b3, start)``, in the problem's object names."""
-    args = ", ".join(object_name(str(a)) for a in fluent.args)
-    return f"{fluent.fluent().name}({args})" if fluent.args else fluent.fluent().name
-
-
-def _literals(expr) -> list[Literal_]:
-    """A conjunction of (negated) ground atoms as literals."""
-    if expr.is_and():
-        return [lit for arg in expr.args for lit in _literals(arg)]
-    if expr.is_not() and expr.arg(0).is_fluent_exp():
-        return [(_atom(expr.arg(0)), False)]
-    if expr.is_fluent_exp():
-        return [(_atom(expr), True)]
-    raise ValueError(f"only conjunctions of literals are supported, got {expr}")
+    return strips.atom_text(atom[0], atom[1], object_name)
 
 
 def interpret(action: GroundAction) -> ActionRole:
