@@ -21,6 +21,7 @@ nav:
       - JSON Schemas: schemas.md
       - Problem families: families.md
       - Motion backends: motion.md
+      - The HTML viewer: viewer.md
       - API: api.md
   - Extending:
       - Plugins: plugins.md
