@@ -10,7 +10,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from tamp_core.bench.suites import count_arg
+from tamp_core.bench.suites import MAX_SEED, MAX_TRIALS, count_arg
 from tamp_core.errors import InputError, escaped, escaped_lines
 from tamp_core.files import output_dir, write_text
 
@@ -35,6 +35,12 @@ def add_bench_parser(sub) -> None:
     s.add_argument(
         "--trials", type=count_arg, help="trials per suite and method, 1..10000 (seeds 0..N-1)"
     )
+    s.add_argument(
+        "--seeds",
+        metavar="A..B",
+        help=f"the seeds to run instead, both included, e.g. 10000..10049: at most "
+        f"{MAX_TRIALS} of them, from 0 to {MAX_SEED}; not with --trials",
+    )
     s.add_argument("--timeout", type=float, help="timeout of one run in seconds")
     s.add_argument(
         "--jobs", type=count_arg, help="runs at once, 1..256: local processes, or Ray's local CPUs"
@@ -50,7 +56,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     """Resolve and check everything, run what is missing, then tabulate and plot all records."""
     from tamp_core.bench.progress import BenchProgress
     from tamp_core.bench.records import drop_torn_tail, load_records, read_records
-    from tamp_core.bench.suites import resolve, validate
+    from tamp_core.bench.suites import resolve, seeds_text, validate
     from tamp_core.plugins import load_registry
 
     config = resolve(args)
@@ -69,8 +75,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
         specs = _missing_specs(config, recorded)
         worst_h = len(specs) * (config.timeout_s + 30) / max(1, config.jobs) / 3600
         print(
-            f"{len(specs)} runs to do ({config.profile} profile, {config.trials} trials, "
-            f"{config.timeout_s:g} s timeout, {config.jobs} at once): at most {worst_h:.1f} h",
+            f"{len(specs)} runs to do ({config.profile} profile, {config.trials} trials: seeds "
+            f"{seeds_text(config.seeds)}, {config.timeout_s:g} s timeout, {config.jobs} at "
+            f"once): at most {worst_h:.1f} h",
             file=sys.stderr,
         )
         with BenchProgress(len(specs)) as progress:
@@ -115,9 +122,9 @@ def lock_folder(out: Path) -> Iterator[None]:
 def _write_outputs(out: Path, records: list[dict], timeout_s: float) -> None:
     """``table.md`` (with the plots embedded), ``summary.csv`` and the plots, from all records."""
     from tamp_core.bench.plots import plots_markdown, write_plots
-    from tamp_core.bench.table import summary_csv, table_markdown
+    from tamp_core.bench.table import seeds_note, summary_csv, table_markdown
 
-    table = table_markdown(records)
+    table = table_markdown(records) + seeds_note(records)
     plots = write_plots(records, out, timeout_s)
     write_text(out / "table.md", table + plots_markdown(plots))
     write_text(out / "summary.csv", summary_csv(records))
@@ -175,7 +182,9 @@ def _check_same_timeout(runs: Path, records: list[dict], timeout_s: float) -> No
 
 
 def _missing_specs(config, records: list[dict]) -> list:
-    """Every (suite, method, trial) of the config that has no record yet, in table order."""
+    """Every (suite, method, seed) of the config that has no record yet, in table order: a
+    trial is keyed by its seed, so ``--resume`` with another seed range adds only the seeds
+    not recorded, and the same seed is never run twice whichever flag named it."""
     from tamp_core.bench.records import record_key
     from tamp_core.bench.runner import RunSpec
 
@@ -184,7 +193,7 @@ def _missing_specs(config, records: list[dict]) -> list:
         RunSpec(suite, method, trial, config.timeout_s)
         for suite in config.suites
         for method in config.methods
-        for trial in range(config.trials)
+        for trial in config.seeds
         if (suite, method, trial) not in done
     ]
 

@@ -27,9 +27,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any
 
-from pydantic import Field, ValidationError, field_validator
+from pydantic import Field, ValidationError, ValidationInfo, field_validator
 
-from tamp_core.bench.suites import MAX_TRIALS, check_suite, parse_suite, suite_name
+from tamp_core.bench.suites import MAX_SEED, check_suite, parse_suite, suite_name
 from tamp_core.errors import InputError, from_validation_error, shown
 from tamp_core.files import MAX_DEPTH, check_document, flush_folder
 from tamp_core.files import _integer as _json_integer  # the loader's hooks, so that a line is
@@ -71,7 +71,12 @@ class RunRecord(Stats):
 
     suite: Name
     method: Name
-    trial: integer(Field(ge=0, lt=MAX_TRIALS))  # type: ignore[valid-type]
+    trial: integer(Field(ge=0, le=MAX_SEED))  # type: ignore[valid-type]
+    """The trial, which is its problem's seed (``--trials N``: 0..N-1; ``--seeds A..B``)."""
+    seed: integer(Field(ge=0, le=MAX_SEED)) | None = None  # type: ignore[valid-type]
+    """The problem's seed, said outright so that a record is reproducible without knowing
+    the convention: its suite and seed are its problem (``tamp generate ... --seed SEED``).
+    Equal to ``trial``; missing in records written before it."""
     problem: Name | None = None
     status: Status
     message: Annotated[str, Field(max_length=MAX_LINE_BYTES)] = ""
@@ -101,6 +106,16 @@ class RunRecord(Stats):
         canonical = suite_name(parse_suite(value.lower()))
         if value != canonical:
             raise ValueError(f"not a suite's canonical name (that is {shown(canonical)})")
+        return value
+
+    @field_validator("seed")
+    @classmethod
+    def _seed_is_trial(cls, value: int | None, info: ValidationInfo) -> int | None:
+        """A seed other than the trial would give one record two problems: the one its key
+        (``--resume``) says and the one it names."""
+        trial = info.data.get("trial")
+        if value is not None and trial is not None and value != trial:
+            raise ValueError(f"expected the trial, {trial} (a trial's seed is its number)")
         return value
 
 
@@ -268,7 +283,7 @@ def record_line(record: dict) -> bytes:
         check_line(line, RUNS)
         return line
     except (InputError, ValueError, TypeError) as err:
-        fields = ("suite", "method", "trial", "timeout_s", "wall_s", "host")
+        fields = ("suite", "method", "trial", "seed", "timeout_s", "wall_s", "host")
         kept = {k: record[k] for k in fields if record.get(k) is not None}
         reason = f"the run's record was refused: {err}"[:MAX_MESSAGE]
         fallback = {**kept, "status": "error", "message": reason}

@@ -88,8 +88,9 @@ def run_one(spec: RunSpec) -> dict:
 
 
 def base_record(spec: RunSpec) -> dict:
-    """The fields every record has, whatever became of the run."""
-    return {"suite": spec.suite, "method": spec.method, "trial": spec.trial}
+    """The fields every record has, whatever became of the run: its key, and the problem's
+    seed said outright, so that even a crashed run's record names the problem to rerun."""
+    return {"suite": spec.suite, "method": spec.method, "trial": spec.trial, "seed": spec.trial}
 
 
 def _exit_with_parent(parent: int) -> None:

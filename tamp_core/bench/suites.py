@@ -14,6 +14,7 @@ import argparse
 import math
 import os
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -110,9 +111,14 @@ timeout, not the solving, sets the budget: 16 × 3 × (60 + 4) s ≈ 51 min of a
 is the same protocol with the -sapien pipelines, one run at a time so that the motion share and
 the cost of a failure, which it exists to measure, are not shared with a neighbour."""
 MAX_TRIALS = 10_000
-"""The most trials per suite and method (``--trials 1..10000``; seeds 0..9999): 200 times the
-paper's 50. Beyond it a typo such as ``--trials 100000000`` would build its run list for
-minutes before saying anything."""
+"""The most trials per suite and method (``--trials 1..10000``, seeds 0..9999; and the most
+seeds in ``--seeds A..B``): 200 times the paper's 50. Beyond it a typo such as ``--trials
+100000000`` would build its run list for minutes before saying anything."""
+MAX_SEED = 2**32 - 1
+"""The largest seed ``--seeds`` takes (4,294,967,295): every seed a 32-bit unsigned integer
+holds, which every common generator accepts (numpy's legacy ``seed`` refuses more), so that
+a family added by a plugin can take any seed a benchmark hands it; the shipped families seed
+``numpy.random.default_rng``, which takes these and more."""
 MAX_JOBS = 256
 """The most runs at once (``--jobs 1..256``): each is a process, so more is a fork bomb on any
 machine a benchmark runs on (Ray's local instance is given as many CPUs)."""
@@ -134,9 +140,16 @@ class BenchConfig:
     profile: str
     suites: tuple[str, ...]
     methods: tuple[str, ...]
-    trials: int
+    seeds: range
+    """The problems' seeds, one trial each: ``--seeds A..B``, or ``range(N)`` for ``--trials
+    N`` (the profile's trials when neither is given)."""
     timeout_s: float
     jobs: int
+
+    @property
+    def trials(self) -> int:
+        """Trials per suite and method: one per seed."""
+        return len(self.seeds)
 
 
 class Suite(NamedTuple):
@@ -272,24 +285,94 @@ def resolve(args: argparse.Namespace) -> BenchConfig:
     base = PROFILES[name]
     suites = split_list(args.suite, "--suite") if args.suite is not None else base.suites
     methods = split_list(args.methods, "--methods") if args.methods is not None else base.methods
-    trials = base.trials if args.trials is None else args.trials
+    seeds, seeds_flag = _seeds(args, base)
     timeout_s = base.timeout_s if args.timeout is None else args.timeout
-    check_count(trials, "--trials", MAX_TRIALS)
     jobs = min(base.jobs, os.cpu_count() or 1) if args.jobs is None else args.jobs
     check_count(jobs, "--jobs", MAX_JOBS)
     from tamp_core.pipeline import check_timeout
 
     check_timeout(timeout_s, SOURCE, "--timeout")
     suites = tuple(dict.fromkeys(suite_name(parse_suite(s.lower())) for s in suites))
-    runs = len(suites) * len(methods) * trials
+    runs = len(suites) * len(methods) * len(seeds)
     if runs > MAX_RUNS:
         raise InputError(
             SOURCE,
-            "--trials",
-            f"{len(suites)} suites x {len(methods)} methods x {trials} trials is {runs:,} runs, "
-            f"more than {MAX_RUNS:,}: fewer trials, suites or methods",
+            seeds_flag,
+            f"{len(suites)} suites x {len(methods)} methods x {len(seeds)} trials is {runs:,} "
+            f"runs, more than {MAX_RUNS:,}: fewer trials, suites or methods",
         )
-    return BenchConfig(name, suites, methods, trials, float(timeout_s), jobs)
+    return BenchConfig(name, suites, methods, seeds, float(timeout_s), jobs)
+
+
+def _seeds(args: argparse.Namespace, base: Profile) -> tuple[range, str]:
+    """The seeds to run and the flag that chose them (for a later message about the count).
+
+    ``--seeds`` and ``--trials`` are exclusive: ``--trials N`` means seeds 0..N-1, so the two
+    together would be two answers to one question. Either one replaces the profile's trials."""
+    if args.seeds is not None and args.trials is not None:
+        raise InputError(
+            SOURCE,
+            "--seeds",
+            "not with --trials (--trials N is --seeds 0..N-1): give one of them",
+        )
+    if args.seeds is not None:
+        return parse_seeds(args.seeds), "--seeds"
+    trials = base.trials if args.trials is None else args.trials
+    check_count(trials, "--trials", MAX_TRIALS)
+    return range(trials), "--trials"
+
+
+_SEED_RANGE = re.compile(r"\s*([0-9]+)\s*\.\.\s*([0-9]+)\s*")
+"""``A..B``: two non-negative decimal integers around two dots, blanks allowed around each
+(ASCII digits only: ``int`` would take other scripts' digits too)."""
+
+
+def parse_seeds(text: str) -> range:
+    """``--seeds A..B``: the seeds A to B, both included, as a ``range``.
+
+    A and B are integers with ``0 <= A <= B <= MAX_SEED``, and the range holds at most
+    :data:`MAX_TRIALS` seeds, the bound of ``--trials``. Any other text is an
+    :class:`InputError` naming ``--seeds`` and what was expected; the text is shown cut short,
+    however long, and a number of thousands of digits is refused by its length, never
+    converted."""
+    match = _SEED_RANGE.fullmatch(text)
+    if match is None:
+        raise InputError(
+            SOURCE,
+            "--seeds",
+            f"expected a range A..B of seeds, both included (e.g. 10000..10049), got {shown(text)}",
+        )
+    numbers = [n.lstrip("0") or "0" for n in match.groups()]  # 000…01 is 1, however long
+    if any(len(n) > len(str(MAX_SEED)) for n in numbers) or int(numbers[1]) > MAX_SEED:
+        raise InputError(
+            SOURCE, "--seeds", f"expected seeds from 0 to {MAX_SEED:,}, got {shown(text.strip())}"
+        )
+    first, last = int(numbers[0]), int(numbers[1])
+    if first > last:
+        raise InputError(SOURCE, "--seeds", f"expected A <= B in A..B, got {first}..{last}")
+    count = last - first + 1
+    if count > MAX_TRIALS:
+        raise InputError(
+            SOURCE,
+            "--seeds",
+            f"expected at most {MAX_TRIALS:,} seeds (as --trials), got {count:,}: {first}..{last}",
+        )
+    return range(first, last + 1)
+
+
+def seeds_text(seeds: Iterable[int]) -> str:
+    """Seeds as the ranges they form, for a person: ``[0, 1, 2, 7, 10000, 10001]`` is
+    ``0..2, 7, 10000..10001`` (sorted, repeats dropped), what ``--seeds`` would be given to
+    run them again; no seeds is ``-``."""
+    runs: list[list[int]] = []
+    for seed in sorted(set(seeds)):
+        if runs and seed == runs[-1][1] + 1:
+            runs[-1][1] = seed
+        else:
+            runs.append([seed, seed])
+    if not runs:
+        return "-"
+    return ", ".join(str(a) if a == b else f"{a}..{b}" for a, b in runs)
 
 
 def check_count(value: object, flag: str, most: int) -> None:

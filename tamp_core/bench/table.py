@@ -1,4 +1,12 @@
-"""Summaries of ``runs.jsonl`` in the layout of the paper's Table I, with the paper's rows."""
+"""Summaries of ``runs.jsonl`` in the layout of the paper's Table I, with the paper's rows.
+
+Every time statistic of a cell (mean ± std, median, p90, maximum) is over its *solved* runs,
+as the paper's Table I is ("mean ± standard deviation of successful runs"), and the *Success*
+column beside them counts the runs left out: a run that found no plan has no time to a plan,
+and counting it at its timeout would make the figures depend on the timeout chosen (a 60 s
+and a 1000 s benchmark of the same failures would have different tails). So a cell's tail
+is read with its success: ``docs/benchmark.md`` (Statistics) states the rules.
+"""
 
 from __future__ import annotations
 
@@ -6,23 +14,71 @@ import csv
 import io
 import statistics
 from collections import defaultdict
+from typing import NamedTuple
 
 from tamp_core.bench.paper import TABLE_I, PaperRow
-from tamp_core.bench.suites import PAPER_METHODS, parse_suite
+from tamp_core.bench.suites import PAPER_METHODS, parse_suite, seeds_text
 from tamp_core.plan import relative_gap
 
 HEADER = (
-    "| Problem | Method | Source | Total (s) mean ± std | median | TP | GD | IIS | MP "
-    "| Makespan | EE disp. (m) | Success | Optimal | At bound |\n"
-    "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    "| Problem | Method | Source | Total (s) mean ± std | median | p90 | max | TP | GD | IIS "
+    "| MP | Makespan | EE disp. (m) | Success | Optimal | At bound |\n"
+    "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 )
+
+
+class TimeStats(NamedTuple):
+    """The statistics of a cell's times (or of any sample): ``None`` each for no values."""
+
+    count: int
+    mean: float | None
+    std: float | None
+    """The sample standard deviation (n - 1), as the paper's; 0 for one value."""
+    median: float | None
+    """The middle value, or the mean of the two middle ones (:func:`statistics.median`)."""
+    p90: float | None
+    """The 90th percentile by nearest rank (:func:`p90`)."""
+    max: float | None
+
+
+def p90(values: list[float]) -> float | None:
+    """The 90th percentile by nearest rank: the smallest value that at least 90 % of the
+    values are at most, i.e. the ``ceil(0.9 n)``-th smallest (``None`` for no values).
+
+    Nearest rank, not interpolation, so that p90 is always a time some run took (10 runs:
+    the 9th; 50 runs: the 45th; 3 runs: the slowest) and can be checked by hand against
+    ``runs.jsonl``. The rank is computed in integers (``ceil(9 n / 10)``), exact for every
+    ``n`` with no floating-point rounding to reason about."""
+    if not values:
+        return None
+    rank = -(-9 * len(values) // 10)  # ceil(9n / 10), exactly
+    return sorted(values)[rank - 1]
+
+
+def time_stats(values: list[float]) -> TimeStats:
+    """Mean, sample std, median, p90 (nearest rank) and maximum of ``values``."""
+    if not values:
+        return TimeStats(0, None, None, None, None, None)
+    std = statistics.stdev(values) if len(values) > 1 else 0.0
+    return TimeStats(
+        len(values),
+        statistics.fmean(values),
+        std,
+        statistics.median(values),
+        p90(values),
+        max(values),
+    )
+
+
+def _seconds(value: float | None) -> str:
+    return "-" if value is None else f"{value:.2f}"
 
 
 def _mean_std(values: list[float]) -> str:
     if not values:
         return "-"
-    std = statistics.stdev(values) if len(values) > 1 else 0.0
-    return f"{statistics.fmean(values):.2f} ± {std:.2f}"
+    stats = time_stats(values)
+    return f"{stats.mean:.2f} ± {stats.std:.2f}"
 
 
 PHASES = {
@@ -82,22 +138,30 @@ def at_bound(solved: list[dict]) -> str:
 
 
 def summarize(records: list[dict]) -> dict[tuple[str, str], dict]:
-    """Per (suite, method): counts and the statistics of successful runs."""
+    """Per (suite, method): counts, the seeds run, and the statistics of successful runs
+    (every time over the solved runs only: the module's docstring says why)."""
     groups: dict[tuple[str, str], list[dict]] = defaultdict(list)
     for r in records:
         groups[(r["suite"], r["method"])].append(r)
     out = {}
     for key, runs in groups.items():
         ok = [r for r in runs if r["status"] == "solved"]
-        totals = [r["total_s"] for r in ok]
+        times = time_stats([r["total_s"] for r in ok])
         shares = phase_shares(ok)
         out[key] = {
             "runs": len(runs),
             "solved": len(ok),
             "success": 100.0 * len(ok) / len(runs),
-            "total": _mean_std(totals),
-            "median": f"{statistics.median(totals):.2f}" if totals else "-",
-            "median_s": statistics.median(totals) if totals else None,
+            "seeds": seeds_text(r["trial"] for r in runs),
+            "total": "-" if times.mean is None else f"{times.mean:.2f} ± {times.std:.2f}",
+            "median": _seconds(times.median),
+            "p90": _seconds(times.p90),
+            "max": _seconds(times.max),
+            "median_s": times.median,
+            "mean_s": times.mean,
+            "std_s": times.std,
+            "p90_s": times.p90,
+            "max_s": times.max,
             "tp": _pct(shares, "tp"),
             "gd": _pct(shares, "gd"),
             "iis": _pct(shares, "iis"),
@@ -119,6 +183,8 @@ def _paper_cells(row: PaperRow) -> list[str]:
 
     return [
         ms(row.total),
+        "-",  # the paper gives means and deviations only: no median, p90 or maximum
+        "-",
         "-",
         pc(row.tp),
         pc(row.gd),
@@ -165,6 +231,8 @@ def table_markdown(records: list[dict]) -> str:
         ours = [
             s["total"],
             s["median"],
+            s["p90"],
+            s["max"],
             s["tp"],
             s["gd"],
             s["iis"],
@@ -184,13 +252,34 @@ def table_markdown(records: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def seeds_note(records: list[dict]) -> str:
+    """The paragraph under the table that says which seeds its rows ran, so that a table is
+    reproducible from itself (``--seeds``): one list for all rows when they agree, else each
+    row's. Empty for no records."""
+    summary = summarize(records)
+    if not summary:
+        return ""
+    seeds = {s["seeds"] for s in summary.values()}
+    if len(seeds) == 1:
+        return f"\nSeeds (every row): {seeds.pop()}.\n"
+    rows = "; ".join(f"{k[0]} {k[1]}: {summary[k]['seeds']}" for k in sorted(summary, key=_order))
+    return f"\nSeeds: {rows}.\n"
+
+
 def summary_csv(records: list[dict]) -> str:
+    """:func:`summarize` for scripts: times in seconds as plain numbers (empty where a cell
+    has no solved run), the seeds as the ranges they form (``0..49``)."""
     summary = summarize(records)
     cols = [
         "runs",
         "solved",
         "success",
         "median_s",
+        "mean_s",
+        "std_s",
+        "p90_s",
+        "max_s",
+        "seeds",
         "total",
         "tp",
         "gd",

@@ -128,3 +128,38 @@ def test_a_rearrange_bench_records_the_bound_and_tabulates_it(tmp_path, capsys):
     header, row = (out / "summary.csv").read_text().splitlines()
     assert header.endswith(",at_bound") and row.endswith(f",{hit}")
     capsys.readouterr()
+
+
+def test_a_seed_range_resumes_and_its_records_reproduce_their_runs(tmp_path, capsys):
+    """``--seeds 10007..10008`` runs those seeds; ``--seeds 10007..10009 --resume`` only
+    10009. Every record names its seed, and the seed alone, in another folder, is the same
+    problem with the same proven optimum: a range run can be reproduced one run at a time."""
+    from tamp_core.families.op import OpFamily
+
+    out = tmp_path / "range"
+    argv = ["bench", "--suite", "op-3", "--methods", "opt-iis", "--timeout", "60"]
+    assert main([*argv, "--seeds", "10007..10008", "--out", str(out)]) == 0
+    assert sorted(r["trial"] for r in read_records(out / "runs.jsonl")) == [10007, 10008]
+    assert main([*argv, "--seeds", "10007..10009", "--resume", "--out", str(out)]) == 0
+    assert "1 runs to do" in capsys.readouterr().err
+    records = {r["seed"]: r for r in read_records(out / "runs.jsonl")}
+    assert sorted(records) == [10007, 10008, 10009]  # each seed once, none run twice
+    for seed, record in records.items():
+        assert record["trial"] == seed and record["status"] == "solved"
+        assert record["problem"] == OpFamily().generate(3, seed).name == f"op-3-seed{seed}"
+    assert "Seeds (every row): 10007..10009." in (out / "table.md").read_text()
+    header, row = (out / "summary.csv").read_text().splitlines()
+    assert dict(zip(header.split(","), row.split(","), strict=False))["seeds"] == "10007..10009"
+
+    again = tmp_path / "again"
+    assert main([*argv, "--seeds", "10008..10008", "--out", str(again)]) == 0
+    (alone,) = read_records(again / "runs.jsonl")
+    first = records[10008]
+    assert (alone["seed"], alone["problem"], alone["makespan"]) == (
+        first["seed"],
+        first["problem"],
+        first["makespan"],
+    )
+    assert alone["objective_optimal"] and first["objective_optimal"]
+    assert alone["objective"] == pytest.approx(first["objective"], abs=1e-6)
+    capsys.readouterr()

@@ -16,7 +16,7 @@ import pytest
 
 from tamp_core.bench import records as rec
 from tamp_core.bench.records import append_record, load_records, read_records, record_line
-from tamp_core.bench.suites import MAX_JOBS, MAX_LIST, MAX_RUNS, MAX_TRIALS, resolve
+from tamp_core.bench.suites import MAX_JOBS, MAX_LIST, MAX_RUNS, MAX_SEED, MAX_TRIALS, resolve
 from tamp_core.cli import main
 from tamp_core.errors import InputError
 
@@ -24,7 +24,8 @@ SUITE, METHOD, TIMEOUT = "op-3", "smp2", 60
 
 
 def _args(**given) -> argparse.Namespace:
-    flags = dict(profile=None, suite=None, methods=None, trials=None, timeout=None, jobs=None)
+    flags = dict(profile=None, suite=None, methods=None, trials=None, seeds=None)
+    flags |= dict(timeout=None, jobs=None)
     return argparse.Namespace(**{**flags, **given})
 
 
@@ -93,7 +94,9 @@ CORRUPTIONS = {
     "a float trial": (_second(trial=1.5), "trial"),
     "a boolean trial": (_second(trial=True), "trial"),
     "a negative trial": (_second(trial=-1), "trial"),
-    "a trial past the bound": (_second(trial=MAX_TRIALS), "trial"),
+    "a trial past the bound": (_second(trial=MAX_SEED + 1), "trial"),
+    "a seed that is not its trial": (_second(seed=7), "seed"),
+    "a seed past the bound": (_second(seed=MAX_SEED + 1), "seed"),
     "a missing trial": (_second(trial=None), "trial"),
     "a missing suite": (_second(suite=None), "suite"),
     "a missing status": (_second(status=None), "status"),
@@ -402,3 +405,16 @@ def test_a_count_of_thousands_of_digits_is_not_echoed(tmp_path, capsys):
     assert done.value.code == 2
     last = capsys.readouterr().err.strip().splitlines()[-1]
     assert "argument --trials: expected an integer" in last and len(last) < 200
+
+
+def test_every_record_carries_its_seed_whatever_became_of_the_run():
+    """The key and the seed come from the spec, so that even a killed or crashed run's record
+    names the problem to rerun (``--seeds S..S``), and the line reads back."""
+    from tamp_core.bench.runner import RunSpec, base_record
+
+    spec = RunSpec(SUITE, METHOD, 10003, TIMEOUT)
+    killed = {**base_record(spec), "status": "timeout", "message": "killed past its timeout"}
+    assert killed["seed"] == killed["trial"] == 10003
+    assert rec.check_line(record_line(killed), "runs.jsonl:1")["seed"] == 10003
+    top = base_record(RunSpec(SUITE, METHOD, MAX_SEED, TIMEOUT)) | {"status": "error"}
+    assert rec.check_line(record_line(top), "runs.jsonl:1")["trial"] == MAX_SEED

@@ -12,12 +12,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tamp_core.bench.suites import (
+    MAX_SEED,
+    MAX_TRIALS,
     PAPER_METHODS,
     PAPER_SUITES,
     PROFILES,
     Suite,
+    parse_seeds,
     parse_suite,
     resolve,
+    seeds_text,
     suite_name,
 )
 from tamp_core.bench.suites import validate as validate_config
@@ -39,13 +43,15 @@ class _SizelessFamily(Family):
 @pytest.fixture
 def registry_with_sizeless(registry) -> Registry:
     reg = Registry()
-    reg.entries = dict(registry.entries)
+    for entry in registry.components:  # the installed components, through the public API
+        reg.add(entry.cls, entry.distribution, entry.version, entry.entry_point)
     reg.add(_SizelessFamily, "tests", "0")
     return reg
 
 
 def _args(**given) -> argparse.Namespace:
-    flags = dict(profile=None, suite=None, methods=None, trials=None, timeout=None, jobs=None)
+    flags = dict(profile=None, suite=None, methods=None, trials=None, seeds=None)
+    flags |= dict(timeout=None, jobs=None)
     return argparse.Namespace(**{**flags, **given})
 
 
@@ -234,3 +240,159 @@ def test_resume_refuses_another_timeout(tmp_path, capsys):
     # the same timeout: nothing left to run, the table is rebuilt from the records
     assert main([*argv, "--resume", "--timeout", "60"]) == 0
     assert "0% (0/1)" in (out / "table.md").read_text()
+
+
+# ------------------------------------------------------------------------------ --seeds
+
+
+def test_a_seed_range_includes_both_ends_and_is_bounded_at_each_edge():
+    """Each bound itself is accepted and the next value refused: seeds 0..MAX_SEED, at most
+    MAX_TRIALS of them (the bound of --trials)."""
+    assert parse_seeds("0..0") == range(0, 1)
+    assert parse_seeds("10000..10049") == range(10000, 10050)
+    assert len(parse_seeds("10000..10049")) == 50
+    assert parse_seeds(" 3 .. 5 ") == range(3, 6)  # blanks around each part, as --trials
+    assert parse_seeds(f"0..{MAX_TRIALS - 1}") == range(MAX_TRIALS)
+    top = f"{MAX_SEED - MAX_TRIALS + 1}..{MAX_SEED}"
+    assert parse_seeds(top) == range(MAX_SEED - MAX_TRIALS + 1, MAX_SEED + 1)
+    assert MAX_SEED == 4_294_967_295
+    refused = {
+        f"0..{MAX_TRIALS}": "expected at most 10,000 seeds (as --trials), got 10,001: 0..10000",
+        f"{MAX_SEED}..{MAX_SEED + 1}": "expected seeds from 0 to 4,294,967,295",
+        f"{MAX_SEED + 1}..{MAX_SEED + 1}": "expected seeds from 0 to 4,294,967,295",
+        "5..4": "expected A <= B in A..B, got 5..4",
+    }
+    for text, says in refused.items():
+        with pytest.raises(InputError) as err:
+            parse_seeds(text)
+        assert (err.value.source, err.value.field) == ("tamp bench", "--seeds")
+        assert err.value.message.startswith(says), err.value.message
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "",
+        "5",
+        "..",
+        "1..",
+        "..2",
+        "1...2",
+        "1..2..3",
+        "-1..2",
+        "1.5..2",
+        "a..b",
+        "0x1..0x2",
+        "1,2",
+        "1-2",
+        "1 2",
+        "\u0661..\u0662",  # Arabic-Indic digits, which int() would take
+        "1..2\n3",
+    ],
+)
+def test_a_malformed_seed_range_says_what_was_expected(text):
+    with pytest.raises(InputError) as err:
+        parse_seeds(text)
+    assert err.value.field == "--seeds"
+    assert err.value.message.startswith("expected a range A..B of seeds, both included")
+    assert "\n" not in str(err.value)
+
+
+def test_a_seed_of_thousands_of_digits_is_refused_by_its_length_and_not_echoed():
+    """5000 digits would exceed Python's limit for int(); it is refused before any
+    conversion, and the message stays one short line."""
+    assert parse_seeds("0" * 5000 + "1..0002") == range(1, 3)  # leading zeros: no magnitude
+    for text in ("9" * 5000 + "..1", "0.." + "9" * 5000, "0.." + "0" * 5000 + "4294967296"):
+        with pytest.raises(InputError) as err:
+            parse_seeds(text)
+        assert err.value.field == "--seeds" and "from 0 to 4,294,967,295" in err.value.message
+        assert len(str(err.value)) < 300
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    first=st.integers(0, MAX_SEED),
+    count=st.integers(1, MAX_TRIALS),
+    blanks=st.sampled_from(["", " ", "\t"]),
+)
+def test_every_seed_range_in_bounds_is_the_seeds_it_names(first, count, blanks):
+    last = min(first + count - 1, MAX_SEED)
+    seeds = parse_seeds(f"{blanks}{first}{blanks}..{blanks}{last}{blanks}")
+    assert seeds == range(first, last + 1)
+    assert seeds[0] == first and seeds[-1] == last and 1 <= len(seeds) <= MAX_TRIALS
+
+
+@settings(max_examples=300, deadline=None)
+@given(text=st.one_of(st.text(max_size=40), st.from_regex(r"-?[0-9]{0,12}\.{1,3}-?[0-9]{0,12}")))
+def test_any_text_is_a_range_in_bounds_or_one_line_naming_seeds(text):
+    """Whatever is typed: a range within every bound, or an InputError on --seeds, one line
+    of at most 300 characters; never another exception."""
+    try:
+        seeds = parse_seeds(text)
+    except InputError as err:
+        assert err.field == "--seeds" and err.message.startswith("expected ")
+        assert "\n" not in str(err) and len(f"tamp: error: {err}") <= 300
+        return
+    assert 0 <= seeds[0] <= seeds[-1] <= MAX_SEED and 1 <= len(seeds) <= MAX_TRIALS
+
+
+def test_seeds_replace_the_profiles_trials_and_exclude_trials():
+    paper = resolve(_args(profile="paper", seeds="10000..10049"))
+    assert paper.seeds == range(10000, 10050) and paper.trials == 50
+    assert (paper.suites, paper.methods, paper.timeout_s) == (PAPER_SUITES, PAPER_METHODS, 1000.0)
+    assert resolve(_args(trials=3)).seeds == range(3)  # --trials N stays seeds 0..N-1
+    with pytest.raises(InputError) as err:
+        resolve(_args(seeds="0..4", trials=5))
+    assert err.value.field == "--seeds" and "not with --trials" in err.value.message
+    # the run count names the flag that chose the seeds
+    ten = ",".join(f"op-{x}" for x in range(3, 14))
+    with pytest.raises(InputError) as err:
+        resolve(_args(suite=ten, methods="smp2", seeds=f"0..{MAX_TRIALS - 1}"))
+    assert err.value.field == "--seeds" and "110,000 runs" in err.value.message
+
+
+def test_the_paper_profile_runs_its_fifty_trials_on_seeds_0_to_49():
+    """``tamp bench --profile paper``: every (suite, method) of Table I on seeds 0..49, 1800
+    runs, in table order (nothing run: the run list is what it would do)."""
+    from tamp_core.bench.cli import _missing_specs
+
+    paper = resolve(_args(profile="paper"))
+    assert paper.seeds == range(50)
+    specs = _missing_specs(paper, [])
+    assert len(specs) == len(PAPER_SUITES) * len(PAPER_METHODS) * 50 == 1800
+    cells = {(s.suite, s.method) for s in specs}
+    assert cells == {(s, m) for s in PAPER_SUITES for m in PAPER_METHODS}
+    for cell in cells:
+        assert sorted(s.trial for s in specs if (s.suite, s.method) == cell) == list(range(50))
+    assert {s.timeout_s for s in specs} == {1000.0}
+
+
+def test_a_resumed_seed_range_runs_only_the_seeds_not_recorded():
+    from tamp_core.bench.cli import _missing_specs
+
+    config = resolve(_args(suite="op-3", methods="smp2", seeds="10000..10004"))
+    recorded = [{"suite": "op-3", "method": "smp2", "trial": t} for t in (3, 10001, 10003)]
+    assert [s.trial for s in _missing_specs(config, recorded)] == [10000, 10002, 10004]
+
+
+def test_the_seeds_a_table_ran_read_as_ranges():
+    assert seeds_text([10002, 10000, 10001, 7, 0, 1, 2, 2]) == "0..2, 7, 10000..10002"
+    assert seeds_text(range(50)) == "0..49"
+    assert seeds_text([5]) == "5"
+    assert seeds_text([]) == "-"
+
+
+@pytest.mark.parametrize(
+    ("argv", "says"),
+    [
+        (["--seeds", "5..3"], "tamp: error: tamp bench: --seeds: expected A <= B in A..B"),
+        (["--seeds", "x"], "tamp: error: tamp bench: --seeds: expected a range A..B of seeds"),
+        (["--seeds", "0..2", "--trials", "3"], "tamp: error: tamp bench: --seeds: not with"),
+    ],
+)
+def test_a_bad_seed_range_is_one_line_and_exit_2_before_anything_runs(tmp_path, capsys, argv, says):
+    out = tmp_path / "bench"
+    assert main(["bench", "--suite", "op-3", "--methods", "smp2", *argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(says) and len(err.strip().splitlines()) == 1
+    assert not (out / "runs.jsonl").exists()
