@@ -1,11 +1,23 @@
 """The tables of ``docs/results.md`` whose bench records are kept in the repository, printed in
 Markdown from those records (issue 25, 3).
 
-    python tools/results_tables.py [rearrange] [--table-i]
+    python tools/results_tables.py [rearrange] [--table-i] [--stats]
+    python tools/results_tables.py --records docs/data/DIR/runs.jsonl ... [--table-i]
 
 Only ``docs/data/`` is read, and only the data sets of ``RUNS`` below have records there; every
 other table of results.md comes from a bench folder that was not kept (its figures were copied
 from ``table.md`` at the time, see docs/notebook.md), so it is not generated here.
+
+``--stats``: after each table, the statistics of ``tamp bench``'s table for the same records
+(:func:`stats_table`): per (suite, method) the seeds, success, and the total time's mean ±
+std, median, p90 and maximum over the solved runs (:func:`tamp_core.bench.table.summarize`,
+the rules of docs/benchmark.md's Statistics), beside the paper's mean and our mean and p90 as
+fractions of it, the figures issue 26's criteria are stated in.
+
+``--records FILE ...``: the records of those files (under ``docs/data/``, oldest first, each
+cell from the latest file that has it) instead of a named data set, as the statistics table
+(and Table I's layout with ``--table-i``): for a benchmark whose records were just added,
+such as the paper's protocol on seeds 0-49 and 10000-10049, before it has a data set here.
 
 ``rearrange``: the table of results.md's "Rearrange" section, one row per cell (family, size
 and density) in Table I's order, from ``docs/data/rearrange/``. A cell that several runs
@@ -26,15 +38,23 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # run from a checkout: `python tools/results_tables.py`
 
+from tamp_core.bench.paper import TABLE_I  # noqa: E402
 from tamp_core.bench.records import read_records  # noqa: E402
 from tamp_core.bench.suites import parse_suite  # noqa: E402
 from tamp_core.bench.table import (  # noqa: E402
     at_bound,
     method_order,
     optimality,
+    paper_method,
+    seeds_note,
     suite_order,
+    summarize,
     table_markdown,
 )
+
+DATA = ROOT / "docs/data"
+"""Where the kept records are: a table of results.md is generated from these only, so that
+anyone with the repository can print it again."""
 
 RUNS = {
     "rearrange": (
@@ -141,8 +161,61 @@ def _makespan_proven(solved: list[dict]) -> str:
     return f"{sum(1 for r in solved if r.get('makespan_optimal'))}/{len(solved)}"
 
 
+def stats_table(records: list[dict]) -> str:
+    """One row per (suite, method), in Table I's order: the seeds run, success, and the total
+    time's mean ± std, median, p90 and max over the solved runs, as ``tamp bench``'s table
+    computes them (:func:`~tamp_core.bench.table.summarize`); then the paper's mean over its
+    successes and our mean and p90 as fractions of it (``-`` where the paper has no time)."""
+    lines = [
+        f"| suite | method | seeds | success{_timeout(records)} | total (s) mean ± std "
+        "| median | p90 | max | paper mean (s) | mean / paper | p90 / paper |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    summary = summarize(records)
+    for suite, method in sorted(summary, key=_order):
+        cell = summary[(suite, method)]
+        paper = TABLE_I.get((suite, paper_method(method)))
+        paper_mean = paper.total[0] if paper is not None and paper.total else None
+        cells = [
+            suite,
+            method,
+            cell["seeds"],
+            f"{cell['solved']}/{cell['runs']}",
+            cell["total"],
+            cell["median"],
+            cell["p90"],
+            cell["max"],
+            "-" if paper_mean is None else f"{paper_mean:.2f}",
+            _fraction(cell["mean_s"], paper_mean),
+            _fraction(cell["p90_s"], paper_mean),
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _fraction(ours: float | None, paper: float | None) -> str:
+    """``ours / paper`` to two significant figures (``0.12``, ``0.0031``), ``-`` without
+    both."""
+    if ours is None or not paper:
+        return "-"
+    return f"{ours / paper:.2g}"
+
+
 TABLES = {"rearrange": rearrange_table}
 """Per data set of ``RUNS``, the function that prints its table."""
+
+
+def _kept(parser: argparse.ArgumentParser, names: list[str]) -> tuple[Path, ...]:
+    """``--records`` files as paths, each an existing file under ``docs/data/`` (one line
+    through ``parser.error`` otherwise: a table printed from elsewhere could not be printed
+    again by a reader)."""
+    paths = []
+    for name in names:
+        path = Path(name).resolve()
+        if not path.is_relative_to(DATA.resolve()) or not path.is_file():
+            parser.error(f"--records: expected a records file under {DATA}, got {name}")
+        paths.append(path)
+    return tuple(paths)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -151,17 +224,36 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--table-i", action="store_true", help="also print the records in Table I's layout"
     )
+    parser.add_argument(
+        "--stats",
+        action="store_true",
+        help="also print the times' mean ± std, median, p90 and max beside success",
+    )
+    parser.add_argument(
+        "--records",
+        nargs="+",
+        metavar="FILE",
+        help="tabulate these runs.jsonl files under docs/data/ (oldest first) instead",
+    )
     args = parser.parse_args(argv)
     unknown = [name for name in args.tables if name not in TABLES]
     if unknown:
         parser.error(f"no such table: {', '.join(unknown)} (the tables: {', '.join(TABLES)})")
-    for name in args.tables or list(TABLES):
-        cells = current_cells(RUNS[name])
+    if args.records and args.tables:
+        parser.error("--records: not with a named table (the records are the table's data)")
+    if args.records:
+        data_sets = [(stats_table, _kept(parser, args.records), False)]
+    else:
+        data_sets = [(TABLES[n], RUNS[n], args.stats) for n in args.tables or list(TABLES)]
+    for table, paths, stats in data_sets:
+        cells = current_cells(paths)
         records = [r for _, runs in cells.values() for r in runs]
-        print(TABLES[name](records))
+        print(table(records))
         print(sources(cells))
+        if stats:
+            print(stats_table(records))
         if args.table_i:
-            print(table_markdown(records))
+            print(table_markdown(records) + seeds_note(records))
     return 0
 
 
