@@ -13,8 +13,10 @@ from __future__ import annotations
 import re
 import reprlib
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
-from pydantic import ValidationError
+if TYPE_CHECKING:  # a type only: ``tamp --help`` imports this module, and pydantic costs 50 ms
+    from pydantic import ValidationError
 
 LINE_LIMIT = 300
 """The longest error line, ``tamp: error: `` included, when the file's path is short."""

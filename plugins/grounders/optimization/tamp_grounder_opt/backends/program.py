@@ -16,16 +16,15 @@ import os
 import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from pyomo.repn.plugins.standard_form import (
-    BoundType,
-    LinearStandardFormCompiler,
-    StandardFormFormat,
-)
-from scipy import sparse
 
 from tamp_core.files import replacing, write_text
+
+if TYPE_CHECKING:  # imported where used: Pyomo's standard form resolves its deferred scipy,
+    # and that imports scipy.stats (1-1.5 s), which a grounding that never compiles pays for
+    from scipy import sparse
 
 VALID_PREFIX = "valid_"
 """How a written file keeps the mark: a valid inequality's row name starts with it."""
@@ -80,6 +79,13 @@ def mark_valid(component) -> None:
 
 def from_pyomo(model) -> LinearProgram:
     """The active linear program of ``model`` (raises ValueError if it is not linear)."""
+    from pyomo.repn.plugins.standard_form import (
+        BoundType,
+        LinearStandardFormCompiler,
+        StandardFormFormat,
+    )
+    from scipy import sparse
+
     info = LinearStandardFormCompiler().write(model, format=StandardFormFormat.MIXED_STANDARD_FORM)
     A = sparse.csr_array(info.A)
     m, n = A.shape
@@ -215,6 +221,7 @@ def from_file(path: Path) -> LinearProgram:
     """A program from an MPS (or LP) file, read by HiGHS; rows named ``valid_...`` (as
     :func:`write` names marked ones) are marked valid inequalities."""
     import highspy
+    from scipy import sparse
 
     from tamp_grounder_opt.backends.highs import quiet_highs
 

@@ -39,7 +39,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pyomo.environ as pyo
-import pyscipopt
 
 from tamp_core.model import Circle, Problem
 from tamp_grounder_opt.formulation.model import MARGIN_M, GroundingModel, Group
@@ -385,6 +384,8 @@ def _solve_apart(
     """SCIP on the coupled buffers' centres alone: each in its box, clear of its active
     discs, the coupled ones apart. A dozen rows over a few variables, where the whole
     grounding model costs a solve of every variable (0.3 s a question in IIS searches)."""
+    import pyscipopt  # here: only circle programs with coupled buffers ask SCIP this
+
     model = pyscipopt.Model()
     model.hideOutput()
     for option, value in APART_OPTIONS.items():
