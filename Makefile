@@ -81,14 +81,15 @@ render-setup:
 test-render: $(STAMP)
 	TAMP_REQUIRE_RENDER=1 $(BIN)/python -m pytest -q tests/plugins/sims/sapien/test_render.py
 
-# The browser tests of the HTML viewer (tests/viz/test_viewer_browser.py) drive Debian's
+# The browser tests of the HTML viewer (tests/viz/test_viewer_browser.py, and the benchmark's
+# index.html in tests/bench/test_index.py) drive Debian's
 # chromium with Playwright (no browser is downloaded); `make test` skips them where chromium is
 # missing, `make test-browser` (TAMP_REQUIRE_BROWSER=1) fails instead. browser-setup needs root.
 browser-setup:
 	command -v chromium >/dev/null || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium)
 
 test-browser: install
-	TAMP_REQUIRE_BROWSER=1 $(BIN)/python -m pytest -q -n 0 tests/viz/test_viewer_browser.py
+	TAMP_REQUIRE_BROWSER=1 $(BIN)/python -m pytest -q -n 0 tests/viz/test_viewer_browser.py tests/bench/test_index.py
 
 clean:
 	rm -rf $(VENV) demo out site .pytest_cache .ruff_cache .mutation web/node_modules $(VIEWER_JS)

@@ -120,7 +120,9 @@ def lock_folder(out: Path) -> Iterator[None]:
 
 
 def _write_outputs(out: Path, records: list[dict], timeout_s: float) -> None:
-    """``table.md`` (with the plots embedded), ``summary.csv`` and the plots, from all records."""
+    """``table.md`` (with the plots embedded), ``summary.csv``, the plots and ``index.html``
+    (with the viewers of the plans), from all records."""
+    from tamp_core.bench.index import write_index
     from tamp_core.bench.plots import plots_markdown, write_plots
     from tamp_core.bench.table import seeds_note, summary_csv, table_markdown
 
@@ -128,9 +130,11 @@ def _write_outputs(out: Path, records: list[dict], timeout_s: float) -> None:
     plots = write_plots(records, out, timeout_s)
     write_text(out / "table.md", table + plots_markdown(plots))
     write_text(out / "summary.csv", summary_csv(records))
+    write_index(out, records, plots)
     print(escaped_lines(table), end="")
     for p in plots:
         print(f"wrote {escaped(str(p))}")
+    print(f"wrote {escaped(str(out / 'index.html'))}")
 
 
 def _check_outputs(out: Path) -> None:
@@ -138,7 +142,8 @@ def _check_outputs(out: Path) -> None:
     a symlink, which would be written through, or a folder."""
     from tamp_core.bench.plots import PHASES_PNG, SUCCESS_PNG, TIME_PNG  # matplotlib: lazily
 
-    for name in ("runs.jsonl", "table.md", "summary.csv", SUCCESS_PNG, TIME_PNG, PHASES_PNG):
+    outputs = ("runs.jsonl", "table.md", "summary.csv", SUCCESS_PNG, TIME_PNG, PHASES_PNG)
+    for name in (*outputs, "index.html"):
         path = out / name
         if path.is_symlink():
             raise InputError(

@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from pathlib import Path
 
+from tamp_core.bench.plans import keep_plan
 from tamp_core.bench.runner import OnDone, RunSpec, append_record, base_record, run_isolated
 from tamp_core.errors import InputError
 
@@ -64,7 +65,7 @@ def run_ray(
         while pending:
             done, _ = ray.wait(list(pending), num_returns=1)
             for ref in done:
-                record = _result(ray, ref, pending.pop(ref))
+                record = keep_plan(out, _result(ray, ref, pending.pop(ref)))
                 append_record(runs, record)
                 on_done(record)
     finally:

@@ -22,6 +22,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+from tamp_core.bench.plans import keep_plan
 from tamp_core.bench.records import (  # read_records, record_key: where callers found them
     append_record,
     read_records,  # noqa: F401
@@ -69,12 +70,10 @@ def run_one(spec: RunSpec) -> dict:
     from tamp_core.loop import solve
     from tamp_core.pipeline import load_pipeline
     from tamp_core.plugins import load_registry
-    from tamp_core.roles import generate_problem
 
-    family_name, size, density = parse_suite(spec.suite)
     registry = load_registry()
-    family = registry.get("family", family_name, "tamp bench", "--suite")()
-    problem = generate_problem(family, size, spec.trial, family.shapes[0], density)
+    problem = trial_problem(spec.suite, spec.trial, registry)
+    family = registry.get("family", parse_suite(spec.suite)[0], "tamp bench", "--suite")()
     pipeline, label = load_pipeline(spec.method)
     plan = solve(problem, pipeline, registry, label, timeout_s=spec.timeout_s)
     return {
@@ -84,7 +83,20 @@ def run_one(spec: RunSpec) -> dict:
         "message": plan.message,
         **plan.stats.model_dump(),
         "makespan_lower_bound": family.makespan_bound(problem),
+        # for the driver to save and take out (tamp_core.bench.plans.keep_plan): never written
+        # to runs.jsonl
+        **({"plan": plan.model_dump(mode="json")} if plan.status == "solved" else {}),
     }
+
+
+def trial_problem(suite: str, trial: int, registry):
+    """The problem of a trial: the suite's family, size and density, the trial as the seed
+    (``tamp generate`` of the same), in the family's first shape."""
+    from tamp_core.roles import generate_problem
+
+    family_name, size, density = parse_suite(suite)
+    family = registry.get("family", family_name, "tamp bench", "--suite")()
+    return generate_problem(family, size, trial, family.shapes[0], density)
 
 
 def base_record(spec: RunSpec) -> dict:
@@ -186,7 +198,7 @@ def run_local(
             while futures:
                 done, futures = wait(futures, timeout=0.5, return_when=FIRST_COMPLETED)
                 for future in done:
-                    record = future.result()
+                    record = keep_plan(out, future.result())
                     append_record(runs, record)
                     on_done(record)
                 if interrupted.is_set():

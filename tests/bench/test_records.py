@@ -313,9 +313,9 @@ def test_an_output_that_is_a_symlink_is_refused_before_any_run(tmp_path, capsys,
 
 
 def test_outputs_are_replaced_whole_or_not_at_all(tmp_path, capsys, monkeypatch):
-    """table.md, summary.csv and the plots go through a temporary file and a rename: a write
-    that fails half-way (a kill, a full disk) leaves the old file as it was, and no
-    temporary file behind."""
+    """table.md, summary.csv, the plots and index.html go through a temporary file and a
+    rename: a write that fails half-way (a kill, a full disk) leaves the old file as it was,
+    and no temporary file behind."""
     from matplotlib.figure import Figure
 
     out = tmp_path / "bench"
@@ -324,6 +324,7 @@ def test_outputs_are_replaced_whole_or_not_at_all(tmp_path, capsys, monkeypatch)
     assert main(_bench(out)) == 0
     capsys.readouterr()
     names = ["table.md", "summary.csv", "success.png", "median_time.png", "phases.png"]
+    names.append("index.html")
     before = {n: (out / n).read_bytes() for n in names}
     assert before["phases.png"][:4] == b"\x89PNG"
 
