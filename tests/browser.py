@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -56,26 +56,40 @@ def _missing(reason: str) -> None:
 
 
 @contextmanager
-def browser_context(**options) -> Iterator[object]:
-    """A fresh, offline Playwright context of the system's Chromium (its own profile folder,
-    deleted afterwards)."""
+def chromium_session() -> Iterator[Callable[..., object]]:
+    """Playwright running, and a function that opens a fresh, offline context of the system's
+    Chromium (launched with :data:`ARGS` and its ``extra_args``, in a profile folder of its
+    own): every context it opened is closed, and its folder deleted, at the end. One
+    Playwright per thread: a second one inside would refuse to start."""
     from playwright.sync_api import sync_playwright
 
     executable = chromium()
-    profile = tempfile.mkdtemp(prefix="tamp-chromium-")
-    try:
-        with sync_playwright() as pw:
+    opened: list[tuple[object, str]] = []
+    with sync_playwright() as pw:
+
+        def open_context(extra_args: tuple[str, ...] = (), **options):
+            profile = tempfile.mkdtemp(prefix="tamp-chromium-")
             context = pw.chromium.launch_persistent_context(
                 profile,
                 executable_path=str(executable),
-                args=ARGS,
+                args=[*ARGS, *extra_args],
                 headless=True,
                 offline=True,
                 **options,
             )
-            try:
-                yield context
-            finally:
+            opened.append((context, profile))
+            return context
+
+        try:
+            yield open_context
+        finally:
+            for context, profile in opened:
                 context.close()
-    finally:
-        shutil.rmtree(profile, ignore_errors=True)
+                shutil.rmtree(profile, ignore_errors=True)
+
+
+@contextmanager
+def browser_context(**options) -> Iterator[object]:
+    """One fresh, offline context (:func:`chromium_session`)."""
+    with chromium_session() as open_context:
+        yield open_context(**options)

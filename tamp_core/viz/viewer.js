@@ -16,7 +16,15 @@
 
   // -- the renderer, camera and light -------------------------------------------------------
   const view = document.getElementById("view");
-  const renderer = new T.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+  let renderer;
+  try {
+    renderer = new T.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+  } catch (err) {
+    const message = "This browser cannot draw the scene (no WebGL): " + err.message;
+    document.getElementById("error").textContent = message;
+    window.tampViewer = { ready: false, error: message };
+    throw err;
+  }
   renderer.setPixelRatio(window.devicePixelRatio || 1);
   view.appendChild(renderer.domElement);
   const scene = new T.Scene();
@@ -397,6 +405,27 @@
 
   window.addEventListener("resize", resize);
 
+  // -- hovering an object names it, with its pose as drawn ----------------------------------
+  const tip = document.getElementById("tip");
+  const ray = new T.Raycaster();
+  const pointer = new T.Vector2();
+  renderer.domElement.addEventListener("pointermove", (e) => {
+    const box = renderer.domElement.getBoundingClientRect();
+    pointer.set(((e.clientX - box.left) / box.width) * 2 - 1, -((e.clientY - box.top) / box.height) * 2 + 1);
+    ray.setFromCamera(pointer, camera);
+    const hit = ray.intersectObjects(Object.values(meshes), false)[0];
+    if (!hit) {
+      tip.style.display = "none";
+      return;
+    }
+    const [x, y, z, theta] = objectPose(hit.object.name);
+    const deg = Math.round((theta * 180) / Math.PI);
+    tip.textContent = hit.object.name + "  (" + x.toFixed(3) + ", " + y.toFixed(3) + ", " + z.toFixed(3) + ") m, θ=" + deg + "°";
+    tip.style.left = e.clientX + 14 + "px";
+    tip.style.top = e.clientY + 10 + "px";
+    tip.style.display = "block";
+  });
+
   // -- what tests (and the console) can read ------------------------------------------------
   function objectPose(name) {
     // [x, y, z, theta] of an object's mesh as drawn: its world matrix read back
@@ -445,6 +474,13 @@
     },
     caption() {
       return caption.textContent;
+    },
+    screenPoint(name) {
+      // where an object's centre is drawn, in page pixels, and its depth (-1 near, 1 far)
+      const box = new T.Box3().setFromObject(meshes[name]);
+      const c = box.getCenter(new T.Vector3()).project(camera);
+      const r = renderer.domElement.getBoundingClientRect();
+      return [r.left + ((c.x + 1) / 2) * r.width, r.top + ((1 - c.y) / 2) * r.height, c.z];
     },
     revision: T.REVISION,
     ready: true,

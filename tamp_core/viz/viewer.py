@@ -42,11 +42,14 @@ html, body { margin: 0; height: 100%; overflow: hidden; font: 14px system-ui, sa
 #title { position: absolute; left: 12px; top: 8px; font-weight: 600; color: #333;
   background: rgba(255, 255, 255, 0.75); padding: 2px 6px; border-radius: 4px; }
 #error { position: absolute; left: 12px; top: 40px; color: #b00; font-weight: 600; }
+#tip { position: absolute; display: none; pointer-events: none; background: #fffdf6;
+  border: 1px solid #a89f8a; padding: 2px 6px; border-radius: 3px; font-size: 13px; }
 """
 BODY = """
 <div id="view"></div>
 <div id="title"></div>
 <div id="error"></div>
+<div id="tip"></div>
 <div id="bar">
   <div id="buttons">
     <button id="first" title="start (Home)">|&#x25C0;</button>

@@ -28,7 +28,7 @@ from tamp_core.grounding import World
 from tamp_core.model import load_problem, save_problem
 from tamp_core.plan import load_plan, save_plan, solved_plan
 from tamp_core.validate import _replayed, validate
-from tests.browser import browser_context, chromium
+from tests.browser import chromium, chromium_session
 from tests.installed import tamp_command
 
 MAX_BYTES = 10_000_000
@@ -89,9 +89,14 @@ def tower(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def context():
-    with browser_context(viewport={"width": 1100, "height": 700}) as ctx:
-        yield ctx
+def session():
+    with chromium_session() as open_context:
+        yield open_context
+
+
+@pytest.fixture(scope="module")
+def context(session):
+    return session(viewport={"width": 1100, "height": 700})
 
 
 class Page:
@@ -242,3 +247,29 @@ def test_a_screenshot_shows_the_scene(context, chess, tmp_path):
     keep = os.environ.get("TAMP_VIEWER_SCREENSHOT")
     if keep:
         shutil.copyfile(shot, keep)
+
+
+def test_pointing_at_an_object_names_it(context, tower):
+    names = [o.name for o in load_problem(tower / "problem.yaml").objects]
+    page = _open(context, tower)
+    points = {n: page.js(f"tampViewer.screenPoint({n!r})") for n in names}
+    tip = page.page.locator("#tip")
+    for name, (x, y, _) in points.items():
+        page.page.mouse.move(x, y)
+        assert tip.is_visible() and tip.text_content().split()[0] in names, name
+    nearest = min(points, key=lambda n: points[n][2])  # in front of every other object
+    page.page.mouse.move(*points[nearest][:2])
+    assert tip.text_content().split()[0] == nearest
+    page.page.mouse.move(2, 2)  # the sky
+    assert not tip.is_visible()
+
+
+def test_without_webgl_the_page_says_so(session, tower):
+    page = session(("--disable-3d-apis",)).new_page()
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto((tower / "plan.html").resolve().as_uri())
+    page.wait_for_function("() => window.tampViewer", timeout=HANG_GUARD_MS)
+    assert page.evaluate("tampViewer.ready") is False
+    assert "cannot draw the scene (no WebGL)" in page.locator("#error").text_content()
+    assert errors  # and the browser's console has the error itself
