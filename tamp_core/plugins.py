@@ -219,6 +219,11 @@ class Registry:
         and components added by hand come first, in the order they were added."""
         self._manager: pluggy.PluginManager | None = None
 
+    def __getstate__(self) -> dict[str, object]:
+        """Picklable, as a registry of classes is (a Ray task may carry one): pluggy's manager
+        holds the plugin modules, and a new one is made for what is still to load."""
+        return {**self.__dict__, "_manager": None}
+
     @property
     def entries(self) -> dict[tuple[str, str], Entry]:
         """What each bare ``(role, name)`` means (absent when ambiguous)."""

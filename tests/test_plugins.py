@@ -461,3 +461,14 @@ def test_a_lookup_does_not_change_what_the_registry_lists():
         ]
 
     assert listed(asked) == listed(fresh)
+
+
+def test_a_registry_pickles_before_and_after_it_loads_plugins():
+    import pickle
+
+    reg = load_registry()
+    assert pickle.loads(pickle.dumps(reg)).get("motion", "planar").name == "planar"
+    reg.get("grounder", "sampling")
+    copy = pickle.loads(pickle.dumps(reg))
+    assert copy.get("grounder", "sampling") is reg.get("grounder", "sampling")
+    assert [e.name for e in copy.components] == [e.name for e in reg.components]
