@@ -264,6 +264,8 @@
     const b = next.hand;
     const lift = Math.sin(Math.PI * u) * LIFT;
     const p = [0, 1, 2, 3].map((i) => a[i] + (b[i] - a[i]) * u);
+    const turn = Math.atan2(Math.sin(b[3] - a[3]), Math.cos(b[3] - a[3])); // the short way
+    p[3] = a[3] + turn * u;
     p[2] += lift;
     showHandAt(p);
     if (held) {
