@@ -15,9 +15,8 @@ import time
 from dataclasses import replace
 from functools import partial
 from pathlib import Path
-from typing import Any, ClassVar, Literal
+from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
-import pyomo.environ as pyo
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from tamp_core.domains import GroundedTask
@@ -33,28 +32,14 @@ from tamp_core.model import Problem
 from tamp_core.roles import Grounder, OptionError, StepCheck
 from tamp_core.rules import check_world_step
 from tamp_core.skeleton import Skeleton
-from tamp_grounder_opt.backends import Outcome, make_solver, run, scip_iis
-from tamp_grounder_opt.formulation.freespace import free_space
-from tamp_grounder_opt.formulation.model import (
-    GroundingModel,
-    Group,
-    ModelBuilder,
-    Shape,
-    path_cost,
-)
-from tamp_grounder_opt.search.confined import ConfinedSearch
-from tamp_grounder_opt.search.iis import SEARCHES, IisTimeout, deletion_filter
-from tamp_grounder_opt.search.packing import packings
-from tamp_grounder_opt.search.points import LonePoints, lone_points
-from tamp_grounder_opt.search.relax import (
-    NO_BUFFER,
-    Screening,
-    add_cuts,
-    cuts_of,
-    screen,
-)
-from tamp_grounder_opt.search.warmstart import carry_over
-from tamp_grounder_opt.tools.export import ProgramExport, program_size
+
+if TYPE_CHECKING:
+    # The layers below are imported where they are used: they bring Pyomo (0.4 s) and the
+    # solvers, which listing the plugins (tamp plugins) and a pipeline that names another
+    # grounder never need.
+    from tamp_grounder_opt.backends import Outcome
+    from tamp_grounder_opt.formulation.model import GroundingModel, Group, Shape
+    from tamp_grounder_opt.search.points import LonePoints
 
 log = logging.getLogger("tamp.grounder.opt")
 """One debug record per program solved (``tamp solve -vv`` prints them): where a grounding
@@ -235,10 +220,16 @@ class _OptimizationGrounder(Grounder):
                 raise OptionError(
                     option, "the circle model is a non-convex MIQCP: it needs scip (or gurobi)"
                 )
+        from tamp_grounder_opt.formulation.model import ModelBuilder
+        from tamp_grounder_opt.tools.export import ProgramExport
+
         self.builder = ModelBuilder(problem, self.shape, options.objective)
         self.export = ProgramExport(options.export_programs) if options.export_programs else None
 
     def ground(self, skeleton: Skeleton, check: StepCheck, deadline: float) -> GroundingResult:
+        from tamp_grounder_opt.search.confined import ConfinedSearch
+        from tamp_grounder_opt.search.relax import NO_BUFFER, Screening, cuts_of, screen
+
         if self.export is not None:
             self.export.start(len(skeleton))
         try:
@@ -288,6 +279,8 @@ class _OptimizationGrounder(Grounder):
         program (small: the search of :mod:`.search.confined` confines buffers it does not have,
         and on TRLB's discs its rounds took 19 s where this one solve takes 0.6). Infeasible with
         the IIS of a buffer that has no place. None: the usual search decides."""
+        from tamp_grounder_opt.search.points import lone_points
+
         if self.shape != "circle" or not self.options.points:
             return None
         lone = lone_points(self.problem, gm, self.options.objective)
@@ -328,6 +321,8 @@ class _OptimizationGrounder(Grounder):
         and the solution stood anyway.)"""
         if (gm.solver_name or self.options.solver) == "cpsat":
             return
+        import pyomo.environ as pyo
+
         binaries = [
             v for v in gm.model.component_data_objects(pyo.Var) if v.is_binary() and not v.fixed
         ]
@@ -349,6 +344,8 @@ class _OptimizationGrounder(Grounder):
         return GroundingResult(status, reason=outcome.reason)
 
     def _make_solver(self, name: str | None = None):
+        from tamp_grounder_opt.backends import make_solver
+
         options = self.options
         return make_solver(name or options.solver, options.lattice_m, options.workers)
 
@@ -368,6 +365,8 @@ class _OptimizationGrounder(Grounder):
     def solver_for(self, gm: GroundingModel, name: str):
         """A solver kept for ``gm``: CP-SAT gets the packings of its boxes
         (:mod:`tamp_grounder_opt.search.packing`)."""
+        from tamp_grounder_opt.search.packing import packings
+
         solver = self._make_solver(name)
         if name == "cpsat":
             solver.packings = partial(packings, gm)
@@ -385,6 +384,9 @@ class _OptimizationGrounder(Grounder):
         persistent interface then updates, instead of rebuilding, between solves), from the
         grounding of ``gm.start`` with ``start``. With ``export_programs``, the program is
         written first, named by ``kind`` (:mod:`.tools.export`)."""
+        from tamp_grounder_opt.backends import run
+        from tamp_grounder_opt.search.warmstart import carry_over
+
         name = gm.solver_name or self.options.solver
         if gm.solver is None:
             gm.solver = self.solver_for(gm, name)
@@ -400,6 +402,8 @@ class _OptimizationGrounder(Grounder):
         return outcome
 
     def free_space_of(self, skeleton: Skeleton, turns=None):
+        from tamp_grounder_opt.formulation.freespace import free_space
+
         return free_space(self.problem, skeleton, turns) if self.shape == "aabb" else {}
 
     def solve_within(
@@ -429,6 +433,11 @@ class _OptimizationGrounder(Grounder):
     ) -> Outcome:
         """Solve ``gm`` carrying ``cuts`` and, with ``budget``, the row "costs at most the
         budget" (infeasible then means: nothing is that cheap here)."""
+        import pyomo.environ as pyo
+
+        from tamp_grounder_opt.backends import Outcome
+        from tamp_grounder_opt.search.relax import add_cuts
+
         if gm.constant_conflicts or gm.empty:
             return Outcome("infeasible")
         add_cuts(gm, cuts)
@@ -469,6 +478,10 @@ class _OptimizationGrounder(Grounder):
         """The solution in ``gm`` as a grounding, replayed under the validator's rules; its
         objective is the whole path's. ``bound``, a lower bound on the program's optimum, is
         reported on the same scale: plus the moves the program leaves out (constants)."""
+        import pyomo.environ as pyo
+
+        from tamp_grounder_opt.formulation.model import path_cost
+
         world = World.initial(self.problem)
         steps = []
         for sk in skeleton.steps:
@@ -509,6 +522,8 @@ class _OptimizationGrounder(Grounder):
         exactly and in milliseconds, the solver the rest; and the search runs within the
         first of the independent parts (:meth:`points.LonePoints.parts`) that is
         infeasible alone, fewest groups first."""
+        from tamp_grounder_opt.search.iis import SEARCHES, IisTimeout, deletion_filter
+
         if self.options.iis == "none":
             return GroundingResult(GroundingStatus.INFEASIBLE, reason="proven infeasible")
         started = time.monotonic()
@@ -563,6 +578,8 @@ class _OptimizationGrounder(Grounder):
 
 def scip_iis_groups(gm: GroundingModel, solver) -> list[Group]:
     """The groups whose constraints SCIP's ``generateIIS`` puts in its IIS."""
+    from tamp_grounder_opt.backends import scip_iis
+
     owner = {id(block): group for group, block in gm.groups.items()}
     found = []
     for con in scip_iis(solver):
@@ -582,6 +599,10 @@ def _solved(
     start: bool,
 ) -> str:
     """One line on a program solved: what it asked, of which solver, and the answer."""
+    import pyomo.environ as pyo
+
+    from tamp_grounder_opt.tools.export import program_size
+
     model = gm.model
     variables, rows, _ = program_size(model)
     asked = [f"{variables} variables, {rows} rows"]

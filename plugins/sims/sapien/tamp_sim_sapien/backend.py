@@ -19,6 +19,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
@@ -34,10 +35,12 @@ from tamp_core.roles import (
     StepFailure,
 )
 from tamp_core.skeleton import Skeleton
-from tamp_sim_sapien.motions import Approach, Failure, Settings, StepMotions
-from tamp_sim_sapien.planning import PLANNERS
 from tamp_sim_sapien.robot import Arm, load_arm
-from tamp_sim_sapien.scene import ArmScene
+
+if TYPE_CHECKING:
+    # imported where used: they bring SAPIEN and OMPL (0.3 s), which listing the plugins
+    # (tamp plugins) does not need
+    from tamp_sim_sapien.motions import Approach, Failure, StepMotions
 
 MAX_TIME_LIMIT_S = 3600.0
 """The longest time one motion may be planned for (the solve's deadline bounds it too)."""
@@ -92,6 +95,8 @@ class Options(BaseModel):
     @field_validator("planner")
     @classmethod
     def _known_planner(cls, value: str) -> str:
+        from tamp_sim_sapien.planning import PLANNERS
+
         if value not in PLANNERS:
             raise ValueError(f"unknown OMPL planner {value!r}; choose one of {', '.join(PLANNERS)}")
         return value
@@ -117,6 +122,9 @@ class SapienOmplBackend(MotionBackend):
             self._memory[key] = result
 
     def _motions(self) -> StepMotions:
+        from tamp_sim_sapien.motions import Settings, StepMotions
+        from tamp_sim_sapien.scene import ArmScene
+
         o = self.options
         assert isinstance(o, Options)
         scene = ArmScene(self.problem, o.arm, o.flange_height_m, o.table_height)
@@ -175,6 +183,8 @@ class SapienOmplBackend(MotionBackend):
         return ExecutionReport(run.ok, summary, tuple(str(e) for e in run.objects))
 
     def check_step(self, world: World, step: GroundedStep) -> StepFailure | None:
+        from tamp_sim_sapien.motions import Failure
+
         key = ("check", tuple(world.history), step)
         if key not in self._memory:
             self.motions.enter(world, step)
@@ -210,6 +220,8 @@ class SapienOmplBackend(MotionBackend):
         self, world: World, step: GroundedStep, previous: Approach | None, deadline: float
     ) -> tuple[Approach, np.ndarray] | _StepFailed:
         """The trajectory reaching ``step`` in ``world``, or (failed step, failure)."""
+        from tamp_sim_sapien.motions import Failure
+
         m = self.motions
         m.enter(world, step)
         prefix = [m.home[None, :]]
