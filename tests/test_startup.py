@@ -76,6 +76,18 @@ def test_discovery_imports_no_plugin():
     assert not found & (NEVER_FOR_PLANAR | SOLVERS - {"numpy"}), found
 
 
+def test_listing_the_plugins_imports_every_plugin_but_no_solver_or_simulator():
+    """``tamp plugins`` needs the component classes and their options, not what they drive."""
+    found = _imported_by(
+        "from tamp_core.catalog import describe_registry\n"
+        "from tamp_core.plugins import load_registry\n"
+        "describe_registry(load_registry(), verbose=True)"
+    )
+    assert {"tamp_grounder_opt", "tamp_sim_sapien", "tamp_sim_planar"} <= found
+    heavy = {"pyomo", "highspy", "sapien", "ompl", "pinocchio", "scipy", "unified_planning"}
+    assert not found & heavy, found
+
+
 @pytest.mark.parametrize("pipeline", ["opt-iis", "smp2"])
 def test_a_planar_solve_imports_only_its_components(pipeline):
     """The API's solve (what ``tamp solve``'s child runs): the planner, the grounder and the
