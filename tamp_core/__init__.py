@@ -70,6 +70,7 @@ _WHERE = {
     "MotionResult": "tamp_core.roles",
     "ExecutionReport": "tamp_core.roles",
     "Constraint": "tamp_core.constraints",
+    "Stay": "tamp_core.constraints",
     "StayConstraint": "tamp_core.constraints",
     "check_world_step": "tamp_core.rules",
     "outside_goal_region": "tamp_core.rules",
@@ -85,7 +86,7 @@ _WHERE = {
 __all__ = ["__version__", *_WHERE]
 
 if TYPE_CHECKING:  # what type checkers and editors see; at run time, __getattr__ below
-    from tamp_core.constraints import Constraint, StayConstraint
+    from tamp_core.constraints import Constraint, Stay, StayConstraint
     from tamp_core.contracts import ComponentFailure, ContractError
     from tamp_core.domains import ActionRole, GroundAction, GroundedTask
     from tamp_core.errors import InputError

@@ -2,8 +2,8 @@
 
 - :class:`Constraint`, ``(l_1 and ... and l_n) -> not action``, holds at every step ``s`` of
   every later skeleton (or of skeletons of one length, ``horizon``).
-- :class:`StayConstraint` holds over stretches of states: while an object stays in one
-  buffer, not all of a set of literals may hold at some state of the stay.
+- :class:`StayConstraint` holds over stretches of states: while objects stay in buffers
+  (:class:`Stay`), not all of a set of literals may hold at some state of each stay.
 
 The feedback policies of :mod:`tamp_core.feedback` produce them; task planners enforce them.
 They live in a module of their own so that the role interfaces can name them without
@@ -36,30 +36,45 @@ class Constraint:
 
 
 @dataclass(frozen=True)
-class StayConstraint:
-    """Over a stretch of consecutive states in which the atom ``during`` holds: not every
-    literal of ``seen`` holds at some state of it.
+class Stay:
+    """A stretch of consecutive states in which the atom ``during`` holds (an object in one
+    buffer), and the literals ``seen`` (where other objects stand) that it must not see all
+    of, each at some state of it."""
 
-    The shape of an IIS that lies within one stay of an object in a buffer: the buffer's pose
-    is one choice for the whole stay, and it cannot avoid every footprint that is occupied at
-    some moment of the stay (``seen``: where each other object stands). Every skeleton with
-    such a stay fails for the same reason, wherever the moves sit in it, so one of these prunes
-    what the per-step shape would need one constraint per skeleton for.
+    during: str
+    seen: frozenset[Literal_]
+
+    def __str__(self) -> str:
+        return f"{self.during}: some time {_text(self.seen)}"
+
+
+@dataclass(frozen=True)
+class StayConstraint:
+    """Never, at one state, all of ``stays`` hold (their ``during`` atoms) with each stay, over
+    its whole stretch, seeing every literal of its ``seen``.
+
+    The shape of an IIS that lies within stays of objects in buffers: a buffer's pose is one
+    choice for its whole stay, and it cannot avoid every footprint that is occupied at some
+    moment of the stay (``seen``: where each other object stands). With several stays the IIS
+    also keeps their buffers apart, which the grounding asks of any two stays that share a
+    moment. Every skeleton with such stays fails for the same reason, wherever the moves sit
+    in it, so one of these prunes what the per-step shape would need one constraint per
+    skeleton for.
 
     A task planner that enforces it declares :attr:`tamp_core.roles.TaskPlanner.stays`; one
     that does not gets ``instead``, the per-step constraint of the paper learnt from the same
     failure.
     """
 
-    during: str
-    seen: frozenset[Literal_]
+    stays: tuple[Stay, ...]
+    """Sorted, so that the same constraint learnt twice compares equal."""
     instead: Constraint
     proof: bool = True
     horizon: None = None
     """Stays hold in every skeleton (the field mirrors :attr:`Constraint.horizon`)."""
 
     def __str__(self) -> str:
-        return f"[{self.during}: some time {_text(self.seen)}] -> false"
+        return f"[{' | '.join(str(s) for s in self.stays)}] -> false"
 
 
 def _text(literals: frozenset[Literal_]) -> str:

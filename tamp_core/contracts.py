@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from tamp_core.constraints import Constraint, Feedback, StayConstraint
+from tamp_core.constraints import Constraint, Feedback, Stay, StayConstraint
 from tamp_core.domains import GroundedTask
 from tamp_core.grounding import (
     Conflict,
@@ -272,5 +272,9 @@ def check_constraints(result: object, call: str) -> Sequence[Feedback]:
             raise ContractError(
                 f"{call} returned a stay constraint whose instead is {_kind(c.instead)}, "
                 "expected a Constraint"
+            )
+        elif not c.stays or not all(isinstance(s, Stay) for s in c.stays):
+            raise ContractError(
+                f"{call} returned a stay constraint whose stays are not a non-empty tuple of Stay"
             )
     return result

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from tamp_core.constraints import Constraint, Feedback, StayConstraint
+from tamp_core.constraints import Constraint, Feedback, Stay, StayConstraint
 from tamp_core.domains import ActionRole, GroundedTask, Literal_, location_atom, location_in
 from tamp_core.grounding import Conflict, GroundingResult, support_in
 from tamp_core.roles import FeedbackPolicy, MotionResult
@@ -71,10 +71,11 @@ class IisPolicy(BlockPolicy):
     state where those literals hold. Otherwise (a buffer's pose is involved) it is the paper's
     heuristic, kept at every step as the paper does, and marked as no proof.
 
-    When the IIS lies within one stay of an object in a buffer (its table region, and its
-    overlaps with objects at fixed places), it becomes a :class:`StayConstraint`, a proof
-    that holds wherever the moves of that stay sit in a skeleton; the per-step constraint
-    goes with it as ``instead``, for planners that do not enforce stays.
+    When the IIS lies within stays of objects in buffers that share a moment (their table
+    regions, their overlaps with objects at fixed places, and with each other), it becomes a
+    :class:`StayConstraint`, a proof that holds wherever the moves of those stays sit in a
+    skeleton; the per-step constraint goes with it as ``instead``, for planners that do not
+    enforce stays.
 
     A fixed obstacle is in no state (it is always where it starts): it adds no literal and
     keeps a proof a proof. A region goal's ``goal`` is a pose the grounder chooses, as a
@@ -100,52 +101,86 @@ class IisPolicy(BlockPolicy):
         fixed_here = fixed_here and not _at_region(self.task, step, where)
         proof = fixed_here and all(c.step == last for c in result.conflicts)
         per_step = Constraint(literals, step.action.name, proof=proof)
-        stay = _stay(self.task, skeleton, result.conflicts)
-        if stay is None:
+        stays = _stays(self.task, skeleton, result.conflicts)
+        if stays is None:
             return [per_step]
-        return [StayConstraint(*stay, instead=per_step)]
+        return [StayConstraint(stays, instead=per_step)]
 
 
-def _stay(
+def _stays(
     task: GroundedTask, skeleton: Skeleton, conflicts: Sequence[Conflict]
-) -> tuple[str, frozenset[Literal_]] | None:
-    """The stay an IIS lies in, as ``(during, seen)``: when its conflicts are one buffer
-    placement's table region and overlaps of that buffer with objects at fixed places while
-    it stays (at its placement, or placed during the stay); else None.
+) -> tuple[Stay, ...] | None:
+    """The stays an IIS lies in: when each of its conflicts is a buffer placement's table
+    region, an overlap of a buffer with an object at a fixed place while it stays (there at
+    the placement, or placed there during the stay), or an overlap of two buffers; and the
+    stays share a moment. Else None.
 
-    Then the buffer's pose (one choice for the whole stay, its turn free through the hand's
-    turns) cannot avoid all those footprints inside the table, in any skeleton where the
-    object stays in a buffer while each of them is occupied at some moment: a proof.
+    Then each buffer's pose (one choice for its whole stay, its turn free through the hand's
+    turns) is held by the same constraints in every skeleton where the stays share a moment
+    and each sees all its footprints occupied at some time of it: there the grounding keeps
+    each buffer in the table and off each footprint, and any two of the buffers apart (the
+    later placement of two overlapping stays is kept off the other). A proof.
     """
-    placements = {(c.object, c.step) for c in conflicts if c.rule == "table-region"}
-    if len(placements) != 1:
-        return None
-    ((obj, placed),) = placements
-    steps = skeleton.steps
-    if steps[placed].role != ActionRole(obj, "release", "buffer"):
-        return None
-    during = location_atom(obj, "buffer")
-    end = placed + 1
-    while end < len(steps) and during in steps[end].state:
-        end += 1
-    seen: set[Literal_] = set()
+    seen: dict[tuple[str, int], set[Literal_]] = {}
     for c in conflicts:
-        if c.rule == "table-region":
+        step = skeleton.steps[c.step]
+        acting = _buffer_stay(skeleton, c.object, c.step, placing=True)
+        if c.rule == "table-region" and acting is not None:
+            seen.setdefault(acting, set())
             continue
         if c.rule != "object-overlap" or c.other is None:
             return None
-        if c.step == placed and c.object == obj:
-            other, where = c.other, _location(steps[placed], c.other)
-        elif placed < c.step < end and c.other == obj and steps[c.step].role.kind == "release":
-            other, where = c.object, steps[c.step].role.location
-        else:
+        if acting is None and step.role != ActionRole(c.object, "release", step.role.location):
+            return None  # an overlap is the released object's, against one resting
+        other = _buffer_stay(skeleton, c.other, c.step, placing=False)
+        ends = [(acting, c.object, step.role.location), (other, c.other, None)]
+        stays = [k for k, _, _ in ends if k is not None]
+        if not stays:
+            return None  # two fixed footprints: no buffer's choice
+        for k in stays:
+            seen.setdefault(k, set())
+        if len(stays) == 2:
+            continue  # two buffers kept apart
+        ((_, obj, where),) = [e for e in ends if e[0] is None]
+        if obj in task.fixed:
+            continue  # a fixed obstacle is in no state
+        where = where or _location(step, obj)
+        if not _fixed(where) or (where == "goal" and obj in task.region_goals):
             return None
-        if other in task.fixed:
-            continue
-        if not _fixed(where) or (where == "goal" and other in task.region_goals):
-            return None
-        seen.add((location_atom(other, where), True))
-    return during, frozenset(seen)
+        seen[stays[0]].add((location_atom(obj, where), True))
+    if not seen or not _share_a_moment(skeleton, seen):
+        return None
+    found = (Stay(location_atom(o, "buffer"), frozenset(lits)) for (o, _), lits in seen.items())
+    return tuple(sorted(found, key=lambda s: (s.during, sorted(s.seen))))
+
+
+def _buffer_stay(skeleton: Skeleton, obj: str, step: int, placing: bool) -> tuple[str, int] | None:
+    """The stay of ``obj`` in a buffer at ``step`` as ``(obj, step it was placed at)``: the
+    acting object (``placing``) when the step puts it in a buffer, another one when it is in
+    a buffer before the step; None when it is not in a buffer there."""
+    steps = skeleton.steps
+    if placing:
+        return (obj, step) if steps[step].role == ActionRole(obj, "release", "buffer") else None
+    if location_atom(obj, "buffer") not in steps[step].state:
+        return None
+    placed = step - 1
+    while placed >= 0 and steps[placed].role != ActionRole(obj, "release", "buffer"):
+        placed -= 1
+    return None if placed < 0 else (obj, placed)
+
+
+def _share_a_moment(skeleton: Skeleton, stays: dict[tuple[str, int], set[Literal_]]) -> bool:
+    """Whether one state before a step lies in every stay (each from the state after its
+    placement until the object leaves its buffer)."""
+    steps = skeleton.steps
+    first, last = 0, len(steps)
+    for obj, placed in stays:
+        during = location_atom(obj, "buffer")
+        end = placed + 1
+        while end < len(steps) and during in steps[end].state:
+            end += 1
+        first, last = max(first, placed + 1), min(last, end)
+    return first < last
 
 
 def _fixed(location: str) -> bool:

@@ -11,7 +11,7 @@ from tamp_grounder_opt.grounder import AabbMipGrounder, CircleMiqcpGrounder, Opt
 from tamp_planner_smt.planner import SmtOptions, SmtPlanner
 from tamp_sim_planar.backend import PlanarBackend
 
-from tamp_core.constraints import Constraint, StayConstraint
+from tamp_core.constraints import Constraint, Stay, StayConstraint
 from tamp_core.domains import ground
 from tamp_core.families.rearrange import RearrangeFamily
 from tamp_core.feedback import IisPolicy
@@ -146,8 +146,8 @@ def test_an_iis_within_one_stay_becomes_a_stay_with_where_the_others_stood():
     )
     (stay,) = IisPolicy(task).after_grounding(skeleton, result)
     assert isinstance(stay, StayConstraint)
-    assert stay.during == "at(blocker, buffer)"
-    assert stay.seen == {("at(target, start)", True), ("at(target, goal)", True)}
+    seen = frozenset({("at(target, start)", True), ("at(target, goal)", True)})
+    assert stay.stays == (Stay("at(blocker, buffer)", seen),)
     assert stay.proof
     assert stay.instead.action == "place(target)" and not stay.instead.proof
 
@@ -185,6 +185,56 @@ def test_a_stay_against_a_region_goal_keeps_the_per_step_shape():
     assert isinstance(constraint, Constraint)
 
 
+def _two_parked(names: list[str]):
+    problem = RearrangeFamily().generate(3, 3, "circle", density=0.4)
+    task = ground(problem)
+    return task, Skeleton.from_actions(task, names)
+
+
+TOGETHER = [
+    *("pick(o0)", "place-buffer(o0)", "pick(o1)", "place-buffer(o1)"),
+    *("pick-buffer(o1)", "place(o1)", "pick(o2)", "place(o2)", "pick-buffer(o0)", "place(o0)"),
+]
+
+
+def test_an_iis_over_two_stays_that_share_a_moment_becomes_one_constraint_of_both():
+    """o0 against o2's start (at its placement) and goal (placed while it waits), o1 kept
+    off o0's buffer (placed while o0 waits): one constraint of both stays."""
+    task, skeleton = _two_parked(TOGETHER)
+    result = _infeasible(
+        Conflict(1, "place-buffer(o0)", "o0", None, "table-region"),
+        Conflict(1, "place-buffer(o0)", "o0", "o2", "object-overlap"),
+        Conflict(3, "place-buffer(o1)", "o1", None, "table-region"),
+        Conflict(3, "place-buffer(o1)", "o1", "o0", "object-overlap"),
+        Conflict(7, "place(o2)", "o2", "o0", "object-overlap"),
+    )
+    (stay,) = IisPolicy(task).after_grounding(skeleton, result)
+    assert isinstance(stay, StayConstraint) and stay.proof
+    o2_both = frozenset({("at(o2, start)", True), ("at(o2, goal)", True)})
+    assert stay.stays == (
+        Stay("at(o0, buffer)", o2_both),
+        Stay("at(o1, buffer)", frozenset()),
+    )
+
+
+def test_an_iis_over_two_stays_with_no_moment_in_common_keeps_the_per_step_shape():
+    """o0 is home before o1 is parked: no state has both in buffers, so no grounding need
+    keep their buffers apart, and two separate stays are no proof of the IIS."""
+    names = [
+        *("pick(o0)", "place-buffer(o0)", "pick(o2)", "place(o2)", "pick-buffer(o0)"),
+        *("place(o0)", "pick(o1)", "place-buffer(o1)", "pick-buffer(o1)", "place(o1)"),
+    ]
+    task, skeleton = _two_parked(names)
+    result = _infeasible(
+        Conflict(1, "place-buffer(o0)", "o0", None, "table-region"),
+        Conflict(3, "place(o2)", "o2", "o0", "object-overlap"),
+        Conflict(7, "place-buffer(o1)", "o1", None, "table-region"),
+        Conflict(7, "place-buffer(o1)", "o1", "o2", "object-overlap"),
+    )
+    (constraint,) = IisPolicy(task).after_grounding(skeleton, result)
+    assert isinstance(constraint, Constraint)
+
+
 def _learn_a_stay(problem, task, grounder, check):
     """Run the loop's three roles by hand until the IIS policy returns a stay."""
     planner = SmtPlanner(problem, task, SmtOptions(), 0)
@@ -206,19 +256,15 @@ def _learn_a_stay(problem, task, grounder, check):
 def _breaking(task, stay: StayConstraint, length: int, limit: int) -> list[list[str]]:
     """Plans of ``length`` steps that break ``stay``, each carrying the stay's literals in
     another order or at other steps than the skeleton it was learnt from."""
-    from tests.plugins.planners.smt.test_stays import plans_of_length
+    from tests.plugins.planners.smt.test_stays import broken, plans_of_length
 
     found = []
     for names in sorted(plans_of_length(task, [], [], length)):
-        state, run, seen = frozenset(task.init), False, set()
+        states = [frozenset(task.init)]
         for name in names:
-            state = frozenset(apply_effects(state, task.action(name)))
-            run, seen = stay.during in state, (seen if run else set())
-            if run:
-                seen |= {lit for lit in stay.seen if (lit[0] in state) == lit[1]}
-                if seen == stay.seen:
-                    found.append(list(names))
-                    break
+            states.append(frozenset(apply_effects(states[-1], task.action(name))))
+        if broken([stay], states):
+            found.append(list(names))
         if len(found) == limit:
             break
     return found

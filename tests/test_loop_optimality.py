@@ -30,9 +30,9 @@ def test_a_sampling_failure_leaves_the_makespan_unproven(registry):
 
 
 def test_one_constraint_that_proves_nothing_leaves_the_makespan_unproven(registry):
-    """Five discs at density 0.5, seed 3: one of the 18 constraints learnt is no proof (the
+    """Four discs at density 0.5, seed 0: one of the 61 constraints learnt is no proof (the
     paper's heuristic over a buffer), so a shorter plan is not ruled out."""
-    plan = solve(RearrangeFamily().generate(5, 3, "circle", density=0.5), "opt-iis", registry)
+    plan = solve(RearrangeFamily().generate(4, 0, "circle", density=0.5), "opt-iis", registry)
     assert plan.status == "solved"
     assert not _all_proofs(plan)
     assert plan.stats.makespan_optimal is False

@@ -34,6 +34,10 @@ from tamp_core.domains import GroundAction, GroundedTask, Literal_
 from tamp_core.graphs import minimum_feedback_vertex_set
 from tamp_planner_smt.horizon import OneHand
 
+_Memory = tuple[frozenset[tuple[str, Literal_]], frozenset[tuple[int, frozenset[str]]]]
+"""A replay's marks and pending moments of the stays (:class:`_Replay`)."""
+_NO_MEMORY: _Memory = (frozenset(), frozenset())
+
 NODES = 50_000
 """Moves the search tries per call before it leaves the horizon to z3."""
 
@@ -64,13 +68,13 @@ class Guide:
         self.per_move = _goal_literals_per_move(task, hand)
         self.rejected: set[tuple[str, ...]] = set()
         self.proposed: set[tuple[str, ...]] = set()
-        self.dead: dict[int, dict[tuple[frozenset[str], int], list[frozenset[tuple[int, int]]]]]
+        self.dead: dict[int, dict[tuple[frozenset[str], int], list[_Memory]]]
         self.dead = {}
         """Per horizon: states (with the moves left) whose every continuation the search
-        tried and found no plan, with the stays' marks they had. Constraints are only ever
-        added, so such a state stays dead, and so does any with more marks (one mark more
-        only brings a stay nearer to being broken): later searches at the horizon skip them
-        instead of trying again what failed before."""
+        tried and found no plan, with the stays' marks and pending moments they had.
+        Constraints are only ever added, so such a state stays dead, and so does any with
+        more of either (one more only brings a stay nearer to being broken): later searches
+        at the horizon skip them instead of trying again what failed before."""
 
     def propose(
         self, graph: dict[str, set[str]], constraints: Sequence[Feedback], horizon: int
@@ -123,7 +127,7 @@ class _Search:
         replay: _Replay,
         graph: dict[str, set[str]],
         moves: int,
-        dead: dict[tuple[frozenset[str], int], list[frozenset[tuple[int, int]]]],
+        dead: dict[tuple[frozenset[str], int], list[_Memory]],
     ):
         self.guide, self.root, self.graph, self.moves, self.dead = guide, replay, graph, moves, dead
         self.buffered = minimum_feedback_vertex_set(graph)
@@ -146,8 +150,8 @@ class _Search:
             return None  # the goal first reached before the horizon, or not at it
         if missing > left * self.guide.per_move:
             return None
-        state, marks = replay.state, replay.marks
-        if any(m <= marks for m in self.dead.get((state, left), ())):
+        state, marks, pending = replay.state, replay.marks, replay.pending
+        if any(m <= marks and p <= pending for m, p in self.dead.get((state, left), ())):
             return None
         skipped = self.skipped
         for obj, release_first in self._order(replay):
@@ -171,7 +175,7 @@ class _Search:
         if self.skipped == skipped:
             # below it only states and constraints decided: dead on every path to it (a
             # skipped plan is skipped for its path, not its state)
-            self.dead.setdefault((state, left), []).append(marks)
+            self.dead.setdefault((state, left), []).append((marks, pending))
         return None
 
     def _finished(self, names: list[str]) -> list[str] | None:
@@ -212,11 +216,15 @@ class _Search:
 class _Replay:
     """The task's state along a candidate, with the constraints as extra preconditions.
 
-    A stay constraint needs a memory of the stay: ``marks`` holds ``(i, j)`` when stay ``i``
-    holds and its ``j``-th literal held at some state of it, and a step that would mark all
-    of a stay's literals is not allowed. Marks are updated from what a step changes only (a
-    literal true before was marked before): at 10 dense discs, recomputing them from the
-    whole state was 44 % of a solve.
+    A stay constraint needs a memory of its stays. ``marks`` holds the pair ``(d, l)`` when
+    the stay atom ``d`` holds and the literal ``l`` held at some state of its stretch (the
+    pairs depend on no constraint, so constraints share them). A constraint is broken when
+    all its stays hold with every pair of each marked. One of several stays needs more:
+    ``pending`` holds ``(i, P)`` when all the stays of constraint ``i`` held at some state
+    and ``P`` are the stay atoms of that moment still holding, the others having ended with
+    all their literals seen; a step that leaves every pair of ``P`` marked is not allowed. Marks are updated from what a step changes only (a literal true before was
+    marked before): at 10 dense discs, recomputing them from the whole state was 44 % of a
+    solve.
     """
 
     def __init__(self, task: GroundedTask, constraints: Sequence[Feedback], horizon: int):
@@ -226,22 +234,28 @@ class _Replay:
         for c in constraints:
             if isinstance(c, Constraint) and (c.horizon is None or c.horizon == horizon):
                 self.forbidden.setdefault(c.action, []).append(c)
-        stays = [c for c in constraints if isinstance(c, StayConstraint)]
-        self.during = [c.during for c in stays]
-        self.seen = [tuple(sorted(c.seen)) for c in stays]
-        self.starting: dict[str, list[int]] = {}
-        """The stays under each ``during`` atom."""
-        self.watch: dict[Literal_, list[tuple[int, int]]] = {}
-        """Which stay literals each literal is."""
-        for i, c in enumerate(stays):
-            self.starting.setdefault(c.during, []).append(i)
-            for j, lit in enumerate(self.seen[i]):
-                self.watch.setdefault(lit, []).append((i, j))
+        self.stays = [c.stays for c in constraints if isinstance(c, StayConstraint)]
+        self.literals: dict[str, set[Literal_]] = {}
+        """The literals marked under each stay atom."""
+        self.watch: dict[Literal_, set[str]] = {}
+        """The stay atoms under which each literal is marked."""
+        self.by_pair: dict[tuple[str, Literal_], list[int]] = {}
+        self.by_during: dict[str, list[int]] = {}
+        self.seen_of: dict[tuple[int, str], frozenset[tuple[str, Literal_]]] = {}
+        """The pairs each stay of each constraint must not see all of."""
+        for i, stays in enumerate(self.stays):
+            for one in stays:
+                self.seen_of[i, one.during] = frozenset((one.during, lit) for lit in one.seen)
+                self.by_during.setdefault(one.during, []).append(i)
+                self.literals.setdefault(one.during, set()).update(one.seen)
+                for lit in one.seen:
+                    self.watch.setdefault(lit, set()).add(one.during)
+                    self.by_pair.setdefault((one.during, lit), []).append(i)
         self.goal_atoms = [(atom, value) for atom, value in task.goal]
         changed = {(atom, True) for atom in self.state}
-        marks = self._marks(frozenset(), self.state, changed)
-        self.marks: frozenset[tuple[int, int]] = frozenset() if marks is None else marks
-        self.broken = marks is None
+        memory = self._memory(_NO_MEMORY, self.state, changed)
+        self.marks, self.pending = _NO_MEMORY if memory is None else memory
+        self.broken = memory is None
         """The initial state already breaks a stay: no plan at all."""
 
     def step(self, action: GroundAction) -> _Replay | None:
@@ -257,34 +271,79 @@ class _Replay:
         changed = {(atom, value) for atom, value in action.effects if (atom in state) != value}
         added = {atom for atom, value in changed if value}
         nxt_state = frozenset((state - {atom for atom, v in changed if not v}) | added)
-        marks = self._marks(self.marks, nxt_state, changed) if self.during else self.marks
-        if marks is None:
-            return None
+        memory = (self.marks, self.pending)
+        if self.stays:
+            memory = self._memory(memory, nxt_state, changed)
+            if memory is None:
+                return None
         nxt = object.__new__(_Replay)
         nxt.__dict__.update(self.__dict__)
-        nxt.state, nxt.marks = nxt_state, marks
+        nxt.state, (nxt.marks, nxt.pending) = nxt_state, memory
         return nxt
 
-    def _marks(
-        self, marks: frozenset[tuple[int, int]], state: frozenset[str], changed: set[Literal_]
-    ) -> frozenset[tuple[int, int]] | None:
-        """The marks in ``state``, entered with ``marks`` by a step that made the literals
-        ``changed`` true; None when a stay would have all its literals marked."""
-        ended = any(not v and atom in self.starting for atom, v in changed)
-        out = {(i, j) for i, j in marks if self.during[i] in state} if ended else set(marks)
+    def _memory(
+        self, memory: _Memory, state: frozenset[str], changed: set[Literal_]
+    ) -> _Memory | None:
+        """The marks and pending moments in ``state``, entered with ``memory`` by a step that
+        made the literals ``changed`` true; None when a stay constraint would be broken."""
+        marks, pending = memory
+        ended = {atom for atom, v in changed if not v and atom in self.literals}
+        if ended:
+            pending = self._ended(ended, marks, pending, state)
+            marks = frozenset((d, lit) for d, lit in marks if d not in ended)
+        new: set[tuple[str, Literal_]] = set()
         touched: set[int] = set()
         for atom, value in changed:
-            for i in self.starting.get(atom, ()) if value else ():
-                touched.add(i)  # a stay begins: every literal true now is seen
-                out.update((i, j) for j, (a, v) in enumerate(self.seen[i]) if (a in state) == v)
-            for i, j in self.watch.get((atom, value), ()):
-                if self.during[i] in state:
-                    out.add((i, j))
-                    touched.add(i)
+            if value and atom in self.literals:  # a stay begins: every literal true now is seen
+                new.update((atom, (a, v)) for a, v in self.literals[atom] if (a in state) == v)
+                touched.update(self.by_during[atom])
+            for d in self.watch.get((atom, value), ()):
+                if d in state:
+                    new.add((d, (atom, value)))
+        new -= marks
+        if new:
+            marks = marks | new
+            for pair in new:
+                touched.update(self.by_pair[pair])
         for i in touched:
-            if all((i, j) in out for j in range(len(self.seen[i]))):
+            # a moment now of all the constraint's stays, or one pending from before
+            stays = self.stays[i]
+            if all(one.during in state and self._fully_seen(i, one.during, marks) for one in stays):
                 return None
+        for i, p in pending:
+            if i in touched and all(self._fully_seen(i, d, marks) for d in p):
+                return None
+        return marks, pending
+
+    def _ended(
+        self,
+        ended: set[str],
+        marks: frozenset[tuple[str, Literal_]],
+        pending: frozenset[tuple[int, frozenset[str]]],
+        state: frozenset[str],
+    ) -> frozenset[tuple[int, frozenset[str]]]:
+        """The pending moments after the stays ``ended`` end (in ``state``).
+
+        While all of a constraint's stays hold, the current state is a moment of them all,
+        and the marks are what each has seen: nothing needs remembering. One of them ending
+        with every literal seen leaves that moment pending for the others; one ending short
+        of that makes a moment it was in harmless."""
+        out = {(i, p - ended) for i, p in pending if self._all_seen(i, p & ended, marks)}
+        for d in ended:
+            for i in self.by_during[d]:
+                stays = self.stays[i]
+                if len(stays) > 1 and self._fully_seen(i, d, marks):
+                    rest = frozenset(one.during for one in stays) - ended
+                    if all(x in state for x in rest):
+                        out.add((i, rest))
         return frozenset(out)
+
+    def _all_seen(self, i: int, stays: frozenset[str], marks) -> bool:
+        return all(self._fully_seen(i, d, marks) for d in stays)
+
+    def _fully_seen(self, i: int, during: str, marks: frozenset[tuple[str, Literal_]]) -> bool:
+        """Whether the stay under ``during`` of constraint ``i`` has every literal marked."""
+        return self.seen_of[i, during] <= marks
 
     def goal_missing(self) -> int:
         """Goal literals that do not hold (0: the goal is reached)."""

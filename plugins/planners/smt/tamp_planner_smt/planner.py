@@ -11,10 +11,13 @@ each step already encoded and for every step added later. A constraint scoped to
 (the baseline's blocked state-action pairs) is guarded by ``goal@H`` like a rejected skeleton. A rejected skeleton is blocked only
 at its own horizon (guarded by ``goal@H``), so its prefixes stay available to longer plans.
 
-A stay constraint (:class:`tamp_core.constraints.StayConstraint`) gets one auxiliary atom per
-literal and state, ``stay{i}.{j}@t``: forced true where the stay holds and the literal does, or
-where the stay holds and it was true one state before; all of them true in one state is
-forbidden.
+A stay constraint (:class:`tamp_core.constraints.StayConstraint`) uses auxiliary atoms per
+stay atom, literal and state, ``seen[during|literal]f@t``: forced true where the stay holds and
+the literal does, or where the stay holds and it was true one state before; all of a stay's
+true in one state is forbidden. With several stays, each literal also has a backward mark
+(``…b@t``), carried from later states of the stay, and the stays holding together with every
+literal marked either way is forbidden. The marks depend on the stay atom and the literal
+only, so every constraint that has a pair shares its marks.
 """
 
 from __future__ import annotations
@@ -168,6 +171,9 @@ class SmtPlanner(TaskPlanner):
             ) from None
         self._constraints: list[Feedback] = []
         self._stays: list[StayConstraint] = []
+        self._pairs: list[tuple[str, Literal_, str]] = []
+        """The stay marks encoded: (``during``, literal, way), shared by every stay
+        constraint that has them."""
         self._steps = 0  # number of encoded transitions
         self._landmarks = action_landmarks(task) if options.landmarks else []
         self._hand = OneHand.of(task) if options.landmarks else None
@@ -222,8 +228,10 @@ class SmtPlanner(TaskPlanner):
         for c in self._constraints:
             if isinstance(c, Constraint) and c.horizon is None:
                 add(self._constraint_at(c, t))
-        for i, stay in enumerate(self._stays):
-            add(self._stay_at(stay, i, t + 1))
+        for during, lit, way in self._pairs:
+            add(self._mark_at(during, lit, way, t + 1))
+        for stay in self._stays:
+            add(self._stay_at(stay, t + 1))
         self._steps = t + 1
 
     def _constraint_at(self, c: Constraint, t: int) -> FNode:
@@ -232,22 +240,63 @@ class SmtPlanner(TaskPlanner):
         literals = [self._literal(lit, t) for lit in sorted(c.literals)]
         return fm.Implies(fm.And(literals), fm.Not(self._act(c.action, t)))
 
-    def _stay_at(self, stay: StayConstraint, i: int, t: int) -> FNode:
-        """Stay ``i`` at state ``t``: ``seen_j`` is forced true in a state of the stay where
-        literal ``j`` holds and carried along the stay; all of them true at once is
-        forbidden. (The solver leaves ``seen_j`` false wherever nothing forces it.)"""
+    def _stay_at(self, stay: StayConstraint, t: int) -> FNode:
+        """Stay constraint ``stay`` at state ``t``: its stays holding at once, each with every
+        literal of its own marked (seen in the stretch so far, or, with several stays, later
+        in it) is forbidden. With one stay, forward marks suffice: they are all true at its
+        last state if anywhere."""
         fm = self._fm
-        during = self._atom(stay.during, t)
-        parts, marks = [], []
-        for j, lit in enumerate(sorted(stay.seen)):
-            mark = fm.Symbol(f"stay{i}.{j}@{t}", BOOL)
-            parts.append(fm.Implies(fm.And(during, self._literal(lit, t)), mark))
-            if t > 0:
-                before = fm.Symbol(f"stay{i}.{j}@{t - 1}", BOOL)
-                parts.append(fm.Implies(fm.And(during, before), mark))
-            marks.append(mark)
-        parts.append(fm.Not(fm.And([during, *marks])))
+        several = len(stay.stays) > 1
+        each = []
+        for one in stay.stays:
+            marks = []
+            for lit in sorted(one.seen):
+                pair = (one.during, lit)
+                seen = self._seen(pair, "f", t)
+                marks.append(fm.Or(seen, self._seen(pair, "b", t)) if several else seen)
+            each.append(fm.And([self._atom(one.during, t), *marks]))
+        return fm.Not(fm.And(each))
+
+    def _encode_marks(self, stay: StayConstraint) -> None:
+        """The marks of ``stay``'s literals not yet encoded, at every state so far."""
+        for one in stay.stays:
+            for lit in sorted(one.seen):
+                for way in ("f", "b") if len(stay.stays) > 1 else ("f",):
+                    if (one.during, lit, way) not in self._pairs:
+                        self._pairs.append((one.during, lit, way))
+                        for t in range(self._steps + 1):
+                            self._solver.add_assertion(self._mark_at(one.during, lit, way, t))
+
+    def _mark_at(self, during: str, lit: Literal_, way: str, t: int) -> FNode:
+        """The mark of ``lit`` in a stay under ``during`` at state ``t``: forced true where both
+        hold, and carried along the stay, forward from state ``t - 1`` (``way`` "f") or back
+        to it (``b``), but not back from a state where the goal holds (a plan ends at its
+        first). The solver leaves a mark false wherever nothing forces it."""
+        fm = self._fm
+        pair = (during, lit)
+        now = self._atom(during, t)
+        parts = [fm.Implies(fm.And(now, self._literal(lit, t)), self._seen(pair, way, t))]
+        if t > 0:
+            before = self._atom(during, t - 1)
+            if way == "f":
+                carried = fm.Implies(
+                    fm.And(now, self._seen(pair, way, t - 1)), self._seen(pair, way, t)
+                )
+            else:
+                goal_before = self._goal_holds(t - 1)
+                carried = fm.Implies(
+                    fm.And(before, fm.Not(goal_before), self._seen(pair, way, t)),
+                    self._seen(pair, way, t - 1),
+                )
+            parts.append(carried)
         return fm.And(parts)
+
+    def _seen(self, pair: tuple[str, Literal_], way: str, t: int) -> FNode:
+        during, (atom, value) = pair
+        return self._fm.Symbol(f"seen[{during}|{'' if value else '!'}{atom}]{way}@{t}", BOOL)
+
+    def _goal_holds(self, t: int) -> FNode:
+        return self._fm.And([self._literal(g, t) for g in self.task.goal])
 
     def _goal_at(self, h: int) -> FNode:
         """The assumption literal for "the goal is first reached at step h".
@@ -390,8 +439,9 @@ class SmtPlanner(TaskPlanner):
             self._constraints.append(c)
             if isinstance(c, StayConstraint):
                 self._stays.append(c)
+                self._encode_marks(c)
                 for t in range(self._steps + 1):
-                    self._solver.add_assertion(self._stay_at(c, len(self._stays) - 1, t))
+                    self._solver.add_assertion(self._stay_at(c, t))
                 continue
             if c.horizon is None:
                 for t in range(self._steps):
