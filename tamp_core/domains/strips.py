@@ -255,8 +255,10 @@ def read_domain(text: str, source: str) -> Domain:
             constants.update(_typed(section[1:], source, "a constant"))
         elif head == ":predicates":
             for decl in section[1:]:
-                pred = _word(decl[0] if isinstance(decl, list) and decl else decl, source, "a name")
-                args = _typed(decl[1:], source, "a variable")  # type: ignore[index]
+                if not isinstance(decl, list) or not decl:
+                    raise PddlError(f"{_where(decl, source)}: expected (PREDICATE ?var ...)")
+                pred = _word(decl[0], source, "a predicate's name")
+                args = _typed(decl[1:], source, "a variable")
                 predicates[pred] = tuple(kind for _var, kind in args)
         elif head == ":action":
             schema = _schema(section, source)

@@ -207,6 +207,7 @@ def _split(name: str) -> tuple[str, tuple[str, ...]]:
             "(define (domain d) (:predicates (p ?x)) (:action a :parameters () :effect (p)))",
             "'p' takes 1 arguments, given 0",
         ),
+        ("(define (domain d) (:predicates p))", "<d>:1:33: expected (PREDICATE"),
     ],
 )
 def test_pddl_outside_the_fragment_is_refused_with_where(text, message):
