@@ -85,47 +85,63 @@ _WHERE = {
 
 __all__ = ["__version__", *_WHERE]
 
-if TYPE_CHECKING:  # what type checkers and editors see; at run time, __getattr__ below
-    from tamp_core.constraints import Constraint, Stay, StayConstraint
-    from tamp_core.contracts import ComponentFailure, ContractError
-    from tamp_core.domains import ActionRole, GroundAction, GroundedTask
-    from tamp_core.errors import InputError
-    from tamp_core.grounding import (
-        Conflict,
-        GroundedStep,
-        Grounding,
-        GroundingResult,
-        GroundingStatus,
-        World,
-        same_place,
-        support_in,
-    )
-    from tamp_core.hookspecs import PLUGIN_API_VERSION, hookimpl
-    from tamp_core.loop import solve
-    from tamp_core.model.geometry import Pose
-    from tamp_core.model.problem import Problem, load_problem, save_problem
-    from tamp_core.pipeline import PipelineSpec, load_pipeline
-    from tamp_core.plan import Plan, PlanAction, Stats, load_plan, save_plan
-    from tamp_core.plugins import Registry, load_registry
-    from tamp_core.roles import (
-        Component,
-        ExecutionReport,
-        Family,
-        FeedbackPolicy,
-        Grounder,
-        MotionBackend,
-        MotionResult,
-        NoOptions,
-        OptionError,
-        PlanningTimeout,
-        RenderUnavailable,
-        StepCheck,
-        StepFailure,
-        TaskPlanner,
-    )
-    from tamp_core.rules import Violation, check_world_step, outside_goal_region
-    from tamp_core.skeleton import Skeleton, SkeletonStep
-    from tamp_core.validate import validate
+# What type checkers and editors see (`X as X`: an explicit re-export, which `mypy --strict`
+# and pyright need, since they cannot read `__all__` built from _WHERE); at run time,
+# __getattr__ below.
+if TYPE_CHECKING:
+    from tamp_core.constraints import Constraint as Constraint
+    from tamp_core.constraints import Stay as Stay
+    from tamp_core.constraints import StayConstraint as StayConstraint
+    from tamp_core.contracts import ComponentFailure as ComponentFailure
+    from tamp_core.contracts import ContractError as ContractError
+    from tamp_core.domains import ActionRole as ActionRole
+    from tamp_core.domains import GroundAction as GroundAction
+    from tamp_core.domains import GroundedTask as GroundedTask
+    from tamp_core.errors import InputError as InputError
+    from tamp_core.grounding import Conflict as Conflict
+    from tamp_core.grounding import GroundedStep as GroundedStep
+    from tamp_core.grounding import Grounding as Grounding
+    from tamp_core.grounding import GroundingResult as GroundingResult
+    from tamp_core.grounding import GroundingStatus as GroundingStatus
+    from tamp_core.grounding import World as World
+    from tamp_core.grounding import same_place as same_place
+    from tamp_core.grounding import support_in as support_in
+    from tamp_core.hookspecs import PLUGIN_API_VERSION as PLUGIN_API_VERSION
+    from tamp_core.hookspecs import hookimpl as hookimpl
+    from tamp_core.loop import solve as solve
+    from tamp_core.model.geometry import Pose as Pose
+    from tamp_core.model.problem import Problem as Problem
+    from tamp_core.model.problem import load_problem as load_problem
+    from tamp_core.model.problem import save_problem as save_problem
+    from tamp_core.pipeline import PipelineSpec as PipelineSpec
+    from tamp_core.pipeline import load_pipeline as load_pipeline
+    from tamp_core.plan import Plan as Plan
+    from tamp_core.plan import PlanAction as PlanAction
+    from tamp_core.plan import Stats as Stats
+    from tamp_core.plan import load_plan as load_plan
+    from tamp_core.plan import save_plan as save_plan
+    from tamp_core.plugins import Registry as Registry
+    from tamp_core.plugins import load_registry as load_registry
+    from tamp_core.roles import Component as Component
+    from tamp_core.roles import ExecutionReport as ExecutionReport
+    from tamp_core.roles import Family as Family
+    from tamp_core.roles import FeedbackPolicy as FeedbackPolicy
+    from tamp_core.roles import Grounder as Grounder
+    from tamp_core.roles import MotionBackend as MotionBackend
+    from tamp_core.roles import MotionResult as MotionResult
+    from tamp_core.roles import NoOptions as NoOptions
+    from tamp_core.roles import OptionError as OptionError
+    from tamp_core.roles import PlanningTimeout as PlanningTimeout
+    from tamp_core.roles import RenderUnavailable as RenderUnavailable
+    from tamp_core.roles import StepCheck as StepCheck
+    from tamp_core.roles import StepFailure as StepFailure
+    from tamp_core.roles import TaskPlanner as TaskPlanner
+    from tamp_core.rules import Violation as Violation
+    from tamp_core.rules import check_world_step as check_world_step
+    from tamp_core.rules import outside_goal_region as outside_goal_region
+    from tamp_core.skeleton import Skeleton as Skeleton
+    from tamp_core.skeleton import SkeletonStep as SkeletonStep
+    from tamp_core.validate import validate as validate
 
 
 def __getattr__(name: str) -> Any:

@@ -13,9 +13,13 @@ import pluggy
 PROJECT = "tamp_core"
 """The pluggy project name and the entry-point group plugins are found in."""
 
-PLUGIN_API_VERSION = "1.0"
+PLUGIN_API_VERSION = "1.1"
 """The plugin API this tamp-core provides, ``MAJOR.MINOR``: the role interfaces, the result
-types, this hook and the testing kit. A minor version only adds; a major version may change."""
+types, this hook and the testing kit. A minor version only adds; a major version may change.
+
+- 1.0: the roles, result types, hook and testing kit.
+- 1.1: the roles are generic in their options model (``class G(Grounder[GOptions])`` sets
+  ``Options`` and types ``self.options``); a plugin that subclasses them so declares "1.1"."""
 
 hookspec = pluggy.HookspecMarker(PROJECT)
 hookimpl = pluggy.HookimplMarker(PROJECT)

@@ -2,7 +2,9 @@
 
 Each role is constructed once per solve with the problem, its grounded task and the options
 the pipeline gives (validated against the class's ``Options`` model), and then called by the
-loop. Every call gets the absolute ``deadline`` (``time.monotonic()`` seconds) and must return
+loop. A component names its options model once, as the role's type argument
+(``class MyGrounder(Grounder[MyOptions])``): that sets ``Options`` and gives ``self.options``
+that type for type checkers, so ``self.options.spacing`` checks under ``mypy --strict``. Every call gets the absolute ``deadline`` (``time.monotonic()`` seconds) and must return
 by it: a timeout is a result, not an exception that escapes.
 """
 
@@ -12,7 +14,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import ClassVar
+from typing import Any, ClassVar, Generic, TypeVar, get_args, get_origin
 
 from pydantic import BaseModel, ConfigDict
 
@@ -42,17 +44,58 @@ class PlanningTimeout(Exception):
     """Raised inside a role when its deadline passes; the loop reports status ``timeout``."""
 
 
-class Component(ABC):
-    """What every role shares: a name, an options schema, construction from a problem."""
+OptionsT = TypeVar("OptionsT", bound=BaseModel)
+"""A component's options model: the type argument of its role (``Grounder[GridOptions]``)."""
+
+
+class Component(ABC, Generic[OptionsT]):
+    """What every role shares: a name, an options schema, construction from a problem.
+
+    Generic in its options model so that ``self.options`` has the component's own type: a
+    subclass of ``Grounder[GridOptions]`` gets ``Options = GridOptions`` without writing it,
+    and one that sets ``Options`` too must set that model or a subclass of it (a mismatch is a
+    ``TypeError`` where the class is defined, which the registry reports as a broken plugin).
+    A component that subclasses the bare role and sets ``Options`` (plugin API 1.0) works as
+    before; type checkers then see ``self.options`` as ``Any``.
+    """
 
     name: ClassVar[str]
     Options: ClassVar[type[BaseModel]] = NoOptions
+    """The options model the pipeline's ``options`` are validated against (strictly, as JSON)."""
+    options: OptionsT
+    """The validated options of this solve: an instance of :attr:`Options`."""
 
-    def __init__(self, problem: Problem, task: GroundedTask, options: BaseModel, seed: int) -> None:
+    def __init__(self, problem: Problem, task: GroundedTask, options: OptionsT, seed: int) -> None:
         self.problem, self.task, self.options, self.seed = problem, task, options, seed
 
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        declared = _options_argument(cls)
+        if declared is None:
+            return
+        own = cls.__dict__.get("Options")
+        if own is None:
+            cls.Options = declared
+        elif not (isinstance(own, type) and issubclass(own, declared)):
+            raise TypeError(
+                f"{cls.__qualname__}.Options is {getattr(own, '__qualname__', own)!r}, but the "
+                f"class is declared with options {declared.__qualname__!r}: set one of them"
+            )
 
-class TaskPlanner(Component):
+
+def _options_argument(cls: type) -> type[BaseModel] | None:
+    """The options model ``cls`` names as its role's type argument (``Grounder[X]`` gives X),
+    or None when it names none: a bare role, or a type variable of a generic intermediate."""
+    for base in cls.__dict__.get("__orig_bases__", ()):
+        origin = get_origin(base)
+        if isinstance(origin, type) and issubclass(origin, Component):
+            (argument,) = get_args(base)
+            if isinstance(argument, type) and issubclass(argument, BaseModel):
+                return argument
+    return None
+
+
+class TaskPlanner(Component[OptionsT]):
     """Proposes plan skeletons, shortest first, and honours constraints at every step."""
 
     complete: ClassVar[bool] = False
@@ -94,7 +137,7 @@ class StepFailure:
     objects: tuple[str, ...] = ()
 
 
-class Grounder(Component):
+class Grounder(Component[OptionsT]):
     """Chooses grasp orientations and placements for every step of a skeleton."""
 
     proves_infeasibility: ClassVar[bool] = False
@@ -158,12 +201,12 @@ class ArmMotion:
     frames: tuple[tuple[tuple[LinkPose, ...], ...], ...]
 
 
-class MotionBackend(Component):
+class MotionBackend(Component[OptionsT]):
     """Checks and plans the motions of a grounded skeleton."""
 
     @classmethod
     def render(
-        cls, problem: Problem, options: BaseModel, plan: Plan | None, output: Path, animate: bool
+        cls, problem: Problem, options: OptionsT, plan: Plan | None, output: Path, animate: bool
     ) -> Path | None:
         """Draw the scene in 3D to ``output``; None when this backend has no renderer.
 
@@ -175,7 +218,7 @@ class MotionBackend(Component):
         return None
 
     @classmethod
-    def execute(cls, problem: Problem, options: BaseModel, plan: Plan) -> ExecutionReport | None:
+    def execute(cls, problem: Problem, options: OptionsT, plan: Plan) -> ExecutionReport | None:
         """Replay ``plan``'s trajectories in this backend's physics; None when it has none.
 
         A class method so that ``tamp validate --physics`` can run it on a plan file without
@@ -184,7 +227,7 @@ class MotionBackend(Component):
         return None
 
     @classmethod
-    def arm_motion(cls, problem: Problem, options: BaseModel, plan: Plan) -> ArmMotion | None:
+    def arm_motion(cls, problem: Problem, options: OptionsT, plan: Plan) -> ArmMotion | None:
         """The arm's link poses along ``plan``'s trajectories; None when this backend has no
         arm (or the plan no trajectories). A class method, like :meth:`render`, so that
         ``tamp show --html`` can draw a plan file's arm with the robot model kept in the plugin.

@@ -372,10 +372,24 @@ def test_tamp_plugins_verbose_shows_roles_options_and_defaults(capsys):
     code, out, _ = _tamp(capsys, "plugins", "--verbose")
     assert code == 0
     block = out.split("grounder      sampling", 1)[1].split("\nmotion", 1)[0]
-    assert "class tamp_grounder_sampling.sampler.SamplingGrounder; plugin API 1.0" in block
+    assert "class tamp_grounder_sampling.sampler.SamplingGrounder; plugin API 1.1" in block
     assert "  mode: Literal['smp1', 'smp2'] = 'smp2'" in block
     assert "  buffer_samples: int = 50  (buffer poses drawn per placement" in block
     assert "options: none" in out.split("motion        planar", 1)[1]
+
+
+def test_every_shipped_plugin_declares_the_plugin_api_it_uses(capsys):
+    """As docs/plugins.md advises third-party authors: all of them declare the current
+    version (they subclass the roles generic in their options, new in 1.1)."""
+    from tamp_core import PLUGIN_API_VERSION
+    from tamp_core.plugins import CORE, PROVIDERS
+
+    code, out, _ = _tamp(capsys, "plugins", "--verbose")
+    assert code == 0 and "plugin API undeclared" not in out
+    declared = {p.distribution: p.api for p in load_registry().plugins}
+    for distribution, _ in PROVIDERS.values():
+        assert declared[distribution] == PLUGIN_API_VERSION, distribution
+    assert declared[CORE] == PLUGIN_API_VERSION
 
 
 def test_tamp_plugins_exits_non_zero_and_names_a_broken_plugin(tmp_path, monkeypatch, capsys):

@@ -2,8 +2,9 @@
 
 from tamp_core import hookimpl
 
-TAMP_PLUGIN_API = "1.0"
-"""The tamp-core plugin API this plugin is written against; checked when it loads."""
+TAMP_PLUGIN_API = "1.1"
+"""The tamp-core plugin API this plugin is written against (1.1: roles generic in their
+options, ``Grounder[GridOptions]``); checked when it loads."""
 
 
 @hookimpl

@@ -22,12 +22,14 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from tamp_core import (
     GroundedStep,
+    GroundedTask,
     Grounder,
     Grounding,
     GroundingResult,
     GroundingStatus,
     OptionError,
     Pose,
+    Problem,
     Skeleton,
     SkeletonStep,
     StepCheck,
@@ -60,13 +62,18 @@ class GridOptions(BaseModel):
     )
 
 
-class GridGrounder(Grounder):
-    """Tries buffer positions on a grid, the most open first, checking every step."""
+class GridGrounder(Grounder[GridOptions]):
+    """Tries buffer positions on a grid, the most open first, checking every step.
+
+    ``Grounder[GridOptions]`` makes ``GridOptions`` its ``Options`` (what the pipeline's
+    options are checked against) and ``self.options`` a ``GridOptions`` to type checkers.
+    """
 
     name = "grid"
-    Options = GridOptions
 
-    def __init__(self, problem, task, options: GridOptions, seed: int) -> None:
+    def __init__(
+        self, problem: Problem, task: GroundedTask, options: GridOptions, seed: int
+    ) -> None:
         super().__init__(problem, task, options, seed)
         (w, d), step = problem.table.size, options.spacing
         points = (w / step) * (d / step)  # inf for a tiny spacing: refused too
@@ -112,9 +119,11 @@ class GridGrounder(Grounder):
             x, y, _ = world.poses[obj]
             yield from ((x, y, turn) for turn in TURNS)
         elif location == "goal" and (region := self.problem.goal_region(obj)) is not None:
-            yield from self._in_region(world, obj, region)
+            yield from self._in_region(world, obj, (region.cx, region.cy))
         elif location == "goal":  # the turns that put the object at its goal orientation
             goal = self.problem.goal_of(obj)
+            if goal is None:  # an upper object of a stack goal: it goes "on U", never here
+                return
             for turn in TURNS:
                 hand = (goal[0], goal[1], turn)
                 if same_place(self.problem, obj, world.released_pose(obj, hand), goal):
@@ -124,22 +133,24 @@ class GridGrounder(Grounder):
             yield from ((x, y, turn) for turn in TURNS)
         else:  # a buffer: grid points, the most open first
             taken = [p[:2] for name, p in world.poses.items() if name != obj]
-            taken += [_goal_point(g) for g in self.problem.goals]
+            taken += _goal_points(self.problem)
             points = sorted(self._grid(), key=lambda p: -min(math.dist(p, q) for q in taken))
             yield from ((x, y, turn) for x, y in points for turn in TURNS)
 
-    def _in_region(self, world: World, obj: str, region) -> Iterator[Pose]:
-        """A region goal: the grid points (and the region's centre) at which the object, at
-        either turn, lies inside the region; the most open first, as for a buffer."""
+    def _in_region(self, world: World, obj: str, centre: tuple[float, float]) -> Iterator[Pose]:
+        """A region goal: the grid points (and the region's ``centre``) at which the object,
+        at either turn, lies inside the region; the most open first, as for a buffer."""
         taken = [p[:2] for name, p in world.poses.items() if name != obj]
         points = sorted(
-            [(region.cx, region.cy), *self._grid()],
+            [centre, *self._grid()],
             key=lambda p: -min((math.dist(p, q) for q in taken), default=0.0),
         )
         for x, y in points:
             for turn in TURNS:
-                pose = world.released_pose(obj, (x, y, turn))
-                if outside_goal_region(self.problem, obj, pose) <= EXACT_FIT_M:
+                outside = outside_goal_region(
+                    self.problem, obj, world.released_pose(obj, (x, y, turn))
+                )
+                if outside is not None and outside <= EXACT_FIT_M:
                     yield (x, y, turn)
 
     def _grid(self) -> list[tuple[float, float]]:
@@ -157,9 +168,13 @@ def _up(x: float) -> str:
     return f"{math.ceil(x / unit) * unit:.3g}"
 
 
-def _goal_point(goal) -> tuple[float, float]:
-    """Where a goal is, for keeping buffers away: its pose, or its region's centre."""
-    if goal.pose is not None:
-        return goal.pose[0], goal.pose[1]
-    assert goal.region is not None
-    return goal.region.center[0], goal.region.center[1]
+def _goal_points(problem: Problem) -> list[tuple[float, float]]:
+    """Where the goals are, for keeping buffers away: each one's pose, or its region's
+    centre (a goal has one or the other)."""
+    points = []
+    for goal in problem.goals:
+        if goal.pose is not None:
+            points.append((goal.pose[0], goal.pose[1]))
+        elif goal.region is not None:
+            points.append(goal.region.center)
+    return points

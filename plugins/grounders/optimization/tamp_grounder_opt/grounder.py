@@ -204,15 +204,13 @@ class OptOptions(BaseModel):
         return self
 
 
-class _OptimizationGrounder(Grounder):
+class _OptimizationGrounder(Grounder[OptOptions]):
     proves_infeasibility = True  # HiGHS / SCIP prove a skeleton's program infeasible
 
-    Options = OptOptions
     shape: ClassVar[Shape]
 
     def __init__(self, problem: Problem, task: GroundedTask, options: OptOptions, seed: int):
         super().__init__(problem, task, options, seed)
-        self.options: OptOptions = options
         if options.iis == "scip" and options.solver != "scip":
             raise OptionError("iis", "iis: scip needs solver: scip")
         for option in ("solver", "proof_solver"):

@@ -70,13 +70,11 @@ class SamplingOptions(BaseModel):
     )
 
 
-class SamplingGrounder(Grounder):
+class SamplingGrounder(Grounder[SamplingOptions]):
     name = "sampling"
-    Options = SamplingOptions
 
     def __init__(self, problem: Problem, task: GroundedTask, options: SamplingOptions, seed: int):
         super().__init__(problem, task, options, seed)
-        self.options: SamplingOptions = options
         self.rng = np.random.default_rng(seed)
 
     def ground(self, skeleton: Skeleton, check: StepCheck, deadline: float) -> GroundingResult:

@@ -138,15 +138,13 @@ class SmtOptions(BaseModel):
     )
 
 
-class SmtPlanner(TaskPlanner):
+class SmtPlanner(TaskPlanner[SmtOptions]):
     name = "smt"
     complete = True  # z3 (or the guide's complete search) proves each horizon empty
     stays = True
-    Options = SmtOptions
 
     def __init__(self, problem: Problem, task: GroundedTask, options: SmtOptions, seed: int):
         super().__init__(problem, task, options, seed)
-        self.options: SmtOptions = options
         self.max_horizon = (
             default_max_horizon(task, len(problem.objects))
             if options.max_horizon is None

@@ -9,12 +9,12 @@ objects in conflict. It plans no transit or transfer motion.
 from __future__ import annotations
 
 from tamp_core.grounding import GroundedStep, Grounding, World
-from tamp_core.roles import MotionBackend, MotionResult, StepFailure
+from tamp_core.roles import MotionBackend, MotionResult, NoOptions, StepFailure
 from tamp_core.rules import check_world_step
 from tamp_core.skeleton import Skeleton
 
 
-class PlanarBackend(MotionBackend):
+class PlanarBackend(MotionBackend[NoOptions]):
     name = "planar"
 
     def check_step(self, world: World, step: GroundedStep) -> StepFailure | None:

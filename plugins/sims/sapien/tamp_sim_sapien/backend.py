@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from tamp_core.domains import GroundedTask
 from tamp_core.grounding import GroundedStep, Grounding, World
 from tamp_core.model import Problem
 from tamp_core.plan import Plan
@@ -106,11 +107,10 @@ MEMORY = 4096
 """Step results a backend remembers (the oldest are forgotten first)."""
 
 
-class SapienOmplBackend(MotionBackend):
+class SapienOmplBackend(MotionBackend[Options]):
     name = "sapien-ompl"
-    Options = Options
 
-    def __init__(self, problem: Problem, task, options: BaseModel, seed: int) -> None:
+    def __init__(self, problem: Problem, task: GroundedTask, options: Options, seed: int) -> None:
         super().__init__(problem, task, options, seed)
         self.motions = self._motions()  # built here: setup time, not the loop's motion phase
         self._memory: dict[tuple, object] = {}
@@ -126,7 +126,6 @@ class SapienOmplBackend(MotionBackend):
         from tamp_sim_sapien.scene import ArmScene
 
         o = self.options
-        assert isinstance(o, Options)
         scene = ArmScene(self.problem, o.arm, o.flange_height_m, o.table_height)
         settings = Settings(
             o.planner,
@@ -141,12 +140,11 @@ class SapienOmplBackend(MotionBackend):
 
     @classmethod
     def render(
-        cls, problem: Problem, options: BaseModel, plan: Plan | None, output: Path, animate: bool
+        cls, problem: Problem, options: Options, plan: Plan | None, output: Path, animate: bool
     ) -> Path:
         """Start/goal PNG or plan GIF (see :mod:`tamp_sim_sapien.render`); needs Vulkan."""
         from tamp_sim_sapien.render import animation, start_goal
 
-        assert isinstance(options, Options)
         draw = animation if animate else start_goal
         if animate and plan is None:
             raise ValueError("an animation needs a plan")
@@ -154,21 +152,19 @@ class SapienOmplBackend(MotionBackend):
         return draw(problem, plan, output, o.arm, o.flange_height_m, o.table_height)
 
     @classmethod
-    def arm_motion(cls, problem: Problem, options: BaseModel, plan: Plan) -> ArmMotion | None:
+    def arm_motion(cls, problem: Problem, options: Options, plan: Plan) -> ArmMotion | None:
         """Link poses along the plan's trajectories (:mod:`tamp_sim_sapien.links`): SAPIEN's
         forward kinematics on CPU, no renderer needed."""
         from tamp_sim_sapien.links import arm_motion
 
-        assert isinstance(options, Options)
         o = options
         return arm_motion(problem, plan, o.arm, o.flange_height_m, o.table_height)
 
     @classmethod
-    def execute(cls, problem: Problem, options: BaseModel, plan: Plan) -> ExecutionReport:
+    def execute(cls, problem: Problem, options: Options, plan: Plan) -> ExecutionReport:
         """Replay ``plan`` in SAPIEN physics (see :mod:`tamp_sim_sapien.execute`)."""
         from tamp_sim_sapien.execute import PLACED_TOL_M, UNTOUCHED_TOL_M, replay
 
-        assert isinstance(options, Options)
         try:
             run = replay(problem, plan, options.arm, options.flange_height_m, options.table_height)
         except ValueError as err:
