@@ -49,7 +49,7 @@ class ComponentFailure(Exception):
         self.component, self.message, self.traceback = component, one_line(message), traceback
         super().__init__(f"{component} {self.message}")
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[type[ComponentFailure], tuple[str, str, str | None]]:
         return type(self), (self.component, self.message, self.traceback)
 
 
@@ -216,17 +216,18 @@ def _check_bound(grounding: Grounding) -> None:
         )
 
 
-def _describe(fields: tuple) -> str:
+def _describe(fields: tuple[object, ...]) -> str:
     step, action, obj, kind, location = fields
     return f"{action!r} ({kind} {obj!r} at {location!r})"
 
 
 def _pose(value: object, step: int, what: str) -> tuple[float, float, float]:
-    ok = isinstance(value, tuple | list) and len(value) == 3
-    ok = ok and all(isinstance(v, int | float) and math.isfinite(v) for v in value)  # type: ignore[union-attr]
-    if not ok:
+    if not (isinstance(value, tuple | list) and len(value) == 3):
         raise ContractError(f"step {step}: {what} {value!r} is not (x, y, theta) of finite numbers")
-    return tuple(float(v) for v in value)  # type: ignore[return-value,union-attr]
+    x, y, theta = value
+    if not all(isinstance(v, int | float) and math.isfinite(v) for v in (x, y, theta)):
+        raise ContractError(f"step {step}: {what} {value!r} is not (x, y, theta) of finite numbers")
+    return float(x), float(y), float(theta)
 
 
 def _fmt(pose: Sequence[float]) -> str:

@@ -39,7 +39,7 @@ class InputError(Exception):
             f"{source}: {field}: {self.message}" if field else f"{source}: {self.message}"
         )
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[type[InputError], tuple[str, str, str]]:
         """Picklable, so that bad input found in a supervised solve's child is bad input in
         the parent too (exit 2)."""
         return type(self), (self.source, self.field, self.message)

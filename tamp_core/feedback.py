@@ -43,7 +43,7 @@ class BlockPolicy(FeedbackPolicy):
             return []
         return [block_state_action(self.task, skeleton.steps[step], horizon=len(skeleton))]
 
-    def after_grounding(self, skeleton: Skeleton, result: GroundingResult) -> Sequence[Constraint]:
+    def after_grounding(self, skeleton: Skeleton, result: GroundingResult) -> Sequence[Feedback]:
         return self._block(skeleton, result.failed_step)
 
     def after_motion(self, skeleton: Skeleton, result: MotionResult) -> Sequence[Constraint]:

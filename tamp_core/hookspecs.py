@@ -32,3 +32,4 @@ def tamp_components() -> list[type]:
     Each class subclasses one role of :mod:`tamp_core.roles` and sets ``name``; the registry
     files it under that role and name.
     """
+    raise NotImplementedError  # a specification: pluggy calls the plugins' implementations

@@ -13,12 +13,12 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from traceback import format_exc
-from typing import TypeVar
+from typing import Any, TypeVar
 
 from tamp_core import contracts
 from tamp_core.constraints import Feedback, StayConstraint
@@ -34,9 +34,9 @@ from tamp_core.grounding import (
 )
 from tamp_core.model import Problem
 from tamp_core.pipeline import Assembly, PipelineSpec, assemble, load_pipeline
-from tamp_core.plan import Learnt, Plan, PlanAction, Stats
+from tamp_core.plan import Learnt, Plan, PlanAction, Stats, Status
 from tamp_core.plugins import Registry, load_registry
-from tamp_core.roles import PlanningTimeout, StepFailure
+from tamp_core.roles import Grounder, MotionResult, PlanningTimeout, StepFailure
 from tamp_core.skeleton import Skeleton
 from tamp_core.supervise import GRACE_S, Died, Overran, supervised
 from tamp_core.validate import validate
@@ -132,7 +132,7 @@ class _Run:
         self._checkpoint = checkpoint
         self._depth = 0  # calls into components in progress (check_step runs inside ground)
 
-    def call(self, field: str, method: str, fn: Callable[..., T], *args) -> T:
+    def call(self, field: str, method: str, fn: Callable[..., T], *args: Any) -> T:
         """``fn(*args)``, a method of the component in pipeline field ``field``: an exception
         it raises becomes a :class:`ComponentFailure` that names the component and the call."""
         if self._checkpoint is not None and self._depth == 0:
@@ -156,7 +156,7 @@ class _Run:
         component = f"{self.parts.labels[field]} in {method}()"
         return Checkpoint(stats, self.clock.start, time.monotonic(), component, phase)
 
-    def checked(self, field: str, check: Callable[..., T], *args) -> T:
+    def checked(self, field: str, check: Callable[..., T], *args: Any) -> T:
         """``check(*args)`` of :mod:`tamp_core.contracts`, blaming ``field``'s component."""
         try:
             return check(*args)
@@ -180,13 +180,17 @@ class _Run:
         self.clock.move(result.iis_s, "grounding", "iis")
         return result, field
 
-    def _ground_with(self, field: str, grounder, skeleton: Skeleton) -> GroundingResult:
+    def _ground_with(
+        self, field: str, grounder: Grounder[Any], skeleton: Skeleton
+    ) -> GroundingResult:
         result = self.call(
             field, "ground", grounder.ground, skeleton, self.timed_check, self.deadline
         )
         return self.checked(field, contracts.check_grounding_result, result, skeleton, self.problem)
 
-    def feedback(self, method: str, skeleton: Skeleton, result) -> Sequence[Feedback]:
+    def feedback(
+        self, method: str, skeleton: Skeleton, result: GroundingResult | MotionResult
+    ) -> Sequence[Feedback]:
         constraints = self.call(
             "feedback", method, getattr(self.parts.feedback, method), skeleton, result
         )
@@ -391,7 +395,9 @@ def _pipeline(
     return loaded, label or name, source
 
 
-def _failed_setup(problem, label, started, failure: ComponentFailure, say: Progress) -> Plan:
+def _failed_setup(
+    problem: Problem, label: str, started: float, failure: ComponentFailure, say: Progress
+) -> Plan:
     say(f"error: {failure}")
     stats = Stats(setup_s=round(time.monotonic() - started, 6))
     plan = Plan(problem=problem.name, pipeline=label, status="error", message=str(failure))
@@ -464,7 +470,11 @@ def _iterate(run: _Run, say: Progress) -> Plan:
 
 
 def _validated(
-    run: _Run, grounding: Grounding, trajectories, grounded_by: str, note: str = ""
+    run: _Run,
+    grounding: Grounding,
+    trajectories: tuple[object, ...] | None,
+    grounded_by: str,
+    note: str = "",
 ) -> Plan:
     """The solved plan, once the independent validator accepts it; its message is ``note``,
     the grounder's reason why its objective is not proven optimal, if it is not.
@@ -508,7 +518,7 @@ def _no_skeleton_left(run: _Run, horizon: int) -> Plan:
 
 def _finish(
     run: _Run,
-    status: str,
+    status: Status,
     message: str,
     grounding: Grounding | None = None,
     trajectories: tuple[object, ...] | None = None,
@@ -528,7 +538,7 @@ def _finish(
         for i, step in enumerate(grounding.steps):
             action = PlanAction.of(step)
             if trajectories is not None and trajectories[i] is not None:
-                action.trajectory = [list(map(float, q)) for q in trajectories[i]]
+                action.trajectory = _joint_values(trajectories[i])
             actions.append(action)
     learnt = [
         Learnt(component=label, constraints=constraints, proofs=proofs)
@@ -543,6 +553,13 @@ def _finish(
         stats=stats,
         learnt=learnt,
     )
+
+
+def _joint_values(trajectory: object) -> list[list[float]]:
+    """A trajectory as the plan file holds it: joint vectors of floats (a backend may give
+    any iterable of iterables of numbers, numpy arrays among them)."""
+    assert isinstance(trajectory, Iterable), f"a trajectory is joint vectors, not {trajectory!r}"
+    return [[float(v) for v in q] for q in trajectory]
 
 
 def _bound(grounding: Grounding) -> float | None:

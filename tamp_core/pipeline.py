@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from traceback import format_exc
-from typing import Annotated, Any
+from typing import Annotated, Any, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
@@ -107,7 +108,7 @@ problem's primitives): ``circle-miqcp`` on SCIP when any object is round, else `
 HiGHS with the L1 objective, the fastest exact combination for boxes (HiGHS cannot solve the
 squared objective with binaries). Options given to ``opt`` override these."""
 
-AUTO_MODELS = {
+AUTO_MODELS: dict[str, dict[str, Any]] = {
     "aabb-mip": {"solver": "highs", "objective": "l1"},
     "circle-miqcp": {"solver": "scip", "objective": "squared", "lazy": True},
 }
@@ -205,7 +206,7 @@ def check_options(spec: PipelineSpec, registry: Registry, source: str) -> None:
             raise first
 
 
-def component_options(cls: type, ref: ComponentRef, source: str, field: str) -> BaseModel:
+def component_options(cls: type[Any], ref: ComponentRef, source: str, field: str) -> BaseModel:
     """``ref.options`` validated against the component's ``Options`` model, strictly as JSON
     data: ``"3"`` is no integer and ``1`` no boolean, whatever the model's own mode; every
     number must be finite."""
@@ -213,7 +214,8 @@ def component_options(cls: type, ref: ComponentRef, source: str, field: str) -> 
         if isinstance(value, float) and not math.isfinite(value):
             raise InputError(source, f"{field}.options.{key}", "expected a finite number")
     try:
-        return cls.Options.model_validate_json(json.dumps(ref.options), strict=True)
+        model: type[BaseModel] = cls.Options
+        return model.model_validate_json(json.dumps(ref.options), strict=True)
     except ValidationError as err:
         inner = from_validation_error(source, err)
         key = "" if inner.field == field_path(()) else f".{inner.field}"
@@ -228,13 +230,15 @@ class Assembly:
     ``fallback_grounder``, ...): ``grounder 'aabb-mip' (tamp-grounder-opt)``.
     """
 
-    task_planner: TaskPlanner
-    grounder: Grounder
-    fallback_grounder: Grounder | None
+    task_planner: TaskPlanner[Any]
+    grounder: Grounder[Any]
+    fallback_grounder: Grounder[Any] | None
     feedback: FeedbackPolicy
-    motion: MotionBackend
+    motion: MotionBackend[Any]
     labels: dict[str, str] = field(default_factory=dict)
 
+
+T = TypeVar("T")
 
 _BAD_OPTIONS = (OptionError, ValueError)
 """What a constructor raises for options it cannot run with: bad input, not a crash."""
@@ -250,18 +254,24 @@ def assemble(
     """
     labels: dict[str, str] = {}
 
-    def construct(field_name: str, entry: Entry, make, bad_options: tuple[type, ...] = ()):
+    def construct(
+        field_name: str,
+        entry: Entry,
+        make: Callable[[], T],
+        bad_options: tuple[type[Exception], ...] = (),
+    ) -> T:
         labels[field_name] = entry.label
+        passed: tuple[type[Exception], ...] = (InputError, *bad_options)  # bad input, as it is
         try:
             return make()
-        except (InputError, *bad_options):
+        except passed:
             raise
         except Exception as err:  # noqa: BLE001 - a crashing constructor is reported by name
             raise ComponentFailure(
                 entry.label, f"raised {type(err).__name__} in __init__(): {err}", format_exc()
             ) from None
 
-    def build(role: str, ref: ComponentRef, field_name: str):
+    def build(role: str, ref: ComponentRef, field_name: str) -> Any:
         ref = resolve_grounder(ref, problem) if role == "grounder" else ref
         entry = registry.entry(role, ref.name, source, f"{field_name}.name")
         cls = entry.cls

@@ -8,9 +8,17 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Final, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    Strict,
+    ValidationError,
+)
 
 from tamp_core.errors import InputError, from_validation_error, shown
 from tamp_core.files import load_json, write_text
@@ -22,21 +30,21 @@ from tamp_core.model.problem import (
     BoundedText,
     Flag,
     Number,
-    integer,
+    integral,
 )
 
 MAX_ACTIONS = 10_000
 """The most actions a plan has (the planners' horizons are about 40)."""
 
 Seconds = Annotated[Number, Field(ge=0)]
-Count = integer(Field(ge=0))
+Count = Annotated[int, Strict(), Field(ge=0), BeforeValidator(integral)]
 Coordinate = Annotated[Number, Field(ge=-MAX_LENGTH_M, le=MAX_LENGTH_M)]
 PoseField = tuple[Coordinate, Coordinate, Angle]
 """A pose, bounded as a problem's are: beyond them no table can hold it, and a huge angle
 would decide a quarter turn and the geometry differently (geometry.MAX_ANGLE_RAD)."""
 ActionText = Annotated[str, Field(max_length=4 * MAX_NAME_LENGTH)]
 
-FORMAT = "tamp-plan/1"
+FORMAT: Final = "tamp-plan/1"
 Status = Literal["solved", "infeasible", "timeout", "error"]
 
 

@@ -33,6 +33,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from importlib.metadata import EntryPoint, entry_points
 from traceback import format_exc
+from typing import Any
 
 import pluggy
 from pydantic import BaseModel
@@ -65,7 +66,9 @@ class Entry:
 
     role: str
     name: str
-    cls: type
+    cls: type[Any]
+    """The component's class, checked when it was registered (:func:`component_problem`): a
+    subclass of its role with a ``name`` (and, for the roles that take options, ``Options``)."""
     distribution: str
     version: str
     entry_point: str = ""
@@ -271,7 +274,7 @@ class Registry:
     def _order(self, dist: str, entry_point: str) -> int:
         return self._rank.get(f"{normalize(dist)}:{entry_point}", -1)
 
-    def add(self, cls: type, distribution: str, version: str, entry_point: str = "") -> Entry:
+    def add(self, cls: type[Any], distribution: str, version: str, entry_point: str = "") -> Entry:
         """Register ``cls``; :class:`ComponentRejected` says why it cannot be."""
         problem = component_problem(cls)
         if problem is not None:
@@ -320,7 +323,7 @@ class Registry:
     def names(self, role: str) -> list[str]:
         return sorted(name for r, name in self.entries if r == role)
 
-    def get(self, role: str, name: str, source: str = "pipeline", field: str = "") -> type:
+    def get(self, role: str, name: str, source: str = "pipeline", field: str = "") -> type[Any]:
         """The class of a component, or an error that says how to get it."""
         return self.entry(role, name, source, field).cls
 
@@ -488,7 +491,9 @@ def _load_entry_point(
     _register(registry, module, ep.name, dist, version)
 
 
-def _register(registry: Registry, module: object, entry_point: str, dist: str, version: str):
+def _register(
+    registry: Registry, module: object, entry_point: str, dist: str, version: str
+) -> None:
     """Add the components of one plugin module, recording whatever is wrong with it."""
 
     def broken(message: str, traceback: str | None = None) -> None:

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 from tamp_core.grounding import GroundedStep, World, support_in
 from tamp_core.model import TOLERANCE_M, Hand, HandPrimitive, Object, Pose, Problem, Rect
-from tamp_core.model.geometry import intersects, outside_by, transform
+from tamp_core.model.geometry import Primitive, intersects, outside_by, transform
 from tamp_core.model.problem import stack_bases
 
 
@@ -266,9 +266,11 @@ def tower_regions(problem: Problem) -> list[tuple[str, Rect]]:
         if g.stack is None:
             continue
         bounds = []
+        at = g.pose
+        assert at is not None  # a stack goal stands at a pose (checked when it loads)
         for name in g.stack:
             for turn in (0.0, math.pi / 2):
-                pose = (g.pose[0], g.pose[1], g.pose[2] + turn)
+                pose = (at[0], at[1], at[2] + turn)
                 bounds += [_bounds(p) for p, _ in problem.by_name[name].footprint(pose)]
         x0, y0 = min(b[0] for b in bounds), min(b[1] for b in bounds)
         x1, y1 = max(b[2] for b in bounds), max(b[3] for b in bounds)
@@ -285,7 +287,7 @@ def in_tower_region(problem: Problem, obj: str, pose: Pose) -> str | None:
     return None
 
 
-def _bounds(prim) -> tuple[float, float, float, float]:
+def _bounds(prim: Primitive) -> tuple[float, float, float, float]:
     if isinstance(prim, Rect):
         return prim.bounds()
     return (prim.cx - prim.r, prim.cy - prim.r, prim.cx + prim.r, prim.cy + prim.r)

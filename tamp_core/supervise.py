@@ -23,7 +23,7 @@ import sys
 import time
 from collections.abc import Callable
 from multiprocessing.connection import Connection
-from typing import TypeVar
+from typing import TypeVar, cast
 
 T = TypeVar("T")
 Send = Callable[[object], None]
@@ -69,7 +69,7 @@ def supervised(
     os.close(write_fd)
     with Connection(read_fd, writable=False) as conn:
         try:
-            return _await(conn, pid, deadline + grace_s, on_note)
+            return cast(T, _await(conn, pid, deadline + grace_s, on_note))  # work's result
         finally:
             _reap(pid)
 
@@ -92,7 +92,7 @@ def _child(work: Callable[[Send], T], conn: Connection) -> None:
     os._exit(code)
 
 
-def _await(conn: Connection, pid: int, kill_at: float, on_note: Send) -> T:
+def _await(conn: Connection, pid: int, kill_at: float, on_note: Send) -> object:
     while True:
         remaining = kill_at - time.monotonic()
         if remaining <= 0 or not conn.poll(remaining):

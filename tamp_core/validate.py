@@ -12,6 +12,7 @@ checks") states each rule and tolerance this module applies, no more and no less
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import replace
 
 from tamp_core.domains import GroundedTask, ground, interpret, pddl_name, read, strips
@@ -307,7 +308,7 @@ def _replayed(world: World, action: PlanAction) -> GroundedStep:
     return step
 
 
-def _same_pose(recorded, actual) -> bool:
+def _same_pose(recorded: Sequence[float], actual: Sequence[float]) -> bool:
     """A pose the plan records is the pose the replay finds: x and y within TOLERANCE_M, theta
     within 1e-6 rad modulo 2 pi, whatever the shape's symmetry (a box turned by pi, or a
     cylinder by 0.3, has the same footprint but not the same pose)."""
@@ -316,5 +317,5 @@ def _same_pose(recorded, actual) -> bool:
     ) <= TOLERANCE_M and angle_eq(recorded[2], actual[2])
 
 
-def _fmt(pose) -> str:
+def _fmt(pose: Sequence[float]) -> str:
     return "(" + ", ".join(f"{v:.4f}" for v in pose) + ")"

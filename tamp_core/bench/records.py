@@ -27,14 +27,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any
 
-from pydantic import Field, ValidationError, ValidationInfo, field_validator
+from pydantic import (
+    BeforeValidator,
+    Field,
+    Strict,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+)
 
 from tamp_core.bench.suites import MAX_SEED, check_suite, parse_suite, suite_name
 from tamp_core.errors import InputError, from_validation_error, shown
 from tamp_core.files import MAX_DEPTH, check_document, flush_folder
 from tamp_core.files import _integer as _json_integer  # the loader's hooks, so that a line is
 from tamp_core.files import _pairs as _json_pairs  # parsed exactly as load_json parses a file
-from tamp_core.model.problem import Number, integer
+from tamp_core.model.problem import Number, integral
 from tamp_core.pipeline import BUILTIN, MAX_TIMEOUT_S
 from tamp_core.plan import Count, Seconds, Stats, Status
 
@@ -54,12 +61,22 @@ trillion. A table's mean of larger ones overflows a float (10**400 is an integer
 MAX_TEXT = 1_000
 """The longest suite, method, problem or host name."""
 
-SOLVED_FIELDS = ("total_s", "task_planning_s", "grounding_s", "iis_s", "motion_planning_s")
+SOLVED_FIELDS: tuple[str, ...] = (
+    "total_s",
+    "task_planning_s",
+    "grounding_s",
+    "iis_s",
+    "motion_planning_s",
+)
 SOLVED_FIELDS += ("makespan", "ee_displacement_m")
 """What the table reads of a solved run: every solved record has them (a crashed or timed out
 run may have none)."""
 
 Name = Annotated[str, Field(min_length=1, max_length=MAX_TEXT)]
+
+
+SeedNumber = Annotated[int, Strict(), Field(ge=0, le=MAX_SEED), BeforeValidator(integral)]
+"""A trial's or a problem's seed: a JSON integer (see :data:`~tamp_core.model.problem.Integer`)."""
 
 
 class RunRecord(Stats):
@@ -71,9 +88,9 @@ class RunRecord(Stats):
 
     suite: Name
     method: Name
-    trial: integer(Field(ge=0, le=MAX_SEED))  # type: ignore[valid-type]
+    trial: SeedNumber
     """The trial, which is its problem's seed (``--trials N``: 0..N-1; ``--seeds A..B``)."""
-    seed: integer(Field(ge=0, le=MAX_SEED)) | None = None  # type: ignore[valid-type]
+    seed: SeedNumber | None = None
     """The problem's seed, said outright so that a record is reproducible without knowing
     the convention: its suite and seed are its problem (``tamp generate ... --seed SEED``).
     Equal to ``trial``; missing in records written before it."""

@@ -96,19 +96,27 @@ def transform(prim: Primitive, pose: Pose) -> Primitive:
     cy = y + s * prim.cx + c * prim.cy
     if isinstance(prim, Circle):
         return Circle(cx, cy, prim.r)
+    assert turns is not None  # a box that turns by no quarter turn was refused above
     w, d = (prim.w, prim.d) if turns % 2 == 0 else (prim.d, prim.w)
     return Rect(cx, cy, w, d)
 
 
 def penetration(a: Primitive, b: Primitive) -> float:
     """How deep ``a`` and ``b`` overlap (metres); zero or negative means they do not."""
-    if isinstance(a, Rect) and isinstance(b, Rect):
-        ax0, ay0, ax1, ay1 = a.bounds()
-        bx0, by0, bx1, by1 = b.bounds()
-        return min(ax1 - bx0, bx1 - ax0, ay1 - by0, by1 - ay0)
-    if isinstance(a, Circle) and isinstance(b, Circle):
-        return a.r + b.r - math.hypot(a.cx - b.cx, a.cy - b.cy)
-    circle, rect = (a, b) if isinstance(a, Circle) else (b, a)
+    if isinstance(a, Rect):
+        return _box_box(a, b) if isinstance(b, Rect) else _disc_box(b, a)
+    return (
+        _disc_box(a, b) if isinstance(b, Rect) else a.r + b.r - math.hypot(a.cx - b.cx, a.cy - b.cy)
+    )
+
+
+def _box_box(a: Rect, b: Rect) -> float:
+    ax0, ay0, ax1, ay1 = a.bounds()
+    bx0, by0, bx1, by1 = b.bounds()
+    return min(ax1 - bx0, bx1 - ax0, ay1 - by0, by1 - ay0)
+
+
+def _disc_box(circle: Circle, rect: Rect) -> float:
     x0, y0, x1, y1 = rect.bounds()
     dx = max(x0 - circle.cx, 0.0, circle.cx - x1)
     dy = max(y0 - circle.cy, 0.0, circle.cy - y1)
@@ -149,8 +157,8 @@ def outside_by(prim: Primitive, region: Rect) -> float:
 
 def same_footprint(a: Primitive, b: Primitive, tol: float = TOLERANCE_M) -> bool:
     """True when two placed primitives cover the same set (up to ``tol``)."""
-    if type(a) is not type(b):
-        return False
-    if isinstance(a, Circle):
+    if isinstance(a, Circle) and isinstance(b, Circle):
         return max(abs(a.cx - b.cx), abs(a.cy - b.cy), abs(a.r - b.r)) <= tol
-    return max(abs(p - q) for p, q in zip(a.bounds(), b.bounds(), strict=True)) <= tol
+    if isinstance(a, Rect) and isinstance(b, Rect):
+        return max(abs(p - q) for p, q in zip(a.bounds(), b.bounds(), strict=True)) <= tol
+    return False  # a disc and a box never cover the same set

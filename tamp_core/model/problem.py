@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Final, Literal
 
 import yaml
 from pydantic import (
@@ -41,7 +41,7 @@ from tamp_core.model.geometry import (
     transform,
 )
 
-FORMAT = "tamp-problem/1"
+FORMAT: Final = "tamp-problem/1"
 
 SHIPPED = ("op", "tower")
 """The domains a problem may name (``tamp_core/domains/*.pddl``)."""
@@ -50,21 +50,18 @@ STACKING = ("tower",)
 """Domains with STACK and UNSTACK: only their problems may have ``on:`` starts and stack goals."""
 
 
-def _integral(value: object) -> object:
+def integral(value: object) -> object:
     """An integral float (``3.0``) as the integer JSON Schema takes it for."""
     return int(value) if isinstance(value, float) and value.is_integer() else value
 
 
-def integer(*constraints: object) -> object:
-    """A JSON integer type (``3`` or ``3.0``; never ``"3"``, ``true`` or ``3.5``) with
-    ``constraints`` such as ``Field(ge=0)`` (inside, so that the JSON Schema shows them)."""
-    return Annotated[Annotated[int, Strict(), *constraints], BeforeValidator(_integral)]
-
-
 Number = Annotated[float, Strict()]
 """A JSON number: an integer or a float, never a string (``"3"``) or a boolean (``true``)."""
-Integer = integer()
-"""A JSON integer: see :func:`integer`."""
+Integer = Annotated[int, Strict(), BeforeValidator(integral)]
+"""A JSON integer: ``3`` or ``3.0``; never ``"3"``, ``true`` or ``3.5``. A bounded one puts
+its ``Field`` between the two, ``Annotated[int, Strict(), Field(ge=0),
+BeforeValidator(integral)]``, so that the JSON Schema shows the bounds (and type checkers see
+an ``int``: the alias is written out, not made by a function)."""
 Flag = Annotated[bool, Strict()]
 """A JSON boolean: ``true`` or ``false``, never ``1`` or ``"yes"``."""
 
@@ -374,7 +371,8 @@ class Problem(_Strict):
             if o.name not in poses:
                 if o.on is None:
                     assert o.start is not None
-                    poses[o.name] = tuple(o.start)
+                    x, y, theta = o.start
+                    poses[o.name] = (x, y, theta)
                 else:
                     x, y, _ = resolve(self.by_name[o.on])
                     poses[o.name] = (x, y, 0.0)
@@ -501,15 +499,16 @@ def _goal_place(p: Problem, i: int, g: Goal) -> tuple[str, list[Primitive]]:
             raise _FieldError(field, "a stack goal needs a pose: its bottom stands at it")
         _check_region(p, o, g.region.rect, field)
         return field, [g.region.rect]
-    field = f"goals[{i}].pose"
-    if o.has_box and quarter_turns(g.pose[2]) is None:
+    field, pose = f"goals[{i}].pose", g.pose
+    assert pose is not None  # one of pose and region, checked first
+    if o.has_box and quarter_turns(pose[2]) is None:
         raise _FieldError(field, "a box can only be turned by multiples of pi/2")
     for name in g.members:  # the upper objects stand centred at the pose too
-        _check_inside(p, p.by_name[name], g.pose, field)
+        _check_inside(p, p.by_name[name], pose, field)
     for other in p.objects:  # a fixed obstacle never makes way
-        if not other.movable and _overlap(o, g.pose, other, p.start_pose(other.name)):
+        if not other.movable and _overlap(o, pose, other, p.start_pose(other.name)):
             raise _FieldError(field, f"overlaps the fixed obstacle {other.name!r}")
-    return field, [prim for prim, _ in o.footprint(g.pose)]
+    return field, [prim for prim, _ in o.footprint(pose)]
 
 
 def _check_region(p: Problem, o: Object, region: Rect, field: str) -> None:
@@ -579,7 +578,7 @@ def load_problem(path: str | Path) -> Problem:
     return problem_from_dict(load_yaml(path), str(path))
 
 
-def problem_to_dict(problem: Problem) -> dict:
+def problem_to_dict(problem: Problem) -> dict[str, Any]:
     """The problem as plain data, without what is left at its default by omission: null
     fields, and ``movable: true`` (so a problem without fixed obstacles reads as before)."""
     data = problem.model_dump(mode="json", exclude_none=True)
@@ -593,7 +592,7 @@ class _Dumper(yaml.SafeDumper):
     """Writes short lists of numbers (poses, sizes) on one line, as a person would."""
 
 
-def _represent_list(dumper: yaml.SafeDumper, data: list) -> yaml.Node:
+def _represent_list(dumper: yaml.SafeDumper, data: list[object]) -> yaml.Node:
     flow = all(isinstance(v, int | float) for v in data)
     return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flow)
 

@@ -29,7 +29,7 @@ DIALECT = "https://json-schema.org/draft/2020-12/schema"
 HERE = Path(__file__).resolve().parent
 
 
-def _text(schema: dict) -> str:
+def _text(schema: dict[str, object]) -> str:
     return json.dumps({"$schema": DIALECT, **schema}, indent=2, sort_keys=True) + "\n"
 
 

@@ -29,6 +29,7 @@ _WHERE = {
     "corpus": "tamp_core.testing.cases",
     "FAMILIES": "tamp_core.testing.problems",
     "problem": "tamp_core.testing.problems",
+    "ProblemFactory": "tamp_core.testing.problems",
     "op_problem": "tamp_core.testing.problems",
     "with_goals": "tamp_core.testing.problems",
     "target_and_blocker": "tamp_core.testing.problems",
@@ -36,22 +37,21 @@ _WHERE = {
 
 __all__ = list(_WHERE)
 
+# `X as X`: an explicit re-export, as type checkers want it (see tamp_core/__init__.py)
 if TYPE_CHECKING:
-    from tamp_core.testing.cases import Case, corpus
-    from tamp_core.testing.checks import (
-        GrounderReport,
-        check_grounder,
-        registry_of,
-        rules_check,
-        solve_and_validate,
-    )
-    from tamp_core.testing.problems import (
-        FAMILIES,
-        op_problem,
-        problem,
-        target_and_blocker,
-        with_goals,
-    )
+    from tamp_core.testing.cases import Case as Case
+    from tamp_core.testing.cases import corpus as corpus
+    from tamp_core.testing.checks import GrounderReport as GrounderReport
+    from tamp_core.testing.checks import check_grounder as check_grounder
+    from tamp_core.testing.checks import registry_of as registry_of
+    from tamp_core.testing.checks import rules_check as rules_check
+    from tamp_core.testing.checks import solve_and_validate as solve_and_validate
+    from tamp_core.testing.problems import FAMILIES as FAMILIES
+    from tamp_core.testing.problems import ProblemFactory as ProblemFactory
+    from tamp_core.testing.problems import op_problem as op_problem
+    from tamp_core.testing.problems import problem as problem
+    from tamp_core.testing.problems import target_and_blocker as target_and_blocker
+    from tamp_core.testing.problems import with_goals as with_goals
 
 
 def __getattr__(name: str) -> Any:

@@ -26,12 +26,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from functools import cache, cached_property
+from typing import Any
 
 from tamp_core.domains import GroundedTask, ground
 from tamp_core.grounding import GroundedStep, Grounding, World
 from tamp_core.model import Pose, Problem
 from tamp_core.model.problem import problem_from_dict
 from tamp_core.skeleton import Skeleton
+
+Data = dict[str, Any]
+"""A problem's part as plain data, as its YAML holds it."""
 
 QUARTER = math.pi / 2
 
@@ -97,7 +101,9 @@ def _cases() -> tuple[Case, ...]:
     return (*_op_cases("box"), *_op_cases("circle"), *_tower_cases())
 
 
-def _scene(objects: list[dict], goals: list[dict], name: str, circle: bool = False, domain="op"):
+def _scene(
+    objects: list[Data], goals: list[Data], name: str, circle: bool = False, domain: str = "op"
+) -> Problem:
     from tamp_core.families.op import HAND, HAND_CIRCLES, ROBOT, TABLE
 
     return problem_from_dict(
@@ -114,13 +120,13 @@ def _scene(objects: list[dict], goals: list[dict], name: str, circle: bool = Fal
     )
 
 
-def _shape(circle: bool, width: float, height: float) -> dict:
+def _shape(circle: bool, width: float, height: float) -> Data:
     if circle:
         return {"type": "cylinder", "radius": width / 2, "height": height}
     return {"type": "box", "size": [width, width, height]}
 
 
-def _object(name: str, circle: bool, width: float, height: float, xy: tuple[float, float]):
+def _object(name: str, circle: bool, width: float, height: float, xy: tuple[float, float]) -> Data:
     return {"name": name, "shape": _shape(circle, width, height), "start": [*xy, 0.0]}
 
 
@@ -128,7 +134,7 @@ FINGER = 0.0485
 """How far the OP hand's fingers are from its centre: a block there stops one grasp turn."""
 
 
-def _blockers(circle: bool, x: float, y: float) -> list[dict]:
+def _blockers(circle: bool, x: float, y: float) -> list[Data]:
     """Two 20 mm wide, 40 mm tall blocks at the fingers of both turns of a grasp at (x, y)."""
     return [
         _object("b1", circle, 0.02, 0.04, (x + FINGER, y)),

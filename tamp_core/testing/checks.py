@@ -22,23 +22,27 @@ check of tamp-core's own rules (what the ``planar`` backend checks), and asserts
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
+
+from pydantic import BaseModel
 
 from tamp_core.contracts import ContractError, check_grounding_result
 from tamp_core.grounding import GroundedStep, Grounding, GroundingResult, GroundingStatus, World
 from tamp_core.model import Problem
+from tamp_core.pipeline import PipelineSpec
 from tamp_core.plan import Plan, solved_plan
-from tamp_core.plugins import Registry
-from tamp_core.roles import Grounder, PlanningTimeout, StepFailure
+from tamp_core.plugins import Entry, Registry
+from tamp_core.roles import Grounder, PlanningTimeout, StepCheck, StepFailure
 from tamp_core.rules import check_world_step
-from tamp_core.supervise import GRACE_S, Died, Overran, supervised
+from tamp_core.supervise import GRACE_S, Died, Overran, Send, supervised
 from tamp_core.testing.cases import Case, corpus
 from tamp_core.validate import validate
 
 
-def rules_check(problem: Problem):
+def rules_check(problem: Problem) -> StepCheck:
     """The step check a grounder receives, as the ``planar`` backend gives it: the rules of
     Assumption 1 at one grasp or release."""
 
@@ -84,7 +88,7 @@ class GrounderReport:
 
 
 def check_grounder(
-    grounder: type[Grounder],
+    grounder: type[Grounder[Any]],
     options: Mapping[str, Any] | None = None,
     *,
     cases: Iterable[Case] | None = None,
@@ -115,7 +119,14 @@ def check_grounder(
     return report
 
 
-def _run_case(cls, options, case: Case, seed: int, timeout_s: float, report: GrounderReport):
+def _run_case(
+    cls: type[Grounder[Any]],
+    options: BaseModel,
+    case: Case,
+    seed: int,
+    timeout_s: float,
+    report: GrounderReport,
+) -> None:
     """One case, in a child process that is stopped :data:`~tamp_core.supervise.GRACE_S`
     past the deadline (a grounder that ignores its deadline is a failure, not a hang); a
     negative ``timeout_s`` runs it with its deadline already past."""
@@ -124,7 +135,7 @@ def _run_case(cls, options, case: Case, seed: int, timeout_s: float, report: Gro
     case.task, case.skeleton  # noqa: B018 - built here, so the child inherits them ready
     started = time.monotonic()
     deadline = started + timeout_s
-    entered: list[str] = ["__init__()"]
+    entered: list[object] = ["__init__()"]  # what the child last entered: its notes
     try:
         outcome, failures = supervised(
             lambda send: _case_outcome(cls, options, case, seed, deadline, where, send),
@@ -145,7 +156,15 @@ def _run_case(cls, options, case: Case, seed: int, timeout_s: float, report: Gro
     report.failures.extend(failures)
 
 
-def _case_outcome(cls, options, case: Case, seed: int, deadline: float, where: str, send):
+def _case_outcome(
+    cls: type[Grounder[Any]],
+    options: BaseModel,
+    case: Case,
+    seed: int,
+    deadline: float,
+    where: str,
+    send: Send,
+) -> tuple[tuple[str, str, float] | None, list[str]]:
     """The case's (status, reason, seconds), or None, and its failures: what the child
     process sends back (plain data, whatever the grounder's own objects are)."""
     expired = deadline < time.monotonic()
@@ -173,7 +192,9 @@ def _case_outcome(cls, options, case: Case, seed: int, deadline: float, where: s
     return (result.status.value, result.reason, seconds), failures
 
 
-def _judge(case: Case, result: GroundingResult, expired: bool, where: str, fail) -> None:
+def _judge(
+    case: Case, result: GroundingResult, expired: bool, where: str, fail: Callable[[str], None]
+) -> None:
     status = result.status
     if status is GroundingStatus.GROUNDED:
         assert result.grounding is not None
@@ -196,7 +217,7 @@ def _plan(grounding: Grounding) -> Plan:
 
 def solve_and_validate(
     problem: Problem,
-    pipeline: str = "smp2",
+    pipeline: PipelineSpec | str | Path = "smp2",
     registry: Registry | None = None,
     timeout_s: float = 120.0,
 ) -> Plan:
@@ -218,7 +239,7 @@ def solve_and_validate(
     return plan
 
 
-def registry_of(*components: type | str, core: bool = True) -> Registry:
+def registry_of(*components: type[Any] | str, core: bool = True) -> Registry:
     """A registry with only these components (and tamp-core's own: feedback policies and
     families, unless ``core=False``).
 
@@ -227,7 +248,8 @@ def registry_of(*components: type | str, core: bool = True) -> Registry:
     installed plugins, in whichever role has it.
     """
     from tamp_core import builtin
-    from tamp_core.plugins import ROLES, load_registry
+    from tamp_core.plugins import load_registry
+    from tamp_core.roles import ROLES
 
     registry = Registry()
     if core:
@@ -245,7 +267,7 @@ def registry_of(*components: type | str, core: bool = True) -> Registry:
     return registry
 
 
-def _find(installed: Registry, name: str, roles):
+def _find(installed: Registry, name: str, roles: Iterable[str]) -> Entry:
     """The installed component ``name`` of whichever role has it."""
     from tamp_core.errors import ComponentError
 

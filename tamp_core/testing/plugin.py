@@ -7,13 +7,20 @@ pytest here; each fixture imports what it needs when a test asks for it. Disable
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import pytest
+
+if TYPE_CHECKING:  # only the annotations name them: nothing more is imported in every run
+    from tamp_core.model import Problem
+    from tamp_core.plugins import Registry
+    from tamp_core.testing.problems import ProblemFactory
 
 FAMILY_IDS = ("op-3", "op-3-circle", "chess", "tower")
 
 
 @pytest.fixture(scope="session")
-def tamp_registry():
+def tamp_registry() -> Registry:
     """The installed plugins' registry, loaded once per session."""
     from tamp_core.plugins import load_registry
 
@@ -21,7 +28,7 @@ def tamp_registry():
 
 
 @pytest.fixture(scope="session")
-def tamp_problem():
+def tamp_problem() -> ProblemFactory:
     """A function ``(family, size=None, seed=0, shape=None) -> Problem``: ``tamp generate``,
     cached for the session."""
     from tamp_core.testing.problems import problem
@@ -30,7 +37,7 @@ def tamp_problem():
 
 
 @pytest.fixture(scope="session", params=range(len(FAMILY_IDS)), ids=FAMILY_IDS)
-def tamp_family_problem(request):
+def tamp_family_problem(request: pytest.FixtureRequest) -> Problem:
     """A small problem of every shipped family and shape, seed 0: a test using this fixture
     runs once per family (OP-3 with boxes, OP-3 with cylinders, chess, tower)."""
     from tamp_core.testing.problems import FAMILIES, problem

@@ -7,8 +7,10 @@ them as a user names them on the command line (``tamp generate op --size 4 --see
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import Protocol
 
 from tamp_core.model import Problem
+from tamp_core.roles import Family
 
 FAMILIES: tuple[tuple[str, int | None, str], ...] = (
     ("op", 3, "box"),
@@ -28,7 +30,17 @@ def problem(
     from tamp_core.plugins import load_registry
 
     cls = load_registry().get("family", family, "tamp_core.testing.problem", "family")
-    return cls().generate(size, seed, shape or cls.shapes[0])
+    generator: Family = cls()
+    return generator.generate(size, seed, shape or generator.shapes[0])
+
+
+class ProblemFactory(Protocol):
+    """What the ``tamp_problem`` fixture gives: :func:`problem`, for annotating a test
+    (``def test_it(tamp_problem: ProblemFactory) -> None``)."""
+
+    def __call__(
+        self, family: str, size: int | None = None, seed: int = 0, shape: str | None = None
+    ) -> Problem: ...
 
 
 def op_problem(size: int, seed: int) -> Problem:
@@ -40,7 +52,7 @@ def op_problem(size: int, seed: int) -> Problem:
 
 def with_goals(problem: Problem, names: list[str]) -> Problem:
     """The same scene with goals for ``names``, each at the object's own start pose."""
-    goals = [{"object": n, "pose": list(problem.by_name[n].start)} for n in names]
+    goals = [{"object": n, "pose": list(problem.start_pose(n))} for n in names]
     data = problem.model_dump(mode="json")
     data["goals"] = goals
     return Problem.model_validate(data)
