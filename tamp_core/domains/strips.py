@@ -232,23 +232,30 @@ def _literals(node: Sexp, source: str) -> list[Term]:
     return [Term(head, args, True)]
 
 
+def _header(tree: list[Sexp], kind: str, source: str) -> str:
+    """The NAME of ``(define (KIND NAME) ...)``, or "" when the header has no one name."""
+    header = tree[1] if len(tree) >= 2 else None
+    if _head(tree) != "define" or not isinstance(header, list) or _head(header) != kind:
+        raise PddlError(f"{_where(tree, source)}: expected (define ({kind} NAME) ...)")
+    return _word(header[1], source, f"the {kind}'s name") if len(header) == 2 else ""
+
+
 def read_domain(text: str, source: str) -> Domain:
     """The domain in ``text`` (``source`` names it in errors)."""
     tree = _sexp(text, source)
-    if _head(tree) != "define" or len(tree) < 2 or _head(tree[1]) != "domain":
-        raise PddlError(f"{_where(tree, source)}: expected (define (domain NAME) ...)")
-    name = _word(tree[1][1], source, "the domain's name") if len(tree[1]) == 2 else ""
+    name = _header(tree, "domain", source)
     supertype: dict[str, str] = {}
     constants: dict[str, str] = {}
     predicates: dict[str, tuple[str, ...]] = {}
     actions: dict[str, Schema] = {}
     for section in tree[2:]:
         head = _head(section)
-        assert isinstance(section, list) or head is None
+        if not isinstance(section, list) or head is None:  # a word, or a list of lists
+            raise _unsupported(section, source, f"section {head!r}")
         if head == ":requirements":
             for req in section[1:]:
-                if _word(req, source, "a requirement") not in REQUIREMENTS:
-                    raise _unsupported(req, source, f"requirement {req.text!r}")  # type: ignore[union-attr]
+                if (word := _word(req, source, "a requirement")) not in REQUIREMENTS:
+                    raise _unsupported(req, source, f"requirement {word!r}")
         elif head == ":types":
             supertype.update(_typed(section[1:], source, "a type"))
         elif head == ":constants":
@@ -314,15 +321,14 @@ def _check_term(
 def read_problem(domain: Domain, text: str, source: str) -> Task:
     """The problem in ``text`` over ``domain``."""
     tree = _sexp(text, source)
-    if _head(tree) != "define" or len(tree) < 2 or _head(tree[1]) != "problem":
-        raise PddlError(f"{_where(tree, source)}: expected (define (problem NAME) ...)")
-    name = _word(tree[1][1], source, "the problem's name") if len(tree[1]) == 2 else ""
+    name = _header(tree, "problem", source)
     objects: dict[str, str] = {}
     init: list[Term] = []
     goal: list[Term] = []
     for section in tree[2:]:
         head = _head(section)
-        assert isinstance(section, list) or head is None
+        if not isinstance(section, list) or head is None:  # a word, or a list of lists
+            raise _unsupported(section, source, f"section {head!r}")
         if head == ":domain":
             named = _word(section[1], source, "a domain name") if len(section) == 2 else ""
             if named != domain.name:

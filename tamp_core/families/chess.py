@@ -36,7 +36,7 @@ import numpy as np
 
 from tamp_core.families.op import HAND_CIRCLES, ROBOT, TABLE
 from tamp_core.model import Pose, Problem
-from tamp_core.model.geometry import intersects, outside_by
+from tamp_core.model.geometry import Circle, Primitive, intersects, outside_by
 from tamp_core.model.problem import problem_from_dict
 from tamp_core.roles import Family
 from tamp_core.rules import blocking_primitive, check_step
@@ -177,9 +177,9 @@ def reference_plan(problem: Problem, max_actions: int = 80) -> list[Move] | None
     that obstructs nothing still to be done (no grasp, goal or goal release of a piece not yet
     set up), so every step keeps the rest of the task possible; it is not shortest.
     """
-    poses: dict[str, Pose] = {o.name: tuple(o.start) for o in problem.objects}
+    poses: dict[str, Pose] = {o.name: problem.start_pose(o.name) for o in problem.objects}
     where = {o.name: "start" for o in problem.objects}
-    pending = [g.object for g in problem.goals]
+    pending = [g.bottom for g in problem.goals]
     done: set[str] = set()
     moves: list[Move] = []
     while pending:
@@ -187,8 +187,7 @@ def reference_plan(problem: Problem, max_actions: int = 80) -> list[Move] | None
             return None
         name = _ready_for_goal(problem, poses, pending, done)
         if name is not None:
-            goal = problem.goal_of(name)
-            assert goal is not None
+            goal = _goal(problem, name)
             release = _release_theta(problem, poses, name, goal)
             assert release is not None
             _transfer(problem, poses, where, moves, name, "goal", goal, release)
@@ -252,12 +251,12 @@ def _release_theta(problem: Problem, poses, name: str, pose: Pose) -> float | No
 def _shuts_out(problem: Problem, name: str, pending, done: set[str]) -> bool:
     """Whether ``name`` at its goal leaves some other pending piece no way to its own goal,
     counting only pieces already set up: those never move again."""
-    final = {n: problem.goal_of(n) for n in done | {name}}
+    final = {n: _goal(problem, n) for n in done | {name}}
     hand = problem.hand
     for other in pending:
         if other == name:
             continue
-        target, goal = problem.by_name[other], problem.goal_of(other)
+        target, goal = problem.by_name[other], _goal(problem, other)
         free = [
             all(
                 blocking_primitive(hand, target, (goal[0], goal[1], th), problem.by_name[n], p)
@@ -277,7 +276,7 @@ def _ready_for_goal(problem: Problem, poses, pending, done: set[str]) -> str | N
     for name in pending:
         if _grasp_theta(problem, poses, name) is None:
             continue
-        goal = problem.goal_of(name)
+        goal = _goal(problem, name)
         if _release_theta(problem, poses, name, goal) is None:
             continue
         if not _shuts_out(problem, name, pending, done):
@@ -291,7 +290,7 @@ def _blocker(problem: Problem, poses, pending, done: set[str]) -> str | None:
     hand = problem.hand
     on_goal, in_way = [], []
     for name in pending:
-        target, goal = problem.by_name[name], problem.goal_of(name)
+        target, goal = problem.by_name[name], _goal(problem, name)
         for other in problem.objects:
             if other.name == name or other.name in done:
                 continue
@@ -323,7 +322,7 @@ def _buffer_spot(
     region = problem.table.region
     x0, y0, x1, y1 = region.bounds()
     reach = _reach(problem)
-    goals = {n: problem.goal_of(n) for n in pending}
+    goals = {n: _goal(problem, n) for n in pending}
     others = [o for o in problem.objects if o.name != name and o.name not in done]
     nx, ny = int((x1 - x0) / BUFFER_STEP), int((y1 - y0) / BUFFER_STEP)
     # farthest from the goal rank first: buffers there cannot interfere with the set-up
@@ -363,9 +362,18 @@ def _obstructs(hand, other, pose: Pose, goal: Pose | None, obj, spot: Pose) -> b
 def _reach(problem: Problem) -> float:
     """How far apart a grasp point and a piece can be and still interact: the hand's extent
     plus the widest piece, with a millimetre to spare."""
-    hand = max(
-        math.hypot(*hp.center) + (hp.radius or math.hypot(*hp.size) / 2)
-        for hp in problem.hand.primitives
-    )
-    widest = max(p.primitive.r for o in problem.objects for p in o.parts)
+    hand = max(math.hypot(*hp.center) + _radius(hp.primitive) for hp in problem.hand.primitives)
+    widest = max(_radius(p.primitive) for o in problem.objects for p in o.parts)
     return hand + widest + 0.001
+
+
+def _radius(prim: Primitive) -> float:
+    """The radius of the smallest disc about the primitive's centre that covers it."""
+    return prim.r if isinstance(prim, Circle) else math.hypot(prim.w, prim.d) / 2
+
+
+def _goal(problem: Problem, name: str) -> Pose:
+    """The pose a piece must end at: every chess goal is a piece at a pose."""
+    goal = problem.goal_of(name)
+    assert goal is not None, name
+    return goal

@@ -18,11 +18,12 @@ order and that the goal is free, so an instance always has such a plan.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
 from tamp_core.model import Problem
-from tamp_core.model.geometry import intersects, outside_by
+from tamp_core.model.geometry import Pose, intersects, outside_by
 from tamp_core.model.problem import BoxShape, CylinderShape, Hand, Object, Table, problem_from_dict
 from tamp_core.roles import Family
 from tamp_core.rules import blocking_primitive
@@ -106,9 +107,10 @@ def _sample(rng: np.random.Generator, name: str, width, height, pose, shape: str
     return _object(name, dims, pose)
 
 
-def _object(name: str, dims: tuple[float, ...], pose) -> Object:
+def _object(name: str, dims: tuple[float, ...], pose: Sequence[float]) -> Object:
     """An object built without re-validation: the generator's candidates are many and the
     finished problem is validated as a whole. ``dims``: (w, d, h) for a box, (r, h) else."""
+    shape: BoxShape | CylinderShape
     if len(dims) == 3:
         shape = BoxShape.model_construct(type="box", size=dims)
     else:
@@ -118,7 +120,16 @@ def _object(name: str, dims: tuple[float, ...], pose) -> Object:
 
 def _dims(o: Object) -> tuple[float, ...]:
     s = o.shape
-    return s.size if isinstance(s, BoxShape) else (s.radius, s.height)
+    if isinstance(s, BoxShape):
+        return s.size
+    assert isinstance(s, CylinderShape)  # the generator makes boxes and cylinders only
+    return (s.radius, s.height)
+
+
+def _start(o: Object) -> Pose:
+    """Where a generated object stands: the generator puts each one on the table."""
+    assert o.start is not None
+    return o.start
 
 
 def _document(x: int, seed: int, objects: list[Object], goal, shape: str) -> dict:
@@ -163,19 +174,22 @@ def _attempt_instance(x: int, seed: int, rng: np.random.Generator, shape: str) -
 
 def _obstructs(hand, anchor: Object, other: Object) -> bool:
     """``other`` blocks both top-down grasps of ``anchor`` where they both stand."""
-    x, y, _ = anchor.start
+    x, y, _ = _start(anchor)
     return all(
-        blocking_primitive(hand, anchor, (x, y, theta), other, other.start) is not None
+        blocking_primitive(hand, anchor, (x, y, theta), other, _start(other)) is not None
         for theta in ORIENTATIONS
     )
 
 
 def _fits(obj: Object, objects: list[Object], region) -> bool:
-    mine = [p for p, _ in obj.footprint(obj.start)]
+    mine = [p for p, _ in obj.footprint(_start(obj))]
     if any(outside_by(p, region) > 0 for p in mine):
         return False
     return not any(
-        intersects(p, q, tol=-0.001) for o in objects for q, _ in o.footprint(o.start) for p in mine
+        intersects(p, q, tol=-0.001)
+        for o in objects
+        for q, _ in o.footprint(_start(o))
+        for p in mine
     )
 
 
@@ -186,7 +200,7 @@ def _place_blocker(
     for _ in range(400):
         anchor = objects[0] if rng.random() < 0.5 else objects[rng.integers(len(objects))]
         blocker = _sample(rng, name, BLOCKER_WIDTH, BLOCKER_HEIGHT, [0.0, 0.0, 0.0], shape)
-        ax, ay, _ = anchor.start
+        ax, ay, _ = _start(anchor)
         aw, ad = _extent(anchor)
         bw, bd = _extent(blocker)
         theta = float(ORIENTATIONS[rng.integers(2)])
@@ -215,8 +229,9 @@ def _extent(o: Object) -> tuple[float, float]:
     """Width and depth of the object's footprint where it stands."""
     if isinstance(o.shape, CylinderShape):
         return (2 * o.shape.radius, 2 * o.shape.radius)
+    assert isinstance(o.shape, BoxShape)
     w, d = o.shape.size[0], o.shape.size[1]
-    return (d, w) if abs(o.start[2]) > 1e-9 else (w, d)
+    return (d, w) if abs(_start(o)[2]) > 1e-9 else (w, d)
 
 
 def _clearable(objects: list[Object], hand) -> bool:
@@ -227,7 +242,8 @@ def _clearable(objects: list[Object], hand) -> bool:
             others = [p for p in objects if p is not o and (p in left or p is objects[0])]
             if any(
                 all(
-                    blocking_primitive(hand, o, (o.start[0], o.start[1], th), p, p.start) is None
+                    blocking_primitive(hand, o, (_start(o)[0], _start(o)[1], th), p, _start(p))
+                    is None
                     for p in others
                 )
                 for th in ORIENTATIONS
@@ -248,16 +264,16 @@ def _free_goal(rng, objects: list[Object], hand, region) -> list[float] | None:
         pose = [
             round(float(cx + rng.uniform(-half_w, half_w)), 4),
             round(float(cy + rng.uniform(-half_d, half_d)), 4),
-            target.start[2],
+            _start(target)[2],
         ]
         moved = _object(target.name, _dims(target), pose)
         if not _fits(moved, objects, region):
             continue
-        if math.dist(pose[:2], target.start[:2]) < 0.15:
+        if math.dist(pose[:2], _start(target)[:2]) < 0.15:
             continue
         clear = [
             all(
-                blocking_primitive(hand, target, (pose[0], pose[1], th), o, o.start) is None
+                blocking_primitive(hand, target, (pose[0], pose[1], th), o, _start(o)) is None
                 for o in objects[1:]
             )
             for th in ORIENTATIONS

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -148,7 +149,10 @@ def _table_point(rng, margin: float) -> tuple[float, float]:
 
 def _pose_of(scene: _Scene, name: str) -> Pose:
     o = next(o for o in scene.objects if o.name == name)
-    return o.start if o.on is None else (*_pose_of(scene, o.on)[:2], 0.0)
+    if o.on is not None:
+        return (*_pose_of(scene, o.on)[:2], 0.0)
+    assert o.start is not None  # an object on no other stands at its start
+    return o.start
 
 
 def _fits(scene: _Scene, obj: Object, pose: Pose, base: float) -> bool:
@@ -210,7 +214,7 @@ def _free(rng, scene: _Scene, name: str, size, away: float) -> bool:
 def _near_goal(scene: _Scene, obj: Object, pose: Pose) -> bool:
     """Whether ``obj`` at ``pose`` comes within 8 cm of the goal (so within the hand's reach
     when the tower is built)."""
-    return math.dist(pose[:2], scene.goal[:2]) < 0.08 + max(obj.shape.size[:2]) / 2
+    return math.dist(pose[:2], scene.goal[:2]) < 0.08 + max(_size(obj)[:2]) / 2
 
 
 def _stacked(scene: _Scene, name: str, size, support: str) -> bool:
@@ -224,11 +228,15 @@ def _stacked(scene: _Scene, name: str, size, support: str) -> bool:
 def _obstructor(rng, scene: _Scene, hand: Hand, name: str, size, anchor: str) -> bool:
     """A tall obstacle right beside ``anchor`` that blocks both of its top-down grasps."""
     target = next(o for o in scene.objects if o.name == anchor)
-    ax, ay, _ = _pose_of(scene, anchor)
+    at = _pose_of(scene, anchor)
+    ax, ay, _ = at
     for _ in range(400):
         theta = float(ORIENTATIONS[rng.integers(2)])
         obj = _box(name, size, (0.0, 0.0, theta))
-        (aw, ad), (bw, bd) = _extent(target, target.start), _extent(obj, obj.start)
+        (aw, ad), (bw, bd) = (
+            _extent(target, at),
+            _extent(obj, (0.0, 0.0, theta)),
+        )
         angle, gap = rng.uniform(0, 2 * math.pi), rng.uniform(*GAP)
         c, s = abs(math.cos(angle)), abs(math.sin(angle))
         reach = min(
@@ -250,14 +258,20 @@ def _obstructor(rng, scene: _Scene, hand: Hand, name: str, size, anchor: str) ->
     return False
 
 
-def _extent(o: Object, pose) -> tuple[float, float]:
-    w, d = o.shape.size[0], o.shape.size[1]
+def _extent(o: Object, pose: Pose) -> tuple[float, float]:
+    w, d, _ = _size(o)
     return (d, w) if abs(pose[2]) > 1e-9 else (w, d)
+
+
+def _size(o: Object) -> tuple[float, float, float]:
+    """A tower object's box: the family makes boxes only."""
+    assert isinstance(o.shape, BoxShape), o.name
+    return o.shape.size
 
 
 # --- the 14-action certificate -----------------------------------------------------------------
 
-SKELETON = (
+SKELETON: tuple[tuple[str, str, Literal["grasp", "release"], str], ...] = (
     ("pick(o1)", "o1", "grasp", "start"),
     ("place-buffer(o1)", "o1", "release", "buffer"),
     ("pick(o2)", "o2", "grasp", "start"),
@@ -317,12 +331,13 @@ def _hands(problem: Problem, world: World, rng, obj: str, kind: str, location: s
         yield from ((x, y, th) for th in turns)
     elif location == "goal":
         goal = problem.goal_of(obj)
+        assert goal is not None  # the tower's goals are poses (t1's), or stacking "on U"
         for th in turns:
             landed = world.released_pose(obj, (goal[0], goal[1], th))
             if same_place(problem, obj, landed, goal):
                 yield (goal[0], goal[1], th)
-    elif support_in(location) is not None:
-        x, y, _ = world.poses[support_in(location)]
+    elif (support := support_in(location)) is not None:
+        x, y, _ = world.poses[support]
         yield from ((x, y, th) for th in turns)
     else:
         for _ in range(BUFFER_DRAWS):

@@ -39,7 +39,7 @@ from tamp_core.grounding import (
     support_in,
 )
 from tamp_core.model import TOLERANCE_M, Pose, Problem, Rect
-from tamp_core.model.geometry import footprint_bounds
+from tamp_core.model.geometry import Circle, Primitive, footprint_bounds
 from tamp_core.roles import Grounder, StepCheck
 from tamp_core.rules import in_tower_region
 from tamp_core.skeleton import Skeleton, SkeletonStep
@@ -137,9 +137,9 @@ class SamplingGrounder(Grounder[SamplingOptions]):
             for theta in self._orientations(fitting):
                 hand = (goal[0], goal[1], theta)
                 yield make(hand, world.released_pose(obj, hand))
-        elif support_in(role.location) is not None:
+        elif (support := support_in(role.location)) is not None:
             # stacking: the pose is fixed, centred on the support; only the turn is a choice
-            x, y, _ = world.poses[support_in(role.location)]
+            x, y, _ = world.poses[support]
             for theta in self._orientations():
                 hand = (x, y, theta)
                 yield make(hand, world.released_pose(obj, hand))
@@ -185,8 +185,8 @@ def _interval(lo: float, hi: float) -> tuple[float, float]:
     return (lo, hi) if lo <= hi else ((lo + hi) / 2,) * 2
 
 
-def _extent(prim) -> float:
+def _extent(prim: Primitive) -> float:
     """Distance from the object's origin to the farthest point of a primitive."""
-    if hasattr(prim, "r"):
+    if isinstance(prim, Circle):
         return math.hypot(prim.cx, prim.cy) + prim.r
     return math.hypot(abs(prim.cx) + prim.w / 2, abs(prim.cy) + prim.d / 2)
