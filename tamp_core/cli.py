@@ -15,9 +15,13 @@ import traceback
 from collections.abc import Sequence
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from tamp_core.errors import InputError, escaped, escaped_lines
 from tamp_core.files import output_dir, output_file
+
+if TYPE_CHECKING:  # the CLI imports rich only where it draws
+    from rich.status import Status
 
 EXIT_OK, EXIT_NO_PLAN, EXIT_BAD_INPUT = 0, 1, 2
 TRACEBACK_HINT = "rerun with --traceback (or TAMP_DEBUG=1) for the traceback"
@@ -228,7 +232,7 @@ def _generated(entry, family, size: int | None, seed: int, shape: str, density=N
     from tamp_core.roles import generate_problem
 
     try:
-        problem = generate_problem(family, size, seed, shape, density)
+        problem: object = generate_problem(family, size, seed, shape, density)  # a plugin's
     except InputError:
         raise
     except Exception as err:  # noqa: BLE001 - reported by name, with its traceback kept
@@ -368,8 +372,8 @@ def _gap(s) -> str:
     from tamp_core.plan import relative_gap
 
     gap, share = s.objective - s.objective_bound, relative_gap(s.objective, s.objective_bound)
-    share = f" ({share:.1%})" if share is not None else ""
-    return f", at most {gap:.4g}{share} above the optimum (bound {s.objective_bound:.6g})"
+    shown = f" ({share:.1%})" if share is not None else ""
+    return f", at most {gap:.4g}{shown} above the optimum (bound {s.objective_bound:.6g})"
 
 
 def _summary(plan, path: Path) -> str:
@@ -438,7 +442,7 @@ class _progress:
 
     def __init__(self, verbose: bool) -> None:
         self.verbose = verbose
-        self.status = None
+        self.status: Status | None = None
 
     def __enter__(self):
         if sys.stderr.isatty() and not self.verbose:

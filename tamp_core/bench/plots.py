@@ -13,6 +13,7 @@ import statistics
 from collections import defaultdict
 from pathlib import Path
 
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from tamp_core.bench.suites import parse_suite
@@ -49,7 +50,7 @@ def _solved(runs: list[dict]) -> list[dict]:
     return [r for r in runs if r["status"] == "solved"]
 
 
-def _scaling_figure(ylabel: str) -> tuple[Figure, object]:
+def _scaling_figure(ylabel: str) -> tuple[Figure, Axes]:
     fig = Figure(figsize=(6, 4), layout="constrained")
     ax = fig.add_subplot()
     ax.set_xlabel("X (objects to move in OP-X)")
@@ -146,7 +147,7 @@ def _save(fig: Figure, path: Path) -> None:
 def write_plots(records: list[dict], out: Path, timeout_s: float | None = None) -> list[Path]:
     """Write the plots the records allow into ``out``; the paths written (the OP-X plots need
     at least one OP-X suite)."""
-    written = []
+    written: list[Path] = []
     if not records:
         return written
     if _op_sizes(records):

@@ -17,6 +17,7 @@ from rich.progress import (
     Progress,
     ProgressColumn,
     Task,
+    TaskID,
     TextColumn,
     TimeElapsedColumn,
 )
@@ -45,7 +46,7 @@ class BenchProgress:
         self.total = total
         self.unsolved = 0
         self._bar: Progress | None = None
-        self._task = None
+        self._task: TaskID | None = None
 
     def __enter__(self) -> BenchProgress:
         if self.enabled and self.total:
@@ -69,7 +70,7 @@ class BenchProgress:
         """Count one finished run (the ``on_done`` of the executors)."""
         if record.get("status") != "solved":
             self.unsolved += 1
-        if self._bar is None:
+        if self._bar is None or self._task is None:
             return
         last = f"{record['suite']} {record['method']} #{record['trial']}: {record['status']}"
         self._bar.update(self._task, advance=1, description=f"{last} (unsolved {self.unsolved})")

@@ -14,7 +14,8 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from tamp_core.bench.plans import keep_plan
-from tamp_core.bench.runner import OnDone, RunSpec, append_record, base_record, run_isolated
+from tamp_core.bench.records import append_record
+from tamp_core.bench.runner import OnDone, RunSpec, base_record, run_isolated
 from tamp_core.errors import InputError
 
 INSTALL_HINT = "pip install 'tamp-core[ray]'"

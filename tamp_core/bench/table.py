@@ -14,7 +14,7 @@ import csv
 import io
 import statistics
 from collections import defaultdict
-from typing import NamedTuple
+from dataclasses import dataclass
 
 from tamp_core.bench.paper import TABLE_I, PaperRow
 from tamp_core.bench.suites import PAPER_METHODS, parse_suite, seeds_text
@@ -27,7 +27,8 @@ HEADER = (
 )
 
 
-class TimeStats(NamedTuple):
+@dataclass(frozen=True)
+class TimeStats:
     """The statistics of a cell's times (or of any sample): ``None`` each for no values."""
 
     count: int

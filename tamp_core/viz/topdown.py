@@ -15,6 +15,7 @@ import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -281,13 +282,15 @@ def _draw_goals(ax: Axes, problem: Problem, norm: colors.Normalize, linewidth: f
         if goal.region is not None:
             _draw_region(ax, goal.bottom, goal.region.rect, linewidth)
             continue
-        for prim, height in problem.by_name[goal.bottom].footprint(goal.pose):
+        pose = goal.pose
+        assert pose is not None  # a goal has a pose or a region
+        for prim, height in problem.by_name[goal.bottom].footprint(pose):
             style = {"fill": False, "edgecolor": CMAP(norm(height)), "zorder": 2}
             ax.add_patch(_patch(prim, lw=linewidth, linestyle=(0, (4, 2)), **style))
         if goal.stack is not None:
             ax.annotate(
                 "tower: " + " < ".join(goal.stack),
-                goal.pose[:2],
+                pose[:2],
                 xytext=(0, -18),
                 textcoords="offset points",
                 ha="center",
@@ -334,7 +337,7 @@ def _goal_places(problem: Problem) -> list[Primitive]:
     for goal in problem.goals:
         if goal.region is not None:
             out.append(goal.region.rect)
-        else:
+        elif goal.pose is not None:
             out += [p for p, _ in problem.by_name[goal.bottom].footprint(goal.pose)]
     return out
 
@@ -416,7 +419,7 @@ def _label(ax: Axes, pose: Pose, text: str, fontsize: float, bold: bool = False)
 # --- primitives as patches --------------------------------------------------------------------
 
 
-def _patch(prim: Primitive, **style: object) -> patches.Patch:
+def _patch(prim: Primitive, **style: Any) -> patches.Patch:
     if isinstance(prim, Circle):
         return patches.Circle((prim.cx, prim.cy), prim.r, **style)
     x0, y0, _, _ = prim.bounds()

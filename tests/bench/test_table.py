@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 
 from tamp_core.bench.table import (
     HEADER,
+    TimeStats,
     p90,
     seeds_note,
     summarize,
@@ -70,7 +71,7 @@ def test_time_stats_against_a_hand_computation():
     assert (even.median, even.p90, even.max) == (2.5, 10.0, 10.0)
     one = time_stats([7.5])
     assert (one.mean, one.std, one.median, one.p90, one.max) == (7.5, 0.0, 7.5, 7.5, 7.5)
-    assert time_stats([]) == (0, None, None, None, None, None)
+    assert time_stats([]) == TimeStats(0, None, None, None, None, None)
 
 
 def test_only_solved_runs_enter_the_times_and_success_counts_every_run():
