@@ -1,7 +1,7 @@
-# The two entry points of the README: `make demo` and `make test` (ruff, the docs site's strict
-# build, and pytest over tests/ and examples/grid-grounder/tests, one pytest-xdist worker per
-# core). Each builds .venv on a fresh machine (python3 >= 3.11 and pip are all it needs) and
-# reinstalls when a pyproject changes.
+# The two entry points of the README: `make demo` and `make test` (ruff, the strict type check,
+# the docs site's strict build, and pytest over tests/ and examples/grid-grounder/tests, one
+# pytest-xdist worker per core). Each builds .venv on a fresh machine (python3 >= 3.11 and pip
+# are all it needs) and reinstalls when a pyproject changes.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -24,7 +24,7 @@ SHELL := /bin/bash
 PIP := PYTHONWARNINGS="ignore:Editable installation" $(BIN)/python -m pip
 QUIET_INDEXES := 2>&1 | sed "/^WARNING: Location 'file:.*' is ignored: it is neither a file nor a directory\.$$/d"
 
-.PHONY: install demo test lint format clean render-setup mutation-quick test-render browser-setup test-browser
+.PHONY: install demo test typecheck lint format clean render-setup mutation-quick test-render browser-setup test-browser
 
 install: $(STAMP) $(VIEWER_JS)
 
@@ -49,8 +49,14 @@ demo: install
 test: install
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/python tools/typecheck.py
 	$(BIN)/mkdocs build --strict --quiet
 	HYPOTHESIS_PROFILE=ci $(BIN)/python -m pytest -q -n auto
+
+# mypy --strict over tamp-core, the shipped plugins' entry modules, the grid example and the
+# docs' code blocks ([tool.mypy] in pyproject.toml; tools/typecheck.py; docs/reliability.md).
+typecheck: install
+	$(BIN)/python tools/typecheck.py
 
 # A short mutation pass (mutmut, tools/mutation.py, docs/reliability.md "Mutation testing"):
 # the rules and the validator's pose checks against the hand-made plans that test them. Fails
@@ -92,4 +98,4 @@ test-browser: install
 	TAMP_REQUIRE_BROWSER=1 $(BIN)/python -m pytest -q -n 0 tests/viz/test_viewer_browser.py tests/bench/test_index.py
 
 clean:
-	rm -rf $(VENV) demo out site .pytest_cache .ruff_cache .mutation web/node_modules $(VIEWER_JS)
+	rm -rf $(VENV) demo out site build .pytest_cache .ruff_cache .mypy_cache .mutation web/node_modules $(VIEWER_JS)

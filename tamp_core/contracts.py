@@ -236,9 +236,9 @@ def _fmt(pose: Sequence[float]) -> str:
 
 def check_step_failure(result: object) -> StepFailure | None:
     """A motion backend's ``check_step`` result: None (the step is fine) or a StepFailure."""
-    if result is not None:
-        _expect(result, StepFailure, "check_step() returned")
-    return result  # type: ignore[return-value]
+    if result is None or isinstance(result, StepFailure):
+        return result
+    raise ContractError(f"check_step() returned {_kind(result)}, expected a StepFailure")
 
 
 def check_motion_result(result: object, skeleton: Skeleton) -> MotionResult:
