@@ -42,6 +42,9 @@ plugins:
         python:
           paths: [., examples/grid-grounder]
           options:
+            # pydantic models list their fields with type, default and description
+            extensions:
+              - griffe_pydantic: {schema: false}
             show_source: false
             show_root_heading: true
             show_root_full_path: true

@@ -5,7 +5,9 @@ A page writes a marker line and the build replaces it:
 - ``<!-- tamp:options ROLE NAME -->``: the options of an installed component (type, default,
   meaning), as ``tamp plugins --verbose`` shows them;
 - ``<!-- tamp:pipelines -->``: the built-in pipelines and the components they name;
-- ``<!-- tamp:help COMMAND -->``: ``tamp COMMAND --help``.
+- ``<!-- tamp:help COMMAND -->``: ``tamp COMMAND --help``;
+- ``<!-- tamp:unbuilt --> text``: a line for readers of the Markdown file alone (that the page
+  is meant to be read built), dropped from the site.
 
 A marker naming something that does not exist fails the build.
 """
@@ -17,7 +19,11 @@ import re
 MARKER = re.compile(r"^<!-- tamp:(?P<what>[a-z]+)(?P<args>(?: [^ \n]+)*) -->$", re.MULTILINE)
 
 
+UNBUILT = re.compile(r"^<!-- tamp:unbuilt -->.*\n+", re.MULTILINE)
+
+
 def on_page_markdown(markdown: str, **_: object) -> str:
+    markdown = UNBUILT.sub("", markdown)
     return MARKER.sub(lambda m: _render(m["what"], m["args"].split()), markdown)
 
 

@@ -114,11 +114,21 @@ def same_place(problem: Problem, obj: str, a: Pose, b: Pose, tol: float = SAME_P
 
 @dataclass
 class World:
-    """Object poses, what stands on what, and what the hand holds, between two steps."""
+    """Object poses, what stands on what, and what the hand holds, between two steps.
+
+    A grounder replays its choices with it (``World.initial(problem)``, then
+    ``world.apply(step)`` per step kept), and a motion backend's ``check_step`` receives the
+    world just before the step. Worlds are not changed in place: ``apply`` returns a new one.
+    """
 
     poses: dict[str, Pose]
-    held: tuple[str, float] | None = None  # object, hand theta at its grasp
+    """Every object's pose ``(x, y, theta)`` now; a held object's is where it was grasped."""
+    held: tuple[str, float] | None = None
+    """What the hand holds: ``(object, theta)``, the object and the hand's turn ``theta`` at
+    its grasp (what ``released_pose`` turns the object by at the release); None with the
+    hand empty, before a grasp and after a release."""
     history: list[GroundedStep] = field(default_factory=list)
+    """The steps applied so far, in order."""
     support: dict[str, str] = field(default_factory=dict)
     """Object -> the object it stands on; an object absent here stands on the table (or is
     held). Heights follow from it: see :meth:`bases`."""

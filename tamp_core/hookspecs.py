@@ -23,6 +23,7 @@ types, this hook and the testing kit. A minor version only adds; a major version
 
 hookspec = pluggy.HookspecMarker(PROJECT)
 hookimpl = pluggy.HookimplMarker(PROJECT)
+"""The decorator of a plugin's hook: ``@hookimpl`` over its ``tamp_components()``."""
 
 
 @hookspec

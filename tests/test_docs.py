@@ -66,3 +66,48 @@ def test_every_included_snippet_names_a_file_that_exists():
             match = re.fullmatch(r'--8<-- "([^":]+)(?::[a-z]+)?"', line)
             assert match, f"{page.name}: {line!r}"
             assert (root / match[1]).is_file(), f"{page.name}: {match[1]}"
+
+
+def _api_names() -> set[str]:
+    """The names docs/api.md documents: each ``::: path``'s last part, and the names in the
+    ``members:`` lists under a module's directive."""
+    text = (DOCS / "api.md").read_text()
+    names = {path.rsplit(".", 1)[-1] for path in re.findall(r"^::: ([\w.]+)", text, re.M)}
+    for block in re.findall(r"^\s+members:\s*\[(.*?)\]", text, re.M):
+        names |= {n.strip() for n in block.split(",")}
+    for block in re.findall(r"^\s+members:\n((?:\s+- \w+\n)+)", text, re.M):
+        names |= set(re.findall(r"- (\w+)", block))
+    return names
+
+
+def test_every_public_name_is_in_the_api_reference():
+    import tamp_core
+
+    missing = set(tamp_core.__all__) - {"__version__"} - _api_names()
+    assert not missing, sorted(missing)
+
+
+def test_the_api_reference_lists_the_fields_of_the_models():
+    """Plan, Stats, PipelineSpec and Problem are shown with their members, not without."""
+    text = (DOCS / "api.md").read_text()
+    for path in ("plan.Plan", "plan.Stats", "pipeline.PipelineSpec", "model.problem.Problem"):
+        directive = re.search(rf"^::: tamp_core\.{re.escape(path)}\n((?:    .*\n)*)", text, re.M)
+        assert directive is not None, path
+        assert "members: false" not in directive.group(1), path
+
+
+BUILT = ("<!-- tamp:options", "<!-- tamp:pipelines", "<!-- tamp:help", "--8<--", "\n::: ")
+
+
+def test_a_page_completed_when_built_says_so_at_its_top_and_the_site_drops_it():
+    import mkdocs_hooks
+
+    for page in sorted(DOCS.glob("*.md")):
+        text = page.read_text()
+        if not any(marker in text for marker in BUILT):
+            continue
+        lines = text.splitlines()
+        assert lines[2].startswith("<!-- tamp:unbuilt --> "), page.name
+        assert "mkdocs serve" in lines[2], page.name
+        top = "\n".join(lines[:4]) + "\n"  # the title, the note, and the blank lines around it
+        assert mkdocs_hooks.on_page_markdown(top) == f"{lines[0]}\n\n", page.name

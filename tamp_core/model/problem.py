@@ -152,6 +152,9 @@ Name = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_-]*$", max_length=MAX_NAME_L
 
 
 class Object(_Strict):
+    """An object of the scene: its shape (a box, a cylinder or a list of primitives, each
+    with a height) and where it starts: at ``start``, or ``on`` another object."""
+
     name: Name
     shape: Shape
     start: PoseField | None = Field(
@@ -244,11 +247,15 @@ class Hand(_Strict):
 
 
 class Table(_Strict):
+    """The table top: an axis-aligned rectangle, ``size`` along x and y about ``center``.
+    Every object stays inside it (``region``)."""
+
     center: Point = (0.0, 0.0)
     size: tuple[Positive, Positive]
 
     @cached_property
     def region(self) -> Rect:
+        """The table top as a :class:`~tamp_core.model.geometry.Rect`."""
         return Rect(self.center[0], self.center[1], self.size[0], self.size[1])
 
 
@@ -306,6 +313,18 @@ class Goal(_Strict):
 
 
 class Problem(_Strict):
+    """A problem: the table, the robot's base, the hand, the objects where they start, and
+    the goals (the file format: [File formats](formats.md)).
+
+    What a component reads of it: ``objects`` (each one's ``name``, ``shape``, ``start``, or
+    ``on`` another object, and ``movable``) and ``by_name``; ``start_pose`` (an
+    object that starts ``on`` another has no ``start`` of its own); ``goals`` and, per
+    object, ``goal_of`` (the pose it must end at, or None: no goal, an upper object of a
+    stack goal, or a region goal) and ``goal_region``; ``fixed``, the obstacles that
+    never move; ``table.region``; ``hand``, the primitives the rules check. A problem that
+    loads is sane: starts inside the table and apart, goals inside the table.
+    """
+
     format: Literal["tamp-problem/1"] = FORMAT
     name: str = Field(
         pattern=r"^[A-Za-z][A-Za-z0-9_-]*$",
@@ -324,6 +343,7 @@ class Problem(_Strict):
 
     @cached_property
     def by_name(self) -> dict[str, Object]:
+        """Every object by its name."""
         return {o.name: o for o in self.objects}
 
     def goal_of(self, name: str) -> Pose | None:
@@ -383,6 +403,7 @@ class Problem(_Strict):
         return poses
 
     def start_pose(self, name: str) -> Pose:
+        """Where ``name`` stands initially (see :attr:`start_poses`)."""
         return self.start_poses[name]
 
     @model_validator(mode="after")
