@@ -26,6 +26,7 @@ with one name are both reachable only by their qualified names.
 
 from __future__ import annotations
 
+import difflib
 import inspect
 import os
 import re
@@ -388,7 +389,11 @@ class Registry:
                 f"{what} is not installed: it is provided by {dist} (pip install -e {folder}){also}"
             )
         loaded = ", ".join(self.names(role)) or "none"
-        message = f"unknown {what}; {'loaded' if self.controls else 'installed'}: {loaded}"
+        message = f"unknown {what}{self._did_you_mean(role, name)}"
+        message += f"; {'loaded' if self.controls else 'installed'}: {loaded}"
+        if ambiguous := self._ambiguous(role):
+            message += "; named with their distribution only, as more than one provides them: "
+            message += ", ".join(repr(e.qualified) for e in ambiguous)
         if self.skipped:
             left_out = ", ".join(f"{ep} ({d})" for ep, d in self.skipped)
             message += (
@@ -401,6 +406,19 @@ class Registry:
             )
             message += f"; plugins that failed to load, which may provide it: {failed}"
         return message
+
+    def _ambiguous(self, role: str) -> list[Entry]:
+        """The components of ``role`` whose bare name means none of them (a clash)."""
+        return [e for e in self.components if e.role == role and (role, e.name) not in self.entries]
+
+    def _did_you_mean(self, role: str, name: str) -> str:
+        """`` (did you mean 'x'?)`` for the names of ``role`` close to ``name`` (a typo), each
+        as a pipeline must write it: a clashing one once per distribution, qualified."""
+        names = sorted({e.name for e in self.components if e.role == role})
+        close = difflib.get_close_matches(name, names, n=3, cutoff=0.6)
+        spelled = [repr(match) for match in close if (role, match) in self.entries]
+        spelled += [repr(e.qualified) for e in self._ambiguous(role) if e.name in close]
+        return f" (did you mean {' or '.join(spelled)}?)" if spelled else ""
 
     def _broken_of(self, dist: str) -> BrokenPlugin | None:
         return next((b for b in self.broken if normalize(b.distribution) == normalize(dist)), None)

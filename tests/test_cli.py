@@ -429,7 +429,10 @@ def test_turned_compound_with_a_box_part(
 def test_unknown_family(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     """An uninstalled family is bad input naming FAMILY and listing the installed ones."""
     line = bad_input(capsys, "generate", "checkers", "--seed", "1", "-o", tmp_path / "c.yaml")
-    assert "FAMILY: unknown family 'checkers'; installed: chess, op, rearrange, tower" in line
+    assert (
+        "FAMILY: unknown family 'checkers' (did you mean 'chess'?); installed: chess, op, rearrange, "
+        "tower"
+    ) in line
     assert not (tmp_path / "c.yaml").exists()
 
 

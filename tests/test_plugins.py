@@ -269,6 +269,37 @@ def test_a_third_party_component_never_shadows_a_shipped_name(tmp_path, monkeypa
     )
 
 
+def test_a_misspelt_name_gets_a_did_you_mean():
+    with pytest.raises(ComponentError) as err:
+        load_registry().get("grounder", "samplng")
+    assert "unknown grounder 'samplng' (did you mean 'sampling'?); installed: " in str(err.value)
+    with pytest.raises(ComponentError) as err:
+        load_registry().get("grounder", "nope")  # nothing close: no guess
+    assert "did you mean" not in str(err.value)
+
+
+def test_an_unknown_name_lists_the_clashing_names_and_suggests_them_qualified(
+    tmp_path, monkeypatch
+):
+    """Two distributions provide 'nearest': the bare name means neither, so it is not among
+    the installed names; the message lists both qualified, and a typo of it suggests both."""
+    reg = _load_with(
+        monkeypatch,
+        tmp_path,
+        ("aaa-grounders", "near_a", _grounder_plugin("nearest")),
+        ("zzz-grounders", "near_z", _grounder_plugin("nearest")),
+    )
+    with pytest.raises(ComponentError) as err:
+        reg.get("grounder", "neerest")
+    message = str(err.value)
+    assert (
+        "unknown grounder 'neerest' (did you mean 'aaa-grounders:nearest' or "
+        "'zzz-grounders:nearest'?); installed: aabb-mip, circle-miqcp, grid, sampling; named "
+        "with their distribution only, as more than one provides them: "
+        "'aaa-grounders:nearest', 'zzz-grounders:nearest'"
+    ) in message
+
+
 def test_a_shipped_name_stays_reserved_when_its_plugin_is_missing(tmp_path, monkeypatch):
     monkeypatch.setenv("TAMP_PLUGINS", "smt,planar,mine")
     reg = _load_with(monkeypatch, tmp_path, ("my-grounders", "mine", _grounder_plugin("sampling")))
