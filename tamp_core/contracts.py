@@ -28,8 +28,8 @@ from tamp_core.grounding import (
     bound_exceeds,
     same_place,
 )
-from tamp_core.model import Problem
-from tamp_core.model.geometry import quarter_turns
+from tamp_core.model import TOLERANCE_M, Pose, Problem
+from tamp_core.model.geometry import outside_by, quarter_turns
 from tamp_core.roles import MotionResult, StepFailure
 from tamp_core.skeleton import Skeleton
 
@@ -161,7 +161,8 @@ def check_grounding(grounding: object, skeleton: Skeleton, problem: Problem) -> 
     """A grounding matches its skeleton: one step per action, in order, each with the action's
     name, object, kind and location; finite poses, the hand turned by quarter turns; and each
     ``object_pose`` where the object really is: where it stands at a grasp, where the hand puts
-    it at a release (the grasp is rigid)."""
+    it at a release (the grasp is rigid), which is on the table (no motion can make a placement
+    off it possible, so it is the grounder's error whatever the motion backend would say)."""
     _expect(grounding, Grounding, "ground() returned a grounding that is")
     assert isinstance(grounding, Grounding)
     steps = grounding.steps
@@ -196,8 +197,18 @@ def check_grounding(grounding: object, skeleton: Skeleton, problem: Problem) -> 
                 f"step {i} ({step.action}): object_pose {_fmt(pose)} is not where {obj!r} "
                 f"{verb}: {_fmt(where)}"
             )
+        if step.kind == "release":
+            _check_on_table(problem, obj, pose, f"step {i} ({step.action})")
         world = world.apply(step)
     _check_bound(grounding)
+
+
+def _check_on_table(problem: Problem, obj: str, pose: Pose, where: str) -> None:
+    """``obj`` at ``pose`` lies inside the table region (up to the validator's tolerance)."""
+    parts = problem.by_name[obj].footprint(pose)
+    out = max(outside_by(prim, problem.table.region) for prim, _ in parts)
+    if out > TOLERANCE_M:
+        raise ContractError(f"{where}: places {obj!r} at {_fmt(pose)}, {out:.4f} m off the table")
 
 
 def _check_bound(grounding: Grounding) -> None:

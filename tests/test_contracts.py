@@ -77,6 +77,19 @@ class PoseOff(_Corrupting):
         return replace(result, grounding=Grounding(tuple(steps)))
 
 
+class OffTable(_Corrupting):
+    '''A consistent grounding (each pose where the hand puts it) whose first release is 1 m
+    beyond the table: the planar backend would call it a motion failure.'''
+
+    name = "off-table"
+
+    def corrupt(self, result, steps):
+        i = next(i for i, s in enumerate(steps) if s.kind == "release")
+        (hx, hy, ht), (x, y, theta) = steps[i].hand_pose, steps[i].object_pose
+        steps[i] = replace(steps[i], hand_pose=(hx + 1.0, hy, ht), object_pose=(x + 1.0, y, theta))
+        return replace(result, grounding=Grounding(tuple(steps)))
+
+
 class ReturnsNone(SamplingGrounder):
     name = "returns-none"
 
@@ -163,7 +176,7 @@ class NoProblem(Family):
 @hookimpl
 def tamp_components():
     return [
-        Honest, Empty, Short, WrongAction, PoseOff, ReturnsNone, ReturnsDict,
+        Honest, Empty, Short, WrongAction, PoseOff, OffTable, ReturnsNone, ReturnsDict,
         NoGrounding, FailedNowhere, Raises, RaisesInInit, AcceptsAll, SilentFailure, NamesOnly, Crashing, NoProblem,
     ]
 """
@@ -233,6 +246,16 @@ def test_an_object_pose_off_by_5_cm_says_where_the_hand_puts_it(bad_registry, op
     plan = _solve(op3, bad_registry, "pose-off")
     assert "is not where 'b" in plan.message or "is not where 'target'" in plan.message
     assert "lands, with the hand at" in plan.message
+
+
+def test_a_placement_off_the_table_is_the_grounders_error_not_a_motion_failure(bad_registry, op3):
+    """Under planar, which checks the table region, such a grounding would become motion
+    feedback (blocking a state-action pair) and the solve would go on; it is an error naming
+    the grounder instead, whatever the backend."""
+    plan = _solve(op3, bad_registry, "off-table")
+    assert plan.status == "error" and not plan.actions
+    assert plan.message.startswith(f"grounder 'off-table' ({DIST}) step "), plan.message
+    assert "m off the table" in plan.message and "places '" in plan.message
 
 
 @pytest.mark.parametrize("name", ["raises", "raises-in-init"])
