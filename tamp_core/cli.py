@@ -398,6 +398,9 @@ def _summary_lines(plan, path: Path) -> list[str]:
         f"  total {s.total_s:.2f} s: task planning {s.task_planning_s:.2f}, grounding "
         f"{s.grounding_s:.2f}, IIS {s.iis_s:.2f}, motion {s.motion_planning_s:.2f}"
     )
+    lines.append(  # DESIGN.md: --timeout covers set-up (grounding the PDDL, the components) too
+        f"  set-up {s.setup_s:.2f} s before it; the timeout counts set-up and total together"
+    )
     lines.append(f"  {s.skeletons} skeletons, {s.constraints_added} constraints added")
     lines.append(f"  plan: {path}")
     return lines

@@ -162,6 +162,8 @@ def test_timeout_is_no_plan(
     code, out, err = run(capsys, "solve", problem_file, "--timeout", "0.001", "--out", tmp_path)
     assert (code, err) == (1, "")
     assert "op-4-seed7 with smp2: timeout" in out
+    setup = json.loads((tmp_path / "plan.json").read_text())["stats"]["setup_s"]
+    assert f"  set-up {setup:.2f} s before it; the timeout counts set-up and total together" in out
     plan = json.loads((tmp_path / "plan.json").read_text())
     assert (plan["status"], plan["actions"], plan["stats"]["makespan"]) == ("timeout", [], None)
     code, out, _ = run(capsys, "validate", problem_file, tmp_path / "plan.json")
