@@ -39,6 +39,6 @@ def test_one_constraint_that_proves_nothing_leaves_the_makespan_unproven(registr
 
 
 def test_an_unsolved_plan_has_no_makespan_claim(registry):
-    plan = solve(RearrangeFamily().generate(4, 4, "circle", density=0.6), "opt-iis", registry)
+    plan = solve(RearrangeFamily().generate(3, 4, "circle", density=0.6), "opt-iis", registry)
     assert plan.status == "infeasible"
     assert plan.stats.makespan is None and plan.stats.makespan_optimal is None
