@@ -152,6 +152,25 @@ def _parser() -> argparse.ArgumentParser:
     )
     s.set_defaults(run=cmd_show)
 
+    s = sub.add_parser(
+        "new",
+        help="write a new plugin distribution to start from: tamp new grounder NAME",
+        description="Write an installable plugin distribution with one component NAME: its "
+        "pyproject.toml (the tamp_core entry point), the component with a typed options "
+        "model, a pipeline YAML that uses it, and tests with the testing kit, all passing "
+        "as written.",
+    )
+    s.add_argument("kind", metavar="KIND", help="grounder or motion (a motion backend)")
+    s.add_argument("name", metavar="NAME", help="the component's name, e.g. my-lattice")
+    s.add_argument(
+        "-o",
+        "--out",
+        type=Path,
+        metavar="DIR",
+        help="where (default: ./tamp-NAME-grounder, ./tamp-NAME-backend)",
+    )
+    s.set_defaults(run=cmd_new)
+
     from tamp_core.bench.cli import add_bench_parser
 
     add_bench_parser(sub)
@@ -177,6 +196,23 @@ def cmd_plugins(args: argparse.Namespace) -> int:
             print(escaped(f"traceback of {b.entry_point!r} ({b.distribution}):"), file=sys.stderr)
             print(escaped_lines(b.traceback.rstrip()), file=sys.stderr)
     return EXIT_NO_PLAN if registry.broken else EXIT_OK
+
+
+def cmd_new(args: argparse.Namespace) -> int:
+    """Write the distribution and say what to do with it."""
+    from tamp_core.scaffold import new_plugin
+
+    written = new_plugin(args.kind, args.name, args.out)
+    root = written[0].parent
+    for path in written:
+        print(escaped(f"wrote {path}"))
+    print(
+        escaped(
+            f"next: pip install -e {root}; tamp plugins; cd {root} && python -m pytest; "
+            f"tamp solve PROBLEM --pipeline {root / (args.name + '.yaml')}"
+        )
+    )
+    return EXIT_OK
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
