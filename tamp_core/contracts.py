@@ -69,8 +69,8 @@ def _expect(value: object, cls: type, what: str) -> None:
 
 def check_skeleton(skeleton: object, task: GroundedTask) -> Skeleton | None:
     """A task planner's ``next_skeleton`` result: None, or a skeleton that is executable from
-    the initial state, reaches the goal and carries the states it passes through (feedback is
-    phrased in those states)."""
+    the initial state, reaches the goal with the hand empty and carries the states it passes
+    through (feedback is phrased in those states)."""
     if skeleton is None:
         return None
     _expect(skeleton, Skeleton, "next_skeleton() returned")
@@ -84,6 +84,11 @@ def check_skeleton(skeleton: object, task: GroundedTask) -> Skeleton | None:
         raise ContractError(
             "next_skeleton() returned a skeleton whose steps, roles or states are not those of "
             "its actions replayed from the initial state"
+        )
+    if skeleton.steps and (last := skeleton.steps[-1].role).kind == "grasp":
+        raise ContractError(
+            f"next_skeleton() returned a skeleton that ends holding {last.object!r}: a plan "
+            "ends with the hand empty (the PDDL goal does not say so; the validator does)"
         )
     return skeleton
 

@@ -159,6 +159,26 @@ class NamesOnly(SmtPlanner):
         return None if skeleton is None else list(skeleton.names)
 
 
+class EndsHolding(SmtPlanner):
+    '''Its skeleton reaches the goal, then grasps once more: the hand ends full.'''
+
+    name = "ends-holding"
+
+    def next_skeleton(self, deadline):
+        from tamp_core.domains import interpret
+        from tamp_core.skeleton import Skeleton, apply_effects
+
+        skeleton = super().next_skeleton(deadline)
+        if skeleton is None:
+            return None
+        state = apply_effects(skeleton.steps[-1].state, skeleton.steps[-1].action)
+        grasp = next(
+            a for a in self.task.actions
+            if interpret(a).kind == "grasp" and all((t in state) == v for t, v in a.pre)
+        )
+        return Skeleton.from_actions(self.task, [*skeleton.names, grasp.name])
+
+
 class Crashing(Family):
     name = "crashing"
 
@@ -177,7 +197,7 @@ class NoProblem(Family):
 def tamp_components():
     return [
         Honest, Empty, Short, WrongAction, PoseOff, OffTable, ReturnsNone, ReturnsDict,
-        NoGrounding, FailedNowhere, Raises, RaisesInInit, AcceptsAll, SilentFailure, NamesOnly, Crashing, NoProblem,
+        NoGrounding, FailedNowhere, Raises, RaisesInInit, AcceptsAll, SilentFailure, NamesOnly, EndsHolding, Crashing, NoProblem,
     ]
 """
 
@@ -314,6 +334,17 @@ def test_a_planner_returning_no_skeleton_object_is_an_error_naming_it(bad_regist
     assert plan.message == (
         f"task planner 'names-only' ({DIST}) next_skeleton() returned a list, expected a Skeleton"
     )
+
+
+def test_a_skeleton_that_ends_holding_an_object_is_the_planners_error(bad_registry, op3):
+    """The PDDL goal does not ask for an empty hand, the validator does: without this check
+    the grounder that grounded the skeleton was blamed for the plan the validator rejects."""
+    plan = _solve(op3, bad_registry, "honest", planner="ends-holding")
+    assert plan.status == "error" and not plan.actions
+    assert plan.message.startswith(
+        f"task planner 'ends-holding' ({DIST}) next_skeleton() returned a skeleton that ends "
+        "holding '"
+    ), plan.message
 
 
 def _pipeline_file(tmp_path, grounder: str):
