@@ -160,14 +160,16 @@ def _parser() -> argparse.ArgumentParser:
         "model, a pipeline YAML that uses it, and tests with the testing kit, all passing "
         "as written.",
     )
-    s.add_argument("kind", metavar="KIND", help="grounder or motion (a motion backend)")
+    s.add_argument(
+        "kind", metavar="KIND", help="grounder, motion (a motion backend) or task-planner"
+    )
     s.add_argument("name", metavar="NAME", help="the component's name, e.g. my-lattice")
     s.add_argument(
         "-o",
         "--out",
         type=Path,
         metavar="DIR",
-        help="where (default: ./tamp-NAME-grounder, ./tamp-NAME-backend)",
+        help="where (default: ./tamp-NAME-grounder, -backend or -planner)",
     )
     s.set_defaults(run=cmd_new)
 

@@ -39,12 +39,18 @@ def test_it_writes_a_distribution_with_every_placeholder_filled(tmp_path: Path):
 @pytest.mark.parametrize(
     ("kind", "name", "field", "message"),
     [
-        ("planner", "x", "KIND", "unknown kind 'planner'; choose one of grounder, motion"),
+        (
+            "planner",
+            "x",
+            "KIND",
+            "unknown kind 'planner'; choose one of grounder, motion, task-planner",
+        ),
         ("grounder", "My_Lattice", "NAME", "'My_Lattice' is no component name"),
         ("grounder", "2d", "NAME", "a letter first"),
         ("grounder", "a" * 41, "NAME", "at most 40 characters"),
         ("grounder", "sampling", "NAME", "the shipped grounder of tamp-grounder-sampling"),
         ("motion", "planar", "NAME", "the shipped motion backend of tamp-sim-planar"),
+        ("task-planner", "smt", "NAME", "the shipped task planner of tamp-planner-smt"),
     ],
 )
 def test_bad_input_names_the_argument(tmp_path: Path, kind, name, field, message):
@@ -96,10 +102,11 @@ TAMP = "from tamp_core.cli import main; raise SystemExit(main())"
 @pytest.mark.slow
 def test_generated_plugins_install_list_pass_their_tests_and_type_check(tmp_path: Path):
     """As a new author would: tamp new, pip install -e, tamp plugins, pytest, mypy --strict
-    and tamp solve with the generated pipeline, for a grounder and a motion backend."""
+    and tamp solve with the generated pipeline, for each kind."""
     made = {
         "my-lattice": new_plugin("grounder", "my-lattice", tmp_path / "lattice")[0].parent,
         "edgy": new_plugin("motion", "edgy", tmp_path / "edgy")[0].parent,
+        "dfs": new_plugin("task-planner", "dfs", tmp_path / "dfs")[0].parent,
     }
     python = _venv(tmp_path / "venv")
     install = ["-m", "pip", "install", "-q", "--no-deps"]
@@ -113,6 +120,7 @@ def test_generated_plugins_install_list_pass_their_tests_and_type_check(tmp_path
     rows = [line.split() for line in listed.stdout.splitlines()]
     assert ["grounder", "my-lattice", "tamp-my-lattice-grounder", "0.1.0", "my-lattice"] in rows
     assert ["motion", "edgy", "tamp-edgy-backend", "0.1.0", "edgy"] in rows
+    assert ["task_planner", "dfs", "tamp-dfs-planner", "0.1.0", "dfs"] in rows
 
     problem = tmp_path / "p.yaml"
     assert main(["generate", "op", "--size", "3", "--seed", "0", "-o", str(problem)]) == 0

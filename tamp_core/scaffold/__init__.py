@@ -36,8 +36,9 @@ class Kind:
 KINDS = {
     "grounder": Kind("grounder", "grounder", "grounder", "grounder"),
     "motion": Kind("motion", "motion backend", "backend", "backend"),
+    "task-planner": Kind("task_planner", "task planner", "planner", "planner"),
 }
-"""What ``tamp new`` writes (DESIGN.md also names ``task-planner``, not written yet)."""
+"""What ``tamp new`` writes, by the ``KIND`` it takes (DESIGN.md's command line)."""
 
 NAME = re.compile(r"^[a-z][a-z0-9]*(-[a-z0-9]+)*$")
 MAX_NAME = 40
@@ -46,7 +47,7 @@ SOURCE = "tamp new"
 
 def new_plugin(kind: str, name: str, out: Path | None = None) -> list[Path]:
     """Write the distribution of a ``kind`` plugin whose component is ``name`` into ``out``
-    (default: ``./tamp-NAME-SUFFIX``), which must not exist or be empty; the files written.
+    (default: ``./tamp-NAME-SUFFIX``: grounder, backend, planner), which must not exist or be empty; the files written.
 
     Bad input (an unknown kind, a name that cannot be a component's and a module's, a shipped
     name, a folder in use) is an :class:`InputError` naming the argument."""
