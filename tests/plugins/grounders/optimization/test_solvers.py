@@ -62,7 +62,9 @@ def test_tamp_solve_prints_only_its_summary(tmp_path, capfd):
     assert main(["solve", str(problem), "--pipeline", "opt-iis", "--out", str(tmp_path)]) == 0
     out, err = capfd.readouterr()
     assert out.splitlines()[0] == "op-4-seed1 with opt-iis: solved" and "Hessian" not in out
-    assert len(out.splitlines()) == 5 and err == ""
+    # the status, makespan, times, the set-up the timeout counts, skeletons, the plan's path
+    assert len(out.splitlines()) == 6 and err == ""
+    assert "the timeout counts set-up" in out.splitlines()[3]
 
 
 def test_a_missing_gurobi_is_one_clear_line():
