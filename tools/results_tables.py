@@ -1,7 +1,7 @@
 """The tables of ``docs/results.md`` whose bench records are kept in the repository, printed in
 Markdown from those records (issue 25, 3).
 
-    python tools/results_tables.py [rearrange] [--table-i] [--stats]
+    python tools/results_tables.py [rearrange] [rearrange-fresh] [--table-i] [--stats]
     python tools/results_tables.py --records docs/data/DIR/runs.jsonl ... [--table-i]
 
 Only ``docs/data/`` is read, and only the data sets of ``RUNS`` below have records there; every
@@ -23,7 +23,10 @@ such as the paper's protocol on seeds 0-49 and 10000-10049, before it has a data
 and density) in Table I's order, from ``docs/data/rearrange/``. A cell that several runs
 measured is taken from the latest of them, the order of ``RUNS`` (``runs-first.jsonl`` and
 ``runs-quiet.jsonl`` at ``e1366c5``, then ``runs-stays-d60.jsonl`` at ``7f03dc1`` and
-``runs-final.jsonl`` and ``runs-final-d60.jsonl`` at ``385832a``). With
+``runs-final.jsonl`` and ``runs-final-d60.jsonl`` at ``385832a``, then
+``runs-multistay.jsonl`` and ``runs-multistay-d60.jsonl`` at ``2ef5140``, with stay
+constraints of several stays). ``rearrange-fresh``: the same cells on seeds 100-109, which
+nothing was tuned on (``runs-multistay-fresh.jsonl``). With
 ``--table-i`` the same records are printed in Table I's layout as well, as ``tamp bench``
 writes ``table.md`` (:func:`tamp_core.bench.table.table_markdown`).
 """
@@ -63,7 +66,10 @@ RUNS = {
         ROOT / "docs/data/rearrange/runs-stays-d60.jsonl",
         ROOT / "docs/data/rearrange/runs-final.jsonl",
         ROOT / "docs/data/rearrange/runs-final-d60.jsonl",
+        ROOT / "docs/data/rearrange/runs-multistay.jsonl",
+        ROOT / "docs/data/rearrange/runs-multistay-d60.jsonl",
     ),
+    "rearrange-fresh": (ROOT / "docs/data/rearrange/runs-multistay-fresh.jsonl",),
 }
 """Per data set, its runs oldest first: a later run's cell replaces an earlier run's."""
 
@@ -201,7 +207,7 @@ def _fraction(ours: float | None, paper: float | None) -> str:
     return f"{ours / paper:.2g}"
 
 
-TABLES = {"rearrange": rearrange_table}
+TABLES = {"rearrange": rearrange_table, "rearrange-fresh": rearrange_table}
 """Per data set of ``RUNS``, the function that prints its table."""
 
 

@@ -83,7 +83,7 @@ def test_the_kept_rearrange_records_print_their_statistics(capsys):
     tool = _tool()
     assert tool.main(["rearrange", "--stats"]) == 0
     shown = capsys.readouterr().out
-    kept = ROOT / "docs/data/rearrange/runs-final.jsonl"
+    kept = ROOT / "docs/data/rearrange/runs-multistay.jsonl"
     assert tool.main(["--records", str(kept)]) == 0
     alone = capsys.readouterr().out
     from tamp_core.bench.records import read_records
