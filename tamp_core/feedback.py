@@ -133,21 +133,22 @@ def _stays(
         if acting is None and step.role != ActionRole(c.object, "release", step.role.location):
             return None  # an overlap is the released object's, against one resting
         other = _buffer_stay(skeleton, c.other, c.step, placing=False)
-        ends = [(acting, c.object, step.role.location), (other, c.other, None)]
-        stays = [k for k, _, _ in ends if k is not None]
-        if not stays:
+        if acting is None and other is None:
             return None  # two fixed footprints: no buffer's choice
-        for k in stays:
-            seen.setdefault(k, set())
-        if len(stays) == 2:
+        if acting is not None and other is not None:
+            seen.setdefault(acting, set())
+            seen.setdefault(other, set())
             continue  # two buffers kept apart
-        ((_, obj, where),) = [e for e in ends if e[0] is None]
+        # one buffer against a footprint: the one resting, or the one released at the step
+        stay, obj = (acting, c.other) if acting is not None else (other, c.object)
+        assert stay is not None
+        lits = seen.setdefault(stay, set())
         if obj in task.fixed:
             continue  # a fixed obstacle is in no state
-        where = where or _location(step, obj)
+        where = _location(step, obj) if acting is not None else step.role.location
         if not _fixed(where) or (where == "goal" and obj in task.region_goals):
             return None
-        seen[stays[0]].add((location_atom(obj, where), True))
+        lits.add((location_atom(obj, where), True))
     if not seen or not _share_a_moment(skeleton, seen):
         return None
     found = (Stay(location_atom(o, "buffer"), frozenset(lits)) for (o, _), lits in seen.items())

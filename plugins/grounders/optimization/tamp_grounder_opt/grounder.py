@@ -75,6 +75,10 @@ def _option(layer: Layer, set_by: SetBy, description: str, **field) -> Any:
     return Field(description=f"[{set_by}, {layer}] {description}", json_schema_extra=extra, **field)
 
 
+SolverName = Literal["highs", "scip", "cpsat", "gurobi"]
+"""The solvers an option may name."""
+
+
 class OptOptions(BaseModel):
     """The optimization grounders' options, grouped by the layer that reads them: the
     formulation, the back ends, the search, the tools.
@@ -95,7 +99,7 @@ class OptOptions(BaseModel):
     )
 
     # ---- the back ends: what solves the programs
-    solver: Literal["highs", "scip", "cpsat", "gurobi"] = _option(
+    solver: SolverName = _option(
         "backends",
         "user",
         "highs, scip, gurobi (optional, through Pyomo) or cpsat (OR-Tools CP-SAT on an integer "
@@ -113,7 +117,7 @@ class OptOptions(BaseModel):
         ge=MIN_LATTICE_M,
         le=MAX_LATTICE_M,
     )
-    proof_solver: Literal["highs", "scip", "cpsat", "gurobi"] | None = _option(
+    proof_solver: SolverName | None = _option(
         "backends",
         "research",
         "the solver of the last, hardest program of a skeleton (the proof of its optimum "

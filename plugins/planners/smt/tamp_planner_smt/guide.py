@@ -222,9 +222,9 @@ class _Replay:
     all its stays hold with every pair of each marked. One of several stays needs more:
     ``pending`` holds ``(i, P)`` when all the stays of constraint ``i`` held at some state
     and ``P`` are the stay atoms of that moment still holding, the others having ended with
-    all their literals seen; a step that leaves every pair of ``P`` marked is not allowed. Marks are updated from what a step changes only (a literal true before was
-    marked before): at 10 dense discs, recomputing them from the whole state was 44 % of a
-    solve.
+    all their literals seen; a step that leaves every pair of ``P`` marked is not allowed.
+    Marks are updated from what a step changes only (a literal true before was marked
+    before): at 10 dense discs, recomputing them from the whole state was 44 % of a solve.
     """
 
     def __init__(self, task: GroundedTask, constraints: Sequence[Feedback], horizon: int):
@@ -235,6 +235,8 @@ class _Replay:
             if isinstance(c, Constraint) and (c.horizon is None or c.horizon == horizon):
                 self.forbidden.setdefault(c.action, []).append(c)
         self.stays = [c.stays for c in constraints if isinstance(c, StayConstraint)]
+        self.durings = [frozenset(one.during for one in stays) for stays in self.stays]
+        """The stay atoms of each stay constraint."""
         self.literals: dict[str, set[Literal_]] = {}
         """The literals marked under each stay atom."""
         self.watch: dict[Literal_, set[str]] = {}
@@ -307,11 +309,10 @@ class _Replay:
                 touched.update(self.by_pair[pair])
         for i in touched:
             # a moment now of all the constraint's stays, or one pending from before
-            stays = self.stays[i]
-            if all(one.during in state and self._fully_seen(i, one.during, marks) for one in stays):
+            if self.durings[i] <= state and self._all_seen(i, self.durings[i], marks):
                 return None
         for i, p in pending:
-            if i in touched and all(self._fully_seen(i, d, marks) for d in p):
+            if i in touched and self._all_seen(i, p, marks):
                 return None
         return marks, pending
 
@@ -329,21 +330,17 @@ class _Replay:
         with every literal seen leaves that moment pending for the others; one ending short
         of that makes a moment it was in harmless."""
         out = {(i, p - ended) for i, p in pending if self._all_seen(i, p & ended, marks)}
-        for d in ended:
-            for i in self.by_during[d]:
-                stays = self.stays[i]
-                if len(stays) > 1 and self._fully_seen(i, d, marks):
-                    rest = frozenset(one.during for one in stays) - ended
-                    if all(x in state for x in rest):
-                        out.add((i, rest))
+        for i in {i for d in ended for i in self.by_during[d]}:
+            rest = self.durings[i] - ended
+            if rest and rest <= state and self._all_seen(i, self.durings[i] & ended, marks):
+                out.add((i, rest))
         return frozenset(out)
 
-    def _all_seen(self, i: int, stays: frozenset[str], marks) -> bool:
-        return all(self._fully_seen(i, d, marks) for d in stays)
-
-    def _fully_seen(self, i: int, during: str, marks: frozenset[tuple[str, Literal_]]) -> bool:
-        """Whether the stay under ``during`` of constraint ``i`` has every literal marked."""
-        return self.seen_of[i, during] <= marks
+    def _all_seen(
+        self, i: int, durings: frozenset[str], marks: frozenset[tuple[str, Literal_]]
+    ) -> bool:
+        """Whether each stay of constraint ``i`` under ``durings`` has every literal marked."""
+        return all(self.seen_of[i, d] <= marks for d in durings)
 
     def goal_missing(self) -> int:
         """Goal literals that do not hold (0: the goal is reached)."""

@@ -169,7 +169,7 @@ class SmtPlanner(TaskPlanner[SmtOptions]):
             ) from None
         self._constraints: list[Feedback] = []
         self._stays: list[StayConstraint] = []
-        self._pairs: list[tuple[str, Literal_, str]] = []
+        self._pairs: dict[tuple[str, Literal_, str], None] = {}
         """The stay marks encoded: (``during``, literal, way), shared by every stay
         constraint that has them."""
         self._steps = 0  # number of encoded transitions
@@ -261,7 +261,7 @@ class SmtPlanner(TaskPlanner[SmtOptions]):
             for lit in sorted(one.seen):
                 for way in ("f", "b") if len(stay.stays) > 1 else ("f",):
                     if (one.during, lit, way) not in self._pairs:
-                        self._pairs.append((one.during, lit, way))
+                        self._pairs[one.during, lit, way] = None
                         for t in range(self._steps + 1):
                             self._solver.add_assertion(self._mark_at(one.during, lit, way, t))
 
@@ -274,19 +274,14 @@ class SmtPlanner(TaskPlanner[SmtOptions]):
         pair = (during, lit)
         now = self._atom(during, t)
         parts = [fm.Implies(fm.And(now, self._literal(lit, t)), self._seen(pair, way, t))]
-        if t > 0:
-            before = self._atom(during, t - 1)
-            if way == "f":
-                carried = fm.Implies(
-                    fm.And(now, self._seen(pair, way, t - 1)), self._seen(pair, way, t)
-                )
-            else:
-                goal_before = self._goal_holds(t - 1)
-                carried = fm.Implies(
-                    fm.And(before, fm.Not(goal_before), self._seen(pair, way, t)),
-                    self._seen(pair, way, t - 1),
-                )
-            parts.append(carried)
+        if t > 0 and way == "f":
+            before = self._seen(pair, way, t - 1)
+            parts.append(fm.Implies(fm.And(now, before), self._seen(pair, way, t)))
+        elif t > 0:
+            before = fm.And(self._atom(during, t - 1), fm.Not(self._goal_holds(t - 1)))
+            parts.append(
+                fm.Implies(fm.And(before, self._seen(pair, way, t)), self._seen(pair, way, t - 1))
+            )
         return fm.And(parts)
 
     def _seen(self, pair: tuple[str, Literal_], way: str, t: int) -> FNode:
@@ -305,7 +300,7 @@ class SmtPlanner(TaskPlanner[SmtOptions]):
         if h not in self._goal_lits:
             fm = self._fm
             lit = fm.Symbol(f"goal@{h}", BOOL)
-            reached = [fm.And([self._literal(g, t) for g in self.task.goal]) for t in range(h + 1)]
+            reached = [self._goal_holds(t) for t in range(h + 1)]
             self._solver.add_assertion(
                 fm.Implies(lit, fm.And([reached[h]] + [fm.Not(r) for r in reached[:h]]))
             )
