@@ -35,10 +35,13 @@ $(VIEWER_JS): web/package.json web/package-lock.json web/three-entry.js
 	cd web && npm ci --ignore-scripts --no-audit --no-fund --loglevel=error >/dev/null
 	cd web && npm run --silent build -- --log-level=warning
 
+# pip brings uv, which installs the requirements: the same packages, resolved and fetched in
+# parallel, in about 15 s where pip takes about 2.5 min on the 2-core machine (most of CI's
+# set-up). pip itself stays in the venv, current, for `pip install -e` of a user's plugin.
 $(STAMP): $(PYPROJECTS)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(PIP) install --quiet --upgrade pip $(QUIET_INDEXES)
-	$(PIP) install --quiet -r requirements.txt $(QUIET_INDEXES)
+	$(PIP) install --quiet --upgrade pip uv $(QUIET_INDEXES)
+	PYTHONWARNINGS="ignore:Editable installation" $(BIN)/uv pip install --quiet --python $(BIN)/python -r requirements.txt
 	touch $@
 
 demo: install

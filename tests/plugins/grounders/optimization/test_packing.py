@@ -9,12 +9,13 @@ proves.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 
 import pytest
 import tamp_grounder_opt.search.confined as search_module
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from tamp_grounder_opt.backends.program import from_pyomo
 from tamp_grounder_opt.formulation.model import MARGIN_M, ModelBuilder, Placed, Position
@@ -73,7 +74,10 @@ def _at(box: Box, values) -> tuple:
     return low, high
 
 
+@functools.cache
 def _final(size: int, seed: int):
+    """The problem, its task and OPT-IIS's last skeleton (solved once per worker: several
+    tests ask for OP-7 seed 8107's)."""
     problem = op_problem(size, seed)
     spec, label = load_pipeline("opt-iis")
     plan = solve(problem, spec, load_registry(), label, timeout_s=300)
@@ -82,11 +86,13 @@ def _final(size: int, seed: int):
     return problem, task, Skeleton.from_actions(task, [a.name for a in plan.actions])
 
 
-@settings(max_examples=6, deadline=None)
-@given(size=st.integers(4, 7), seed=st.integers(0, 300))
+@settings(max_examples=5, deadline=None)
+@given(size=st.integers(4, 6), seed=st.integers(0, 300))
+@example(size=7, seed=8107)
 def test_every_optimum_keeps_the_packed_boxes_apart(size, seed):
     """The whole table's program solved by HiGHS (its optimum, buffers pressed together);
-    each packing's boxes at that solution, on the lattice, pairwise apart."""
+    each packing's boxes at that solution, on the lattice, pairwise apart. Drawn up to OP-6
+    (an OP-7 solve costs tens of seconds), and OP-7 seed 8107, the crowded program below."""
     problem, task, skeleton = _final(size, seed)
     g = AabbMipGrounder(problem, task, OptOptions(solver="highs", objective="l1"), 0)
     gm = ModelBuilder(problem, "aabb", "l1").build(skeleton)

@@ -144,6 +144,24 @@ def test_a_rearrange_plan_through_the_enumeration_validates(registry):
     assert validate(problem, plan) == []
 
 
+def _widest(a: np.ndarray, b: np.ndarray) -> float:
+    """The largest distance between a point of ``a`` and one of ``b``. The farthest point of a
+    finite set from any point is a vertex of the set's convex hull, so only the hulls' vertices
+    are compared (all pairs of two grids cost seconds per draw)."""
+    ha, hb = _hull(a), _hull(b)
+    return float(np.linalg.norm(ha[:, None, :] - hb[None, :, :], axis=2).max())
+
+
+def _hull(points: np.ndarray) -> np.ndarray:
+    """The vertices of the points' convex hull (all of them when they are collinear or few)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        return points[ConvexHull(points).vertices]
+    except (QhullError, ValueError):
+        return points
+
+
 def _region(program: PointProgram, spacing: float) -> np.ndarray:
     """The grid points of ``program``'s inner box that clear every disc."""
     x0, x1, y0, y1 = program.inner
@@ -179,7 +197,7 @@ def test_two_coupled_buffers_are_apart_exactly_when_their_regions_allow(seed, di
     assert answer is not None
     if not len(ra) or not len(rb):
         return  # regions thinner than the grid: nothing to compare against
-    widest = np.linalg.norm(ra[:, None, :] - rb[None, :, :], axis=2).max()
+    widest = _widest(ra, rb)
     if answer:
         assert widest >= reach - 2 * spacing
     else:
