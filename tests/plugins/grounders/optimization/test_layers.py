@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.test_import_cycles import import_graph
+from tests.test_import_cycles import _imports, _modules, import_graph
 
 ROOT = Path(__file__).resolve().parents[4]
 PACKAGE = "tamp_grounder_opt"
@@ -93,6 +93,40 @@ def _graph() -> dict[str, set[str]]:
         for m, targets in import_graph(type_checking=True).items()
         if m.split(".")[0] == PACKAGE
     }
+
+
+SOLVERS = ("highspy", "pyscipopt", "ortools", "gurobipy")
+"""The solvers' own libraries: only the back ends (and the tools, which drive each solver's
+API) import them."""
+
+
+def solver_imports(module: str, tree: ast.AST) -> list[str]:
+    """The solver libraries that ``module`` imports although its layer reaches the solvers
+    through the back ends' interface only."""
+    if layer(module) not in THROUGH_INTERFACE | {"formulation"}:
+        return []
+    return sorted({n for n in _imports(tree, True) if n.split(".")[0] in SOLVERS})
+
+
+def test_only_the_back_ends_import_a_solver() -> None:
+    """The grounder, the search and the formulation never call HiGHS, SCIP, CP-SAT or Gurobi
+    themselves: a program given as arrays or as points goes through a back end too."""
+    found = {
+        m: solver_imports(m, ast.parse(path.read_text()))
+        for m, path in _modules().items()
+        if m.split(".")[0] == PACKAGE
+    }
+    assert {m: names for m, names in found.items() if names} == {}
+
+
+def test_a_solver_imported_by_the_search_is_found() -> None:
+    tree = ast.parse("def f():\n    import pyscipopt\n    from highspy import Highs\n")
+    assert solver_imports(f"{PACKAGE}.search.points", tree) == [
+        "highspy",
+        "highspy.Highs",
+        "pyscipopt",
+    ]
+    assert solver_imports(f"{PACKAGE}.backends.scip", tree) == []
 
 
 def test_the_layers_are_a_strict_order() -> None:

@@ -16,21 +16,26 @@ package only, and this is all of it:
   :class:`Side`\\ s, at least :data:`PACKING_MIN` of them) and ``stall`` (stop once its
   solutions stop improving);
 - :func:`scip_iis`: the constraints of SCIP's own IIS of an infeasible model;
-- :data:`HIGHS_SEARCH`, :func:`quiet_highs`: HiGHS as the grounder runs it, for programs
-  handed to highspy as arrays (the relaxations over buffers).
+- :data:`HIGHS_SEARCH`, :func:`quiet_highs`: HiGHS as the grounder runs it;
+  :func:`solve_rows` and :func:`least_cover`, programs handed to HiGHS as arrays (the
+  relaxations over buffers, and the bound from their cuts);
+- :func:`points_apart` with :class:`Point`: SCIP on whether points in the plane can stand
+  apart (coupled buffers of round objects).
 
 Its modules: :mod:`.solve` (the Pyomo back ends, and the dispatch), :mod:`.cpsat` and
 :mod:`.lattice` (CP-SAT on a lattice, and when that is exact), :mod:`.program` (a linear
-program as arrays, from a model or from an MPS file), :mod:`.highs`, :mod:`.outcome`.
+program as arrays, from a model or from an MPS file), :mod:`.highs` (HiGHS's settings, and
+programs as arrays), :mod:`.scip` (points apart), :mod:`.outcome`.
 
 May import: nothing of the other layers (``tamp_core`` and third-party libraries only). The
 tools may import its modules directly.
 """
 
-from tamp_grounder_opt.backends.highs import HIGHS_SEARCH, quiet_highs
+from tamp_grounder_opt.backends.highs import HIGHS_SEARCH, least_cover, quiet_highs, solve_rows
 from tamp_grounder_opt.backends.lattice import PACKING_MIN, Box, Side
 from tamp_grounder_opt.backends.outcome import Outcome, Status
 from tamp_grounder_opt.backends.program import mark_valid
+from tamp_grounder_opt.backends.scip import Point, points_apart
 from tamp_grounder_opt.backends.solve import PROOF_GAP, make_solver, run, scip_iis
 
 __all__ = [
@@ -39,11 +44,15 @@ __all__ = [
     "PROOF_GAP",
     "Box",
     "Outcome",
+    "Point",
     "Side",
     "Status",
+    "least_cover",
     "make_solver",
     "mark_valid",
+    "points_apart",
     "quiet_highs",
     "run",
     "scip_iis",
+    "solve_rows",
 ]

@@ -1,14 +1,20 @@
-"""HiGHS as the grounder runs it: its search settings, and an instance that logs nothing.
+"""HiGHS as the grounder runs it: its search settings, an instance that logs nothing, and
+programs given as arrays.
 
 Shared by the Pyomo back end (:mod:`solve`), the programs that call highspy directly
-(:mod:`program`; the search's relaxations, :mod:`tamp_grounder_opt.search.relax`) and the
-comparison tool; it imports nothing of the grounder.
+(:mod:`program`; the search's relaxations over a few buffers, :func:`solve_rows` and
+:func:`least_cover`) and the comparison tool; it imports nothing of the grounder.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import time
+from collections.abc import Mapping, Sequence
 from types import MappingProxyType
+
+import numpy as np
+
+from tamp_grounder_opt.backends.outcome import Outcome
 
 HIGHS_SEARCH: Mapping[str, bool] = MappingProxyType(
     {
@@ -39,3 +45,64 @@ def quiet_highs():
         h = highspy.Highs()
     h.setOptionValue("output_flag", False)
     return h
+
+
+def solve_rows(
+    rows,
+    row_lower: np.ndarray,
+    row_upper: np.ndarray,
+    col_lower: np.ndarray,
+    col_upper: np.ndarray,
+    integer: np.ndarray,
+    cost: np.ndarray,
+    deadline: float,
+) -> Outcome:
+    """``min cost·x`` over ``row_lower <= rows·x <= row_upper`` (a scipy sparse matrix; an
+    infinite side is absent) and the columns' bounds, ``integer`` marking the integer columns,
+    solved to gap 0 by HiGHS with its search settings before ``deadline`` (monotonic): the
+    relaxations of the search, whose rows are a choice among one compiled program's."""
+    import highspy
+
+    left = deadline - time.monotonic()
+    if left <= 0:
+        return Outcome("timeout", reason="no time left")
+    lp = highspy.HighsLp()
+    lp.num_col_, lp.num_row_ = rows.shape[1], rows.shape[0]
+    lp.col_cost_ = cost
+    lp.col_lower_, lp.col_upper_ = col_lower, col_upper
+    lp.row_lower_ = np.where(np.isinf(row_lower), -highspy.kHighsInf, row_lower)
+    lp.row_upper_ = np.where(np.isinf(row_upper), highspy.kHighsInf, row_upper)
+    csc = rows.tocsc()
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.start_, lp.a_matrix_.index_ = csc.indptr, csc.indices
+    lp.a_matrix_.value_ = csc.data
+    lp.integrality_ = [highspy.HighsVarType(int(k)) for k in integer]
+    h = quiet_highs()
+    for option, value in {**HIGHS_SEARCH, "mip_rel_gap": 0.0, "time_limit": left}.items():
+        h.setOptionValue(option, value)
+    h.passModel(lp)
+    h.run()
+    status = h.getModelStatus()
+    if status == highspy.HighsModelStatus.kOptimal:
+        value = h.getInfo().objective_function_value
+        return Outcome("optimal", value, value)
+    if status == highspy.HighsModelStatus.kInfeasible:
+        return Outcome("infeasible")
+    if status == highspy.HighsModelStatus.kTimeLimit:
+        return Outcome("timeout", reason="time limit reached in a relaxation")
+    return Outcome("error", reason=f"highs: {h.modelStatusToString(status)} in a relaxation")
+
+
+def least_cover(n: int, covers: Sequence[tuple[Sequence[int], float]]) -> float:
+    """The least ``Σ x`` over ``n`` nonnegative ``x`` with ``Σ_{i in S} x_i >= b`` for each
+    ``(S, b)`` of ``covers``: the linear program behind the search's bound from its cuts."""
+    import highspy
+
+    h = quiet_highs()
+    h.addVars(n, np.zeros(n), np.full(n, highspy.kHighsInf))
+    h.changeColsCost(n, np.arange(n, dtype=np.int32), np.ones(n))
+    for members, bound in covers:
+        idx = np.array(members, dtype=np.int32)
+        h.addRow(bound, highspy.kHighsInf, len(idx), idx, np.ones(len(idx)))
+    h.run()
+    return float(h.getInfo().objective_function_value)

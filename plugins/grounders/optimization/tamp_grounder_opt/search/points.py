@@ -33,7 +33,6 @@ regions.
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -41,6 +40,7 @@ import numpy as np
 import pyomo.environ as pyo
 
 from tamp_core.model import Circle, Problem
+from tamp_grounder_opt.backends import Point, points_apart
 from tamp_grounder_opt.formulation.model import MARGIN_M, GroundingModel, Group
 
 EPS = 1e-9
@@ -369,47 +369,16 @@ def _apart(
     return (None if undecided else True), undecided
 
 
-APART_OPTIONS = {
-    "numerics/feastol": 1e-9,  # as in backends/solve.py: rows on squared distances
-    "heuristics/multistart/freq": -1,
-    "heuristics/subnlp/freq": -1,
-}
-"""A feasibility question needs no NLP heuristics: on TRLB's discs, with them, SCIP spent
-0.18 s of a 0.22 s infeasibility proof in multistart and Ipopt; without, 0.02 s."""
-
-
 def _solve_apart(
     programs: list[PointProgram], couplings: list[Coupling], on: set[Group], deadline
 ) -> bool | None:
     """SCIP on the coupled buffers' centres alone: each in its box, clear of its active
-    discs, the coupled ones apart. A dozen rows over a few variables, where the whole
-    grounding model costs a solve of every variable (0.3 s a question in IIS searches)."""
-    import pyscipopt  # here: only circle programs with coupled buffers ask SCIP this
-
-    model = pyscipopt.Model()
-    model.hideOutput()
-    for option, value in APART_OPTIONS.items():
-        model.setParam(option, value)
-    if deadline is not None:
-        left = deadline - time.monotonic()
-        if left <= 0:
-            return None
-        model.setParam("limits/time", left)
-    at = {}
-    for p in programs:
-        x0, x1, y0, y1 = p._box(on)
-        x = model.addVar(f"x{p.step}", lb=x0, ub=x1)
-        y = model.addVar(f"y{p.step}", lb=y0, ub=y1)
-        at[p.step] = (x, y)
-        for d in p.discs:
-            if d.group in on:
-                model.addCons((x - d.x) ** 2 + (y - d.y) ** 2 >= d.reach**2)
-    for c in couplings:
-        (ax, ay), (bx, by) = at[c.steps[0]], at[c.steps[1]]
-        model.addCons((ax - bx) ** 2 + (ay - by) ** 2 >= c.reach**2)
-    model.optimize()
-    status = model.getStatus()
-    return {"optimal": True, "infeasible": False}.get(status)
+    discs, the coupled ones apart (:func:`~tamp_grounder_opt.backends.points_apart`)."""
+    points = {
+        p.step: Point(p._box(on), [(d.x, d.y, d.reach) for d in p.discs if d.group in on])
+        for p in programs
+    }
+    return points_apart(points, [(*c.steps, c.reach) for c in couplings], deadline)
 
 
 def _components(reach: dict[tuple[int, int], float]) -> list[list[int]]:

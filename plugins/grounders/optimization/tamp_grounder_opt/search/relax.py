@@ -21,7 +21,6 @@ the gap is closed before any branching (docs/design-notes.md).
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
@@ -29,7 +28,7 @@ import numpy as np
 import pyomo.environ as pyo
 from pyomo.core.expr.visitor import identify_variables
 
-from tamp_grounder_opt.backends import HIGHS_SEARCH, Outcome, mark_valid, quiet_highs
+from tamp_grounder_opt.backends import Outcome, least_cover, mark_valid, solve_rows
 from tamp_grounder_opt.formulation.model import GroundingModel, Group
 
 Solve = Callable[[GroundingModel], Outcome]
@@ -154,43 +153,16 @@ class Rows:
 
     def solve(self, s: frozenset[int], moves: tuple[int, ...], deadline: float) -> Outcome:
         """The relaxation over ``s`` counting ``moves``, solved to gap 0 by HiGHS."""
-        import highspy
-
-        left = deadline - time.monotonic()
-        if left <= 0:
-            return Outcome("timeout", reason="no time left")
         keep = np.array([b <= s for b in self.buffers], dtype=bool)
-        rows = self.A[keep]
         rhs, sense = self.rhs[keep], self.sense[keep]
-        lp = highspy.HighsLp()
-        n = self.A.shape[1]
-        lp.num_col_, lp.num_row_ = n, int(keep.sum())
-        cost = np.zeros(n)
+        cost = np.zeros(self.A.shape[1])
         for i in moves:
             cost[self.cost_columns[i]] = 1.0
-        lp.col_cost_ = cost
-        lp.col_lower_, lp.col_upper_ = self.lower, self.upper
-        lp.row_lower_ = np.where(sense <= 0, rhs, -highspy.kHighsInf)
-        lp.row_upper_ = np.where(sense >= 0, rhs, highspy.kHighsInf)
-        csc = rows.tocsc()
-        lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
-        lp.a_matrix_.start_, lp.a_matrix_.index_ = csc.indptr, csc.indices
-        lp.a_matrix_.value_ = csc.data
-        lp.integrality_ = [highspy.HighsVarType(int(k)) for k in self.integer]
-        h = quiet_highs()  # highspy.Highs() prints a banner on stdout
-        for option, value in {**HIGHS_SEARCH, "mip_rel_gap": 0.0, "time_limit": left}.items():
-            h.setOptionValue(option, value)
-        h.passModel(lp)
-        h.run()
-        status = h.getModelStatus()
-        if status == highspy.HighsModelStatus.kOptimal:
-            value = h.getInfo().objective_function_value
-            return Outcome("optimal", value, value)
-        if status == highspy.HighsModelStatus.kInfeasible:
-            return Outcome("infeasible")
-        if status == highspy.HighsModelStatus.kTimeLimit:
-            return Outcome("timeout", reason="time limit reached in a relaxation")
-        return Outcome("error", reason=f"highs: {h.modelStatusToString(status)} in a relaxation")
+        lower = np.where(sense <= 0, rhs, -np.inf)
+        upper = np.where(sense >= 0, rhs, np.inf)
+        return solve_rows(
+            self.A[keep], lower, upper, self.lower, self.upper, self.integer, cost, deadline
+        )
 
 
 def _solve_relaxation(gm, solve: Solve, s: frozenset[int], cuts: list[Cut]) -> Screening | None:
@@ -221,19 +193,10 @@ def _relax(gm: GroundingModel, s: frozenset[int] | None) -> tuple[int, ...]:
 
 def lower_bound(n_moves: int, cuts: Iterable[Cut]) -> float:
     """The least total cost of the moves that the cuts allow: an LP over one cost per move."""
-    import highspy  # a dependency of the distribution; imported late, as in backends/solve.py
-
     cuts = list(cuts)
     if not cuts:
         return 0.0
-    h = quiet_highs()  # highspy.Highs() prints a banner on stdout
-    h.addVars(n_moves, np.zeros(n_moves), np.full(n_moves, highspy.kHighsInf))
-    h.changeColsCost(n_moves, np.arange(n_moves, dtype=np.int32), np.ones(n_moves))
-    for c in cuts:
-        idx = np.array(c.moves, dtype=np.int32)
-        h.addRow(c.bound, highspy.kHighsInf, len(idx), idx, np.ones(len(idx)))
-    h.run()
-    value = h.getInfo().objective_function_value
+    value = least_cover(n_moves, [(c.moves, c.bound) for c in cuts])
     return max(0.0, value - SAFETY * (1 + abs(value)))
 
 
