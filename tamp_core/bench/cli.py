@@ -23,13 +23,14 @@ def add_bench_parser(sub) -> None:
         "--profile",
         help="paper (default: the contract's 50 trials, 1000 s), quick, quick-sapien (quick "
         "with real arm motions), scale (OPT-IIS on OP-10 ... OP-12), rearrange (issue 23's "
-        "four cells) or rearrange-scale (D=0.2..0.6 x N=5..50): suites, methods, trials, "
-        "timeout",
+        "four cells), rearrange-scale (D=0.2..0.6 x N=5..50) or circle (OPT-IIS on "
+        "op-circle-3 ... op-circle-9, issue 26): suites, methods, trials, timeout",
     )
     s.add_argument(
         "--suite",
         help="comma list: op-3..op-15, chess, tower, rearrange-DENSITY-SIZE such as "
-        "rearrange-0.4-10 (any family)",
+        "rearrange-0.4-10 (any family); a shape other than the family's first after the "
+        "family: op-circle-6, rearrange-box-0.4-10",
     )
     s.add_argument("--methods", help="comma list of pipeline names or files")
     s.add_argument(
@@ -62,7 +63,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     config = resolve(args)
     _check_execution(args)
     registry = load_registry()
-    validate(config, registry)
+    config = validate(config, registry)
     output_dir(args.out, "tamp bench", "--out")
     _check_outputs(args.out)
     with lock_folder(args.out):

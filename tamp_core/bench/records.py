@@ -154,8 +154,9 @@ def load_records(path: Path, registry=None) -> Records:
     """Every record of ``path``, checked; a torn last line is left out and located.
 
     With a ``registry``, each suite must be one ``--suite`` accepts (an installed family, a
-    size and density it takes). Every method must be a built-in pipeline, a file that exists,
-    or name a pipeline file (``*.yaml``, ``*.yml``: it may have been moved since)."""
+    shape, size and density it takes), by its canonical name (``op-6``, never ``op-box-6``).
+    Every method must be a built-in pipeline, a file that exists, or name a pipeline file
+    (``*.yaml``, ``*.yml``: it may have been moved since)."""
     if not path.exists():
         return Records()
     try:
@@ -262,9 +263,15 @@ class _Names:
                 continue
             if name == "suite" and self.registry is not None:
                 try:
-                    check_suite(value, self.registry)
+                    canonical = check_suite(value, self.registry).name
                 except InputError as err:
                     raise InputError(where, "suite", err.message) from None
+                if value != canonical:  # op-box-6: op-6 in another name, another --resume key
+                    raise InputError(
+                        where,
+                        "suite",
+                        f"not a suite's canonical name (that is {shown(canonical)})",
+                    )
             if name == "method" and not _a_method(value):
                 raise InputError(
                     where,

@@ -28,7 +28,7 @@ from tamp_core.bench.records import (  # read_records, record_key: where callers
     read_records,  # noqa: F401
     record_key,  # noqa: F401
 )
-from tamp_core.bench.suites import parse_suite
+from tamp_core.bench.suites import check_suite
 
 GRACE_S = 30.0
 """How long past its timeout a run may take before its process is killed."""
@@ -73,7 +73,8 @@ def run_one(spec: RunSpec) -> dict:
 
     registry = load_registry()
     problem = trial_problem(spec.suite, spec.trial, registry)
-    family = registry.get("family", parse_suite(spec.suite)[0], "tamp bench", "--suite")()
+    family_name = check_suite(spec.suite, registry).family
+    family = registry.get("family", family_name, "tamp bench", "--suite")()
     pipeline, label = load_pipeline(spec.method)
     plan = solve(problem, pipeline, registry, label, timeout_s=spec.timeout_s)
     return {
@@ -91,12 +92,14 @@ def run_one(spec: RunSpec) -> dict:
 
 def trial_problem(suite: str, trial: int, registry):
     """The problem of a trial: the suite's family, size and density, the trial as the seed
-    (``tamp generate`` of the same), in the family's first shape."""
+    (``tamp generate`` of the same), in the shape the suite names, else the family's first
+    (``op-6``: boxes, ``op-circle-6``: cylinders)."""
     from tamp_core.roles import generate_problem
 
-    family_name, size, density = parse_suite(suite)
-    family = registry.get("family", family_name, "tamp bench", "--suite")()
-    return generate_problem(family, size, trial, family.shapes[0], density)
+    suite_spec = check_suite(suite, registry)
+    family = registry.get("family", suite_spec.family, "tamp bench", "--suite")()
+    shape = suite_spec.shape or family.shapes[0]
+    return generate_problem(family, suite_spec.size, trial, shape, suite_spec.density)
 
 
 def base_record(spec: RunSpec) -> dict:

@@ -1,24 +1,34 @@
-"""What a benchmark runs: suites, methods and the two protocols (``--profile quick|paper``).
+"""What a benchmark runs: suites, methods and the protocols (``--profile quick|paper|...``).
 
 A suite names a problem family and, for families that have one, a size: ``op-5`` is family
 ``op`` at size 5, ``chess`` is family ``chess`` (no size); a family with densities takes one
-before its size: ``rearrange-0.4-10`` is family ``rearrange``, 10 objects at density 0.4. The
-parsing is generic so that a family added by a plugin is a suite without touching this module;
-the registry decides what exists. Every bad value is an :class:`InputError` that names the flag, so a typo in an hour-long
-benchmark fails in the first second, not when its turn comes.
+before its size: ``rearrange-0.4-10`` is family ``rearrange``, 10 objects at density 0.4. A
+suite may name one of the family's shapes after the family: ``op-circle-6`` is OP-6 with
+cylinders (``tamp generate op --size 6 --shape circle``), ``rearrange-box-0.4-10`` squares;
+without one it is the family's first shape, which is never written (``op-box-6`` is ``op-6``),
+so that the names of the default suites, and the records keyed by them, stay what they were.
+The parsing is generic so that a family added by a plugin is a suite without touching this
+module; the registry decides what exists, and so whether a trailing word is a shape: ``my-fam``
+is family ``my-fam`` when one is installed, and family ``my`` in shape ``fam`` only when not
+(:func:`check_suite`). Every bad value is an :class:`InputError` that names the flag, so a
+typo in an hour-long benchmark fails in the first second, not when its turn comes.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import os
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 from tamp_core.errors import InputError, shown
+
+if TYPE_CHECKING:
+    from tamp_core.roles import Family
 
 SOURCE = "tamp bench"
 
@@ -28,6 +38,8 @@ SCALE_SUITES = ("op-10", "op-11", "op-12")
 """Past Table I: the clutter of 10-12 objects that real scenes have (OP-13 … OP-15 exist too)."""
 REARRANGE_SUITES = ("rearrange-0.4-10", "rearrange-0.6-10", "rearrange-0.4-20", "rearrange-0.3-30")
 """Issue 23's done criteria: Gao et al.'s disc data set at the cells TRLB is measured on."""
+CIRCLE_SUITES = tuple(f"op-circle-{x}" for x in range(3, 10))
+"""Issue 26: Table I's OP-X with cylinders and the hand's disc model (``--shape circle``)."""
 REARRANGE_DENSITIES = (0.2, 0.3, 0.4, 0.5, 0.6)
 REARRANGE_SIZES = (5, 10, 20, 30, 50)
 REARRANGE_SCALE_SUITES = tuple(
@@ -103,6 +115,15 @@ PROFILES: dict[str, Profile] = {
         "the disc data set's grid: OPT-IIS on rearrange D=0.2..0.6 x N=5,10,20,30,50, "
         "10 trials, 300 s, one at a time",
     ),
+    "circle": Profile(
+        CIRCLE_SUITES,
+        ("opt-iis",),
+        10,
+        300.0,
+        1,
+        "issue 26's protocol: OPT-IIS on OP-3 … OP-9 with cylinders (op-circle-3 … "
+        "op-circle-9), 10 trials, 300 s, one at a time",
+    ),
 }
 """Why quick is 3 × 60 s, 2 at once: about 16 of the 36 cells are expected to time out in every
 trial (the sampling methods from OP-6 on and on Chess and Tower, OPT from OP-8 on), so the
@@ -153,11 +174,30 @@ class BenchConfig:
 
 
 class Suite(NamedTuple):
-    """What a suite name stands for: a family, and its size and density where it has them."""
+    """What a suite name says, read without the registry: a family, and its size and density
+    where it has them. ``family`` is the name before them, a shape included where the suite
+    names one (``op-circle-6``: ``op-circle``); :func:`check_suite` tells the two apart."""
 
     family: str
     size: int | None
     density: float | None
+
+
+class SuiteSpec(NamedTuple):
+    """What a suite stands for once the registry has read it (:func:`check_suite`)."""
+
+    family: str
+    """The family's registry name (``op``)."""
+    shape: str | None
+    """The shape the suite names, None for the family's first (its default)."""
+    size: int | None
+    density: float | None
+
+    @property
+    def name(self) -> str:
+        """The suite's canonical name, the default shape left out (``op-box-6`` is ``op-6``)."""
+        head = self.family if self.shape is None else f"{self.family}-{self.shape}"
+        return suite_name(Suite(head, self.size, self.density))
 
 
 _DENSITY = re.compile(r"\d*\.\d+")
@@ -200,10 +240,11 @@ def split_list(value: str, flag: str) -> tuple[str, ...]:
     return items
 
 
-def check_suite(suite: str, registry) -> None:
-    """Raise a ``--suite`` error unless the registry has the family and it takes that size
-    and density; each message names the suite and what the family expects."""
-    family_name, size, density = parse_suite(suite)
+def check_suite(suite: str, registry) -> SuiteSpec:
+    """What the suite stands for, or a ``--suite`` error unless the registry has the family
+    and it takes that shape, size and density; each message names the suite and what the
+    family expects."""
+    head, size, density = parse_suite(suite)
     if size is None and _DENSITY.fullmatch(suite.rpartition("-")[2]):
         raise InputError(
             SOURCE,
@@ -211,7 +252,7 @@ def check_suite(suite: str, registry) -> None:
             f"{suite!r}: a density needs a size after it: FAMILY-DENSITY-SIZE, "
             "e.g. rearrange-0.4-10",
         )
-    family = registry.get("family", family_name, SOURCE, "--suite")
+    family_name, shape, family = _family_and_shape(suite, head, registry)
     sizes = family.sizes
     if sizes is None and size is not None:
         raise InputError(SOURCE, "--suite", f"{suite!r}: family {family_name!r} has no size")
@@ -220,7 +261,7 @@ def check_suite(suite: str, registry) -> None:
             SOURCE,
             "--suite",
             f"{suite!r}: family {family_name!r} needs a size, e.g. "
-            f"{_example(family_name, family, sizes.start)}",
+            f"{_example(head, family, sizes.start)}",
         )
     if sizes is not None and size not in sizes:
         raise InputError(
@@ -228,23 +269,50 @@ def check_suite(suite: str, registry) -> None:
             "--suite",
             f"{suite!r}: family {family_name!r} takes sizes {sizes.start}..{sizes.stop - 1}",
         )
-    _check_density(suite, family_name, family, size, density)
+    _check_density(suite, family_name, head, family, size, density)
+    return SuiteSpec(family_name, shape, size, density)
 
 
-def _example(name: str, family, size: int) -> str:
+def _family_and_shape(suite: str, head: str, registry) -> tuple[str, str | None, type[Family]]:
+    """The family a suite's head names, the shape it names (None: the default) and the
+    family's class. A head that is an installed family is that family, hyphens and all
+    (``my-fam``); only otherwise is its last ``-word`` a shape of the family before it
+    (``op-circle``), and a word that is none of that family's shapes is an error naming them."""
+    try:
+        return head, None, registry.get("family", head, SOURCE, "--suite")
+    except InputError as unknown:
+        base, sep, word = head.rpartition("-")
+        if not (sep and base):
+            raise
+        try:
+            family = registry.get("family", base, SOURCE, "--suite")
+        except InputError:
+            raise unknown from None
+    shapes = tuple(family.shapes)
+    if word not in shapes:
+        raise InputError(
+            SOURCE,
+            "--suite",
+            f"{suite!r}: family {base!r} takes shapes {', '.join(shapes)}, got {word!r}",
+        )
+    return base, (None if word == shapes[0] else word), family
+
+
+def _example(head: str, family, size: int) -> str:
     if family.densities is None:
-        return f"{name}-{size}"
-    return f"{name}-{family.default_density or family.densities[0]:g}-{size}"
+        return f"{head}-{size}"
+    return f"{head}-{family.default_density or family.densities[0]:g}-{size}"
 
 
-def _check_density(suite: str, name: str, family, size, density: float | None) -> None:
+def _check_density(suite: str, name: str, head: str, family, size, density: float | None) -> None:
     """A family with densities needs one in the name (a row of the table is one density);
-    one without takes none."""
+    one without takes none. ``head`` is the suite's name before them (the shape included),
+    for the examples."""
     densities = family.densities
     if densities is None:
         if density is not None:
             raise InputError(
-                SOURCE, "--suite", f"{suite!r}: family {name!r} has no density, e.g. {name}-{size}"
+                SOURCE, "--suite", f"{suite!r}: family {name!r} has no density, e.g. {head}-{size}"
             )
         return
     if density is None and size is None:
@@ -254,7 +322,7 @@ def _check_density(suite: str, name: str, family, size, density: float | None) -
             SOURCE,
             "--suite",
             f"{suite!r}: family {name!r} needs a density before its size: "
-            f"{name}-DENSITY-SIZE, e.g. {_example(name, family, size)}",
+            f"{head}-DENSITY-SIZE, e.g. {_example(head, family, size)}",
         )
     low, high = densities
     if not (math.isfinite(density) and low <= density <= high):
@@ -392,9 +460,11 @@ def count_arg(text: str) -> int:
     return int(text)
 
 
-def validate(config: BenchConfig, registry) -> None:
-    """Check every suite and method before the first run starts."""
-    for suite in config.suites:
-        check_suite(suite, registry)
+def validate(config: BenchConfig, registry) -> BenchConfig:
+    """Check every suite and method before the first run starts; the config with each suite
+    named as the registry reads it (``op-box-6`` is ``op-6``: the default shape is never
+    written, so one set of instances has one name), repeats dropped."""
+    suites = tuple(dict.fromkeys(check_suite(suite, registry).name for suite in config.suites))
     for method in config.methods:
         check_method(method)
+    return dataclasses.replace(config, suites=suites)
