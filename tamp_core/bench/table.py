@@ -201,9 +201,11 @@ def _paper_cells(row: PaperRow) -> list[str]:
 
 def suite_order(suite: str) -> tuple:
     """OP-X first by X, then the other families by name, each by size then density (Table
-    I's row order; a density grid reads down one size at a time)."""
+    I's row order; a density grid reads down one size at a time). A suite that names a shape
+    follows its family's default ones (``op-9``, then ``op-circle-3``): its name before the
+    size is the family's with ``-SHAPE`` after it, which sorts right after the family's."""
     family, size, density = parse_suite(suite)
-    return (family != "op", family, size or 0, density or 0.0)
+    return (family.partition("-")[0] != "op", family, size or 0, density or 0.0)
 
 
 def paper_method(method: str) -> str:
@@ -224,7 +226,8 @@ def _order(key: tuple[str, str]) -> tuple:
 
 
 def table_markdown(records: list[dict]) -> str:
-    """Table I's layout: one row for ours and, where the paper has it, one for the paper."""
+    """Table I's layout: one row for ours and, where the paper has it, one for the paper (by
+    the suite's whole name: ``op-circle-6`` is no row of the paper's, which has boxes only)."""
     summary = summarize(records)
     lines = [HEADER]
     for key in sorted(summary, key=_order):
