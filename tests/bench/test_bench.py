@@ -163,3 +163,40 @@ def test_a_seed_range_resumes_and_its_records_reproduce_their_runs(tmp_path, cap
     assert alone["objective_optimal"] and first["objective_optimal"]
     assert alone["objective"] == pytest.approx(first["objective"], abs=1e-6)
     capsys.readouterr()
+
+
+def test_a_circle_suite_runs_cylinders_and_leaves_the_box_suite_as_it_was(
+    tmp_path, capsys, registry
+):
+    """``op-circle-3`` is OP-3 generated with cylinders (``--shape circle``), recorded under
+    its own name beside ``op-3``, whose records, problems and paper row are what they were."""
+    from tamp_core.bench.runner import trial_problem
+    from tamp_core.families.op import OpFamily
+
+    out = tmp_path / "bench"
+    argv = ["bench", "--methods", "smp2", "--seeds", "0..0", "--timeout", "30", "--jobs", "1"]
+    assert main([*argv, "--suite", "op-circle-3", "--out", str(out)]) == 0
+    (circle,) = read_records(out / "runs.jsonl")
+    cylinders = OpFamily().generate(3, 0, "circle")
+    assert (circle["suite"], circle["trial"], circle["seed"]) == ("op-circle-3", 0, 0)
+    assert circle["problem"] == cylinders.name == "op-3-seed0-circle"
+    assert trial_problem("op-circle-3", 0, registry) == cylinders
+    assert [o.shape.type for o in cylinders.objects] == ["cylinder"] * 3
+    assert circle["status"] == "solved" and circle["makespan"] >= 6
+
+    # the box suite beside it: its own key (one run to do), its problem, its paper row
+    assert main([*argv, "--suite", "op-3,op-circle-3", "--resume", "--out", str(out)]) == 0
+    assert "1 runs to do" in capsys.readouterr().err
+    box, again = sorted(read_records(out / "runs.jsonl"), key=lambda r: r["suite"])
+    assert again == circle
+    boxes = OpFamily().generate(3, 0)
+    assert (box["suite"], box["trial"], box["problem"]) == ("op-3", 0, "op-3-seed0")
+    assert trial_problem("op-3", 0, registry) == boxes and boxes.name == "op-3-seed0"
+    assert [o.shape.type for o in boxes.objects] == ["box"] * 3
+    table = (out / "table.md").read_text().split("\n\n")[0]  # the rows, not the notes
+    rows = [line.split(" | ")[:3] for line in table.splitlines()[2:]]
+    assert rows == [
+        ["| op-3", "smp2", "ours"],
+        ["| op-3", "smp2", "paper"],
+        ["| op-circle-3", "smp2", "ours"],
+    ]

@@ -105,6 +105,8 @@ CORRUPTIONS = {
     "an unknown suite": (_second(suite="op-99"), "suite"),
     "an unknown family": (_second(suite="nosuch-3"), "suite"),
     "a suite not in canonical form": (_second(suite="OP-3"), "suite"),
+    "a suite naming its default shape": (_second(suite="op-box-3"), "suite"),
+    "a shape the family has not": (_second(suite="op-cirle-3"), "suite"),
     "an unknown method": (_second(method="smp9"), "method"),
     "an empty method": (_second(method=""), "method"),
     "a method with a newline": (_second(method="smp2\n"), "method"),
@@ -162,6 +164,29 @@ def test_good_records_resume_with_nothing_to_run(tmp_path, capsys):
     captured = capsys.readouterr()
     assert captured.err.startswith("0 runs to do")
     assert "| 50% (1/2) |" in (out / "table.md").read_text()
+
+
+def test_a_shapes_records_are_their_own_suite_and_the_default_shape_is_never_written(
+    tmp_path, capsys, registry
+):
+    """``op-circle-3`` records read back under their own key, beside ``op-3``'s; a record of
+    ``op-box-3`` (op-3 by another name: a second ``--resume`` key for one set of instances) is
+    refused with the name it should have."""
+    circle = {**GOOD, "suite": "op-circle-3", "problem": "op-3-seed0-circle"}
+    path = tmp_path / "runs.jsonl"
+    path.write_bytes(_line(GOOD) + _line(circle))
+    assert [rec.record_key(r) for r in read_records(path, registry)] == [
+        ("op-3", "smp2", 0),
+        ("op-circle-3", "smp2", 0),
+    ]
+    out = tmp_path / "bench"
+    out.mkdir()
+    runs = out / "runs.jsonl"
+    runs.write_bytes(_line(GOOD) + _line({**TIMED_OUT, "suite": "op-box-3"}))
+    assert main(_bench(out)) == 2
+    assert capsys.readouterr().err == (
+        f"tamp: error: {runs}:2: suite: not a suite's canonical name (that is 'op-3')\n"
+    )
 
 
 def test_a_duplicate_can_no_longer_inflate_the_success_rate(tmp_path, capsys):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -18,6 +19,8 @@ from tamp_core.bench.suites import (
     PAPER_SUITES,
     PROFILES,
     Suite,
+    SuiteSpec,
+    check_suite,
     parse_seeds,
     parse_suite,
     resolve,
@@ -196,6 +199,162 @@ def test_a_sizeless_family_is_a_suite(registry_with_sizeless):
     validate_config(
         resolve(_args(suite="sizeless-test,op-3", methods="smp2")), registry_with_sizeless
     )
+
+
+# ------------------------------------------------------------------------------ shapes
+
+
+class _HyphenFamily(Family):
+    """A family whose name has a hyphen, sizes 1..4, in two shapes."""
+
+    name = "my-fam"
+    sizes = range(1, 5)
+    shapes = ("box", "circle")
+
+    def generate(self, size, seed, shape="box"):
+        raise NotImplementedError("only looked up, never generated, in these tests")
+
+
+class _MyFamily(Family):
+    """A family ``my`` with a shape ``fam``: ``my-fam`` could be either, and is the family."""
+
+    name = "my"
+    sizes = range(1, 5)
+    shapes = ("box", "fam")
+
+    def generate(self, size, seed, shape="box"):
+        raise NotImplementedError("only looked up, never generated, in these tests")
+
+
+@pytest.fixture
+def registry_with_hyphens(registry) -> Registry:
+    reg = Registry()
+    for entry in registry.components:
+        reg.add(entry.cls, entry.distribution, entry.version, entry.entry_point)
+    reg.add(_HyphenFamily, "tests", "0")
+    reg.add(_MyFamily, "tests", "0")
+    return reg
+
+
+@pytest.mark.parametrize(
+    ("suite", "spec", "name"),
+    [
+        ("op-6", SuiteSpec("op", None, 6, None), "op-6"),
+        ("op-circle-6", SuiteSpec("op", "circle", 6, None), "op-circle-6"),
+        ("op-box-6", SuiteSpec("op", None, 6, None), "op-6"),  # the default shape: op-6
+        ("rearrange-0.4-10", SuiteSpec("rearrange", None, 10, 0.4), "rearrange-0.4-10"),
+        ("rearrange-box-0.4-10", SuiteSpec("rearrange", "box", 10, 0.4), "rearrange-box-0.4-10"),
+        ("rearrange-circle-0.4-10", SuiteSpec("rearrange", None, 10, 0.4), "rearrange-0.4-10"),
+        ("chess", SuiteSpec("chess", None, None, None), "chess"),
+        ("chess-circle", SuiteSpec("chess", None, None, None), "chess"),
+        ("tower-box", SuiteSpec("tower", None, None, None), "tower"),
+    ],
+)
+def test_a_suite_names_its_familys_shape_and_the_default_is_not_written(
+    registry, suite, spec, name
+):
+    assert check_suite(suite, registry) == spec
+    assert spec.name == name
+    assert check_suite(name, registry) == spec  # the canonical name reads back as itself
+
+
+def test_every_shape_size_and_density_of_every_family_reads_back_from_its_name(registry):
+    """``SuiteSpec.name`` and ``check_suite`` are inverse over the installed families: each
+    shape at the smallest and largest size (and, with densities, the lowest and highest)."""
+    for family_name in registry.names("family"):
+        family = registry.get("family", family_name)
+        sizes = [None] if family.sizes is None else [family.sizes[0], family.sizes[-1]]
+        densities = [None] if family.densities is None else list(family.densities)
+        for i, shape in enumerate(family.shapes):
+            for size in sizes:
+                for density in densities if size is not None else [None]:
+                    spec = SuiteSpec(family_name, shape if i else None, size, density)
+                    assert check_suite(spec.name, registry) == spec, spec.name
+                    explicit = suite_name(Suite(f"{family_name}-{shape}", size, density))
+                    plain = suite_name(Suite(family_name, size, density))
+                    assert spec.name == (explicit if i else plain)  # the first shape unwritten
+                    assert check_suite(explicit, registry) == spec, explicit
+
+
+def test_shapes_are_named_canonically_before_anything_runs(registry):
+    config = resolve(_args(suite="OP-Circle-6,op-circle-06,op-box-9,op-9,op-6", methods="opt-iis"))
+    assert config.suites == ("op-circle-6", "op-box-9", "op-9", "op-6")  # spelling only
+    checked = validate_config(config, registry)
+    assert checked.suites == ("op-circle-6", "op-9", "op-6")  # op-box-9 is op-9: one suite
+    assert checked == dataclasses.replace(config, suites=checked.suites)
+
+
+def test_a_hyphenated_family_is_itself_and_its_last_word_a_shape_only_after_it(
+    registry_with_hyphens,
+):
+    """``my-fam-3`` is family ``my-fam``, though family ``my`` has a shape ``fam``: an installed
+    family's name is never read as another family and a shape."""
+    reg = registry_with_hyphens
+    assert parse_suite("my-fam-3") == ("my-fam", 3, None)
+    assert check_suite("my-fam-3", reg) == SuiteSpec("my-fam", None, 3, None)
+    assert check_suite("my-fam-circle-3", reg) == SuiteSpec("my-fam", "circle", 3, None)
+    assert check_suite("my-fam-box-3", reg).name == "my-fam-3"
+    assert check_suite("my-3", reg) == SuiteSpec("my", None, 3, None)
+    with pytest.raises(InputError) as err:
+        check_suite("my-fam-cone-3", reg)
+    assert (
+        err.value.message == "'my-fam-cone-3': family 'my-fam' takes shapes box, circle, got 'cone'"
+    )
+    with pytest.raises(InputError) as err:
+        check_suite("my-fam-circle", reg)
+    assert (
+        err.value.message == "'my-fam-circle': family 'my-fam' needs a size, e.g. my-fam-circle-1"
+    )
+
+
+@pytest.mark.parametrize(
+    ("suite", "says"),
+    [
+        ("op-cirle-6", "'op-cirle-6': family 'op' takes shapes box, circle, got 'cirle'"),
+        ("tower-circle", "'tower-circle': family 'tower' takes shapes box, got 'circle'"),
+        ("chess-box", "'chess-box': family 'chess' takes shapes circle, got 'box'"),
+        ("op-circle", "'op-circle': family 'op' needs a size, e.g. op-circle-3"),
+        ("op-circle-99", "'op-circle-99': family 'op' takes sizes 3..15"),
+        ("op-circle-0.4-5", "'op-circle-0.4-5': family 'op' has no density, e.g. op-circle-5"),
+        (
+            "rearrange-box-10",
+            "'rearrange-box-10': family 'rearrange' needs a density before its size: "
+            "rearrange-box-DENSITY-SIZE, e.g. rearrange-box-0.4-10",
+        ),
+        # neither a family nor a family and a shape: the whole name is the unknown family
+        ("nope-circle-3", "unknown family 'nope-circle'; installed: {installed}"),
+    ],
+)
+def test_a_bad_shape_or_a_shapes_bad_size_says_what_the_family_takes(registry, suite, says):
+    with pytest.raises(InputError) as err:
+        validate_config(resolve(_args(suite=suite, methods="smp2")), registry)
+    installed = ", ".join(registry.names("family"))
+    assert (err.value.field, err.value.message) == ("--suite", says.format(installed=installed))
+
+
+def test_a_bad_shape_is_one_line_and_exit_2_before_anything_runs(tmp_path, capsys):
+    out = tmp_path / "bench"
+    assert main(["bench", "--suite", "op-circle-3,op-cirle-6", "--out", str(out)]) == 2
+    assert capsys.readouterr().err == (
+        "tamp: error: tamp bench: --suite: 'op-cirle-6': family 'op' takes shapes box, circle, "
+        "got 'cirle'\n"
+    )
+    assert not (out / "runs.jsonl").exists()
+
+
+def test_the_circle_profile_is_issue_26s_protocol(registry):
+    circle = resolve(_args(profile="circle"))
+    assert circle.suites == tuple(f"op-circle-{x}" for x in range(3, 10))
+    assert (circle.methods, circle.trials, circle.timeout_s, circle.jobs) == (
+        ("opt-iis",),
+        10,
+        300.0,
+        1,
+    )
+    assert circle.seeds == range(10)
+    assert validate_config(circle, registry) == circle  # every suite canonical already
+    specs = [check_suite(s, registry) for s in circle.suites]
+    assert specs == [SuiteSpec("op", "circle", x, None) for x in range(3, 10)]
 
 
 @pytest.mark.parametrize(

@@ -147,3 +147,36 @@ def test_the_seeds_note_says_which_seeds_the_rows_ran():
     assert seeds_note(same) == "\nSeeds (every row): 10000..10002.\n"
     other = {**_run(1.0, trial=3), "method": "opt"}
     assert seeds_note([*same, other]) == ("\nSeeds: op-3 opt: 3; op-3 opt-iis: 10000..10002.\n")
+
+
+def test_a_shapes_suites_follow_their_familys_and_have_no_papers_row():
+    """``op-circle-X`` rows come after ``op-9`` and before the other families; the paper's
+    Table I is boxes only, so only the box suites have a paper row."""
+    suites = ["tower", "op-circle-9", "rearrange-box-0.4-10", "op-9", "chess", "op-circle-3"]
+    records = [{**_run(1.0), "suite": suite} for suite in [*suites, "rearrange-0.4-10", "op-3"]]
+    rows = [line.split(" | ")[:3] for line in table_markdown(records).splitlines()[2:]]
+    assert rows == [
+        ["| op-3", "opt-iis", "ours"],
+        ["| op-3", "opt-iis", "paper"],
+        ["| op-9", "opt-iis", "ours"],
+        ["| op-9", "opt-iis", "paper"],
+        ["| op-circle-3", "opt-iis", "ours"],
+        ["| op-circle-9", "opt-iis", "ours"],
+        ["| chess", "opt-iis", "ours"],
+        ["| chess", "opt-iis", "paper"],
+        ["| rearrange-0.4-10", "opt-iis", "ours"],
+        ["| rearrange-box-0.4-10", "opt-iis", "ours"],
+        ["| tower", "opt-iis", "ours"],
+        ["| tower", "opt-iis", "paper"],
+    ]
+    csv_suites = [row[0] for row in csv.reader(summary_csv(records).splitlines()[1:])]
+    assert csv_suites == [
+        "op-3",
+        "op-9",
+        "op-circle-3",
+        "op-circle-9",
+        "chess",
+        "rearrange-0.4-10",
+        "rearrange-box-0.4-10",
+        "tower",
+    ]
