@@ -79,3 +79,25 @@ def test_a_scip_solve_that_logs_a_lot_ends_at_its_timeout(tmp_path: Path):
     lines = done.stdout.splitlines()
     assert lines[0].startswith("rearrange-d50-n5-seed1 with opt-iis: "), done.stdout
     assert "SCIP" not in done.stdout and done.stderr == ""
+
+
+@pytest.mark.parametrize("seed", [29, 225])
+def test_a_proof_that_highs_ends_within_its_tolerances_is_a_proof(seed: int):
+    """OP-4 seeds 29 and 225: asked to close the gap to PROOF_GAP (1e-7), HiGHS converges
+    2.2e-7 and 8.8e-7 above its bound (its tolerances are 1e-6). Within PROVEN_GAP that is
+    the optimum proven, not an unproven grounding; the plan validates, and its bound is the
+    objective's to PROVEN_GAP."""
+    from tamp_grounder_opt.backends.solve import PROOF_GAP, PROVEN_GAP
+
+    from tamp_core.loop import solve
+    from tamp_core.plugins import load_registry
+    from tamp_core.validate import validate
+    from tests.conftest import op_problem
+
+    assert PROOF_GAP < PROVEN_GAP == 1e-6
+    problem = op_problem(4, seed)
+    plan = solve(problem, "opt-iis", load_registry(), timeout_s=120)
+    assert plan.status == "solved" and validate(problem, plan) == []
+    assert plan.stats.objective_optimal is True
+    gap = plan.stats.objective - plan.stats.objective_bound
+    assert 0 <= gap <= PROVEN_GAP * max(1.0, plan.stats.objective)
