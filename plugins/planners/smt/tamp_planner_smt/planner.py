@@ -25,6 +25,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable, Sequence
+from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 from pysmt.environment import Environment
@@ -187,6 +188,10 @@ class SmtPlanner(TaskPlanner[SmtOptions]):
         self._guide_trusted = True
         self._horizon = max(options.min_horizon, self._lower)
         self._goal_lits: dict[int, FNode] = {}
+        self._template: tuple[Any, list[tuple[Any, str, int]]] | None = None
+        """With z3: the transition at step 0 as z3's term, and its symbols, each with its name
+        but the number and the offset from the step (0 or 1) that renames it
+        (:meth:`_encode_transition`)."""
         self._assert_init()
 
     # ----------------------------------------------------------------- symbols
@@ -207,22 +212,8 @@ class SmtPlanner(TaskPlanner[SmtOptions]):
 
     def _encode_step(self, t: int) -> None:
         """The transition from state t to state t+1, with every known constraint at t."""
-        acts = self.task.actions
         add = self._solver.add_assertion
-        add(self._fm.ExactlyOne(self._act(a.name, t) for a in acts) if acts else self._fm.FALSE())
-        adders: dict[str, list[FNode]] = {atom: [] for atom in self.task.atoms}
-        deleters: dict[str, list[FNode]] = {atom: [] for atom in self.task.atoms}
-        for a in acts:
-            var = self._act(a.name, t)
-            pre = [self._literal(lit, t) for lit in a.pre]
-            post = [self._literal(lit, t + 1) for lit in a.effects]
-            add(self._fm.Implies(var, self._fm.And(pre + post)))
-            for atom, value in a.effects:
-                (adders if value else deleters)[atom].append(var)
-        for atom in self.task.atoms:
-            now, nxt = self._atom(atom, t), self._atom(atom, t + 1)
-            add(self._fm.Implies(self._fm.And(self._fm.Not(now), nxt), self._fm.Or(adders[atom])))
-            add(self._fm.Implies(self._fm.And(now, self._fm.Not(nxt)), self._fm.Or(deleters[atom])))
+        self._encode_transition(t)
         for c in self._constraints:
             if isinstance(c, Constraint) and c.horizon is None:
                 add(self._constraint_at(c, t))
@@ -231,6 +222,55 @@ class SmtPlanner(TaskPlanner[SmtOptions]):
         for stay in self._stays:
             add(self._stay_at(stay, t + 1))
         self._steps = t + 1
+
+    def _transition(self, t: int) -> list[FNode]:
+        """The transition from state t to state t+1: exactly one action, each action's
+        preconditions at t and effects at t+1, and no atom changing without an action that
+        changes it (the frame axioms)."""
+        fm, acts = self._fm, self.task.actions
+        out = [fm.ExactlyOne(self._act(a.name, t) for a in acts) if acts else fm.FALSE()]
+        adders: dict[str, list[FNode]] = {atom: [] for atom in self.task.atoms}
+        deleters: dict[str, list[FNode]] = {atom: [] for atom in self.task.atoms}
+        for a in acts:
+            var = self._act(a.name, t)
+            pre = [self._literal(lit, t) for lit in a.pre]
+            post = [self._literal(lit, t + 1) for lit in a.effects]
+            out.append(fm.Implies(var, fm.And(pre + post)))
+            for atom, value in a.effects:
+                (adders if value else deleters)[atom].append(var)
+        for atom in self.task.atoms:
+            now, nxt = self._atom(atom, t), self._atom(atom, t + 1)
+            out.append(fm.Implies(fm.And(fm.Not(now), nxt), fm.Or(adders[atom])))
+            out.append(fm.Implies(fm.And(now, fm.Not(nxt)), fm.Or(deleters[atom])))
+        return out
+
+    def _encode_transition(self, t: int) -> None:
+        """Assert :meth:`_transition` at ``t``. With z3 the transition is built and converted
+        once, at step 0, and each later step is z3's renaming of it (``z3.substitute``, in
+        C++): every step is the same formula over other symbols, and PySMT's walks (type
+        checks, conversion) of each step's few hundred nodes were most of the task planner's
+        time on OP-3 … OP-5. The terms are z3's constants of the symbols' own names, which is
+        what PySMT's converter makes of them, so models and assumptions are unchanged."""
+        z3_solver = getattr(self._solver, "z3", None)
+        if z3_solver is None:
+            for formula in self._transition(t):
+                self._solver.add_assertion(formula)
+            return
+        import z3
+
+        ctx = z3_solver.ctx
+        if self._template is None:
+            term = self._solver.converter.convert(self._fm.And(self._transition(0)))
+            prefixes = [(f"{atom}@", k) for k in (0, 1) for atom in self.task.atoms]
+            prefixes += [(f"{a.name}#", 0) for a in self.task.actions]
+            symbols = [(z3.Bool(f"{prefix}{k}", ctx), prefix, k) for prefix, k in prefixes]
+            self._template = (term, symbols)
+        term, symbols = self._template
+        if t == 0:
+            z3_solver.add(term)
+            return
+        pairs = [(const, z3.Bool(f"{prefix}{t + k}", ctx)) for const, prefix, k in symbols]
+        z3_solver.add(z3.substitute(term, *pairs))
 
     def _constraint_at(self, c: Constraint, t: int) -> FNode:
         fm = self._fm
