@@ -249,3 +249,40 @@ def test_min_horizon_above_max_horizon_names_the_option():
     with pytest.raises(OptionError) as err:
         SmtPlanner(problem, task, SmtOptions(min_horizon=5, max_horizon=4), 0)
     assert err.value.option == "min_horizon"
+
+
+@pytest.mark.parametrize("size, t", [(3, 1), (3, 4), (5, 7)])
+def test_a_renamed_step_is_the_pysmt_encoding_of_that_step(size, t):
+    """z3's renaming of step 0's transition (what the planner asserts at step ``t``) is
+    equivalent to PySMT's own encoding of the transition at ``t``, converted: z3 proves
+    that the two differ nowhere (and both mention the same symbols of t and t + 1)."""
+    import z3
+
+    problem = op_problem(size, 0)
+    planner = _planner(ground(problem), problem)
+    z3_solver = planner._solver.z3
+    asserted = z3.Solver(ctx=z3_solver.ctx)
+    planner._solver.z3 = asserted  # collect what the planner asserts
+    planner._encode_transition(0)
+    planner._encode_transition(t)
+    renamed = asserted.assertions()[-1]
+    pysmt = planner._solver.converter.convert(planner._fm.And(planner._transition(t)))
+    names = {str(d) for d in _symbols(renamed)}
+    assert names == {str(d) for d in _symbols(pysmt)}
+    assert any(n.endswith(f"@{t + 1}") for n in names) and not any(n.endswith("@0") for n in names)
+    check = z3.Solver(ctx=z3_solver.ctx)
+    check.add(renamed != pysmt)
+    assert check.check() == z3.unsat
+
+
+def _symbols(term) -> set:
+    """The constants of a z3 term."""
+    import z3
+
+    out, stack = set(), [term]
+    while stack:
+        e = stack.pop()
+        if z3.is_const(e) and e.decl().kind() == z3.Z3_OP_UNINTERPRETED:
+            out.add(e)
+        stack.extend(e.children())
+    return out
