@@ -841,32 +841,6 @@ def test_a_supervised_solve_whose_process_dies_is_an_error(clock) -> None:
     assert plan.stats == Stats(setup_s=1.5)
 
 
-_LOCAL = (
-    _Planner,
-    _Incomplete,
-    _Stays,
-    _NoStays,
-    _BreaksLater,
-    _FailsFirst,
-    _Misplacing,
-    _ProvesFirst,
-    _Refuser,
-    _ProvingRefuser,
-    _Raiser,
-    _Erring,
-    _OutOfTime,
-    _Unlicensed,
-    _Planar,
-    _Trajectories,
-    _Jumpy,
-    _StuckOnce,
-    _Block,
-    _StayPolicy,
-    _Logging,
-    _Suicidal,
-)
-
-
 def test_a_supervised_solve_defaults_to_smp2_with_the_installed_plugins() -> None:
     plan = solve_supervised(op_problem(3, 0))
     assert (plan.status, plan.pipeline) == ("solved", "smp2")
@@ -899,3 +873,50 @@ def test_a_supervised_solve_reads_a_pipeline_file_against_the_registry_given(tmp
     )
     plan = solve_supervised(op_problem(3, 0), path, _registry(), timeout_s=60.0)
     assert (plan.status, plan.pipeline) == ("infeasible", "mine")
+
+
+class _Slow(_Refuser):
+    """Refuses each skeleton after half a second, looking at no deadline."""
+
+    name = "slow"
+
+    def ground(self, skeleton, check, deadline):
+        time.sleep(0.5)
+        return super().ground(skeleton, check, deadline)
+
+
+def test_a_supervised_solve_is_stopped_at_the_timeout_given_not_the_pipelines() -> None:
+    """The pipeline's timeout, 0.25 s, would stop the slow grounder; the 60 s given do not."""
+    spec = _spec("slow", "planar", task_planner={"name": "smt", "options": {"max_horizon": 2}})
+    spec = spec.model_copy(update={"feedback": "block", "timeout_s": 0.25})
+    plan = solve_supervised(op_problem(3, 0), spec, _registry(), "s", 60.0, grace_s=0.1)
+    assert (plan.status, plan.stats.skeletons) == ("infeasible", 1)
+    plan = solve_supervised(op_problem(3, 0), spec, _registry(), "s", grace_s=0.1)
+    assert plan.status == "timeout"
+
+
+_LOCAL = (
+    _Planner,
+    _Incomplete,
+    _Stays,
+    _NoStays,
+    _BreaksLater,
+    _FailsFirst,
+    _Misplacing,
+    _ProvesFirst,
+    _Refuser,
+    _ProvingRefuser,
+    _Raiser,
+    _Erring,
+    _OutOfTime,
+    _Unlicensed,
+    _Planar,
+    _Trajectories,
+    _Jumpy,
+    _StuckOnce,
+    _Block,
+    _StayPolicy,
+    _Logging,
+    _Suicidal,
+    _Slow,
+)
