@@ -23,7 +23,7 @@ from tamp_core.cli import TRACEBACK_HINT, main
 from tamp_core.pipeline import ComponentRef
 from tamp_core.plan import Plan, Stats, load_plan
 from tamp_core.plugins import BrokenPlugin, Registry
-from tamp_core.roles import Grounder
+from tamp_core.roles import Family, Grounder
 
 
 def run(capsys: pytest.CaptureFixture[str], *argv: object) -> tuple[int, str, str]:
@@ -45,6 +45,121 @@ def solved(op3: Path) -> Path:
     out = op3.parent / "solved"
     assert main(["solve", str(op3), "--out", str(out)]) == 0
     return out / "plan.json"
+
+
+class _Crashing(Family):
+    name = "crashing"
+
+    def generate(self, size, seed, shape="box"):
+        raise RuntimeError("boom")
+
+
+class _NotAProblem(Family):
+    name = "not-a-problem"
+
+    def generate(self, size, seed, shape="box"):
+        return {"objects": []}
+
+
+@pytest.mark.parametrize(
+    ("family", "message"),
+    [
+        ("crashing", "family 'crashing' (local) raised RuntimeError in generate(): boom"),
+        (
+            "not-a-problem",
+            "family 'not-a-problem' (local) generate() returned a dict, expected a Problem",
+        ),
+    ],
+)
+def test_generate_names_a_family_that_fails(capsys, monkeypatch, tmp_path, family, message) -> None:
+    """Exit 1, one line naming the family; with --traceback, the traceback of one that raised."""
+    registry = Registry()
+    for cls in (*builtin.tamp_components(), _Crashing, _NotAProblem):
+        registry.add(cls, "tamp-core" if cls.__module__.startswith("tamp_core") else "local", "0")
+    monkeypatch.setattr(tamp_core.plugins, "load_registry", lambda *a, **k: registry)
+    code, out, err = run(capsys, "generate", family, "--seed", "0", "-o", tmp_path / "p.yaml")
+    assert (code, out, err) == (1, "", f"tamp: error: {message} ({TRACEBACK_HINT})\n")
+    code, out, err = run(
+        capsys, "generate", family, "--seed", "0", "-o", tmp_path / "p.yaml", "--traceback"
+    )
+    assert code == 1 and err.endswith(f"tamp: error: {message}\n")
+    if family == "crashing":
+        assert err.startswith("Traceback (most recent call last):") and "RuntimeError: boom" in err
+    assert not (tmp_path / "p.yaml").exists()
+
+
+def test_generate_passes_the_density_to_a_family_that_takes_one(capsys, tmp_path) -> None:
+    from tamp_core.families.rearrange import RearrangeFamily
+    from tamp_core.model import load_problem
+
+    path = tmp_path / "r.yaml"
+    code, out, err = run(
+        capsys,
+        "generate",
+        "rearrange",
+        "--size",
+        "3",
+        "--seed",
+        "0",
+        "--density",
+        "0.3",
+        "-o",
+        path,
+    )
+    assert (code, err) == (0, "")
+    shape = RearrangeFamily.shapes[0]  # the default
+    expected = RearrangeFamily().generate(3, 0, shape, density=0.3)
+    assert expected != RearrangeFamily().generate(3, 0, shape)
+    assert load_problem(path).model_dump() == expected.model_dump()
+
+
+@pytest.mark.parametrize(
+    ("density", "code"), [("0.05", 0), ("0.0499", 2), ("0.7001", 2), ("nan", 2)]
+)
+def test_generate_takes_a_density_within_the_familys_range(capsys, tmp_path, density, code) -> None:
+    """rearrange takes densities 0.05..0.7, the lower end included (at the upper one, 3 discs
+    do not fit)."""
+    path = tmp_path / "r.yaml"
+    got, out, err = run(
+        capsys,
+        "generate",
+        "rearrange",
+        "--size",
+        "3",
+        "--seed",
+        "0",
+        "--density",
+        density,
+        "-o",
+        path,
+    )
+    assert got == code and path.exists() == (code == 0)
+    if code:
+        assert (
+            err
+            == "tamp: error: tamp generate: --density: family 'rearrange' takes densities 0.05..0.7\n"
+        )
+
+
+def test_generate_refuses_a_density_for_a_family_without_one(capsys, tmp_path) -> None:
+    code, out, err = run(
+        capsys,
+        "generate",
+        "op",
+        "--size",
+        "3",
+        "--seed",
+        "0",
+        "--density",
+        "0.3",
+        "-o",
+        tmp_path / "p.yaml",
+    )
+    assert (code, out, err) == (
+        2,
+        "",
+        "tamp: error: tamp generate: --density: family 'op' has no density\n",
+    )
 
 
 def test_solve_render_writes_the_storyboard_and_the_viewer(capsys, op3, tmp_path) -> None:
@@ -380,6 +495,9 @@ def test_python_m_takes_the_current_folder_off_the_path(monkeypatch, tmp_path) -
         monkeypatch.setattr(sys, "path", [first, "/x"])
         cli._forget_the_current_folder()
         assert sys.path == ["/x"]
+    monkeypatch.setattr(sys, "path", [])
+    cli._forget_the_current_folder()
+    assert sys.path == []
     monkeypatch.setattr(sys, "path", ["/nonexistent", "/x"])
     cli._forget_the_current_folder()
     assert sys.path == ["/nonexistent", "/x"]

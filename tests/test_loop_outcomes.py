@@ -336,6 +336,7 @@ def test_a_plan_the_validator_rejects_is_the_grounders_error(
         f"(tamp-sim-planar) accepted but the validator rejects: {violations[0]}{more}"
     )
     assert plan.stats.validation_s == 0.375
+    assert plan.stats.total_s == round(clock.spent("task_planning", "feedback"), 6)  # no 0.375
     assert plan.stats.makespan is None
     assert lines[-1].endswith(": rejected by the validator in 0.38 s")
 
@@ -812,13 +813,32 @@ class _Logging(SamplingGrounder):
         return super().ground(skeleton, check, deadline)
 
 
-def test_a_supervised_solve_hands_over_progress_and_component_logs(caplog) -> None:
-    caplog.set_level(logging.INFO, logger="tamp.grounder.logging")
+class _Records(logging.Handler):
+    def __init__(self) -> None:
+        super().__init__()
+        self.records: list[logging.LogRecord] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.records.append(record)
+
+
+def test_a_supervised_solve_hands_over_progress_and_component_logs() -> None:
+    """Each record reaches the parent's handlers of the logger it was logged under (here one
+    on ``tamp`` that keeps them to itself, as ``tamp solve -vv``'s does)."""
+    logger, handler = logging.getLogger("tamp"), _Records()
+    saved = logger.level, logger.propagate
+    logger.addHandler(handler)
+    logger.setLevel(logging.DEBUG)
+    logger.propagate = False
     lines: list[str] = []
     spec = _spec("logging", "planar", task_planner={"name": "smt"}, feedback="block")
-    plan = solve_supervised(op_problem(3, 0), spec, _registry(), "l", 60.0, lines.append)
+    try:
+        plan = solve_supervised(op_problem(3, 0), spec, _registry(), "l", 60.0, lines.append)
+    finally:
+        logger.removeHandler(handler)
+        logger.level, logger.propagate = saved
     assert (plan.status, plan.problem, plan.pipeline) == ("solved", "op-3-seed0", "l")
-    logged = [r.getMessage() for r in caplog.records if r.name == "tamp.grounder.logging"]
+    logged = [r.getMessage() for r in handler.records if r.name == "tamp.grounder.logging"]
     assert logged[0] == "grounding 2 actions" and len(logged) == plan.stats.skeletons
     assert len(lines) == plan.stats.skeletons and lines[-1].endswith("s)")
 
@@ -895,6 +915,88 @@ def test_a_supervised_solve_is_stopped_at_the_timeout_given_not_the_pipelines() 
     assert plan.status == "timeout"
 
 
+def test_a_supervised_solve_counts_set_up_from_started() -> None:
+    """Started 10 s before the call: at least that much set-up, in the solve's process."""
+    spec = _spec("refuser", "planar", task_planner={"name": "smt", "options": {"max_horizon": 2}})
+    spec = spec.model_copy(update={"feedback": "block"})
+    plan = solve_supervised(op_problem(3, 0), spec, _registry(), started=time.monotonic() - 10)
+    assert plan.status == "infeasible" and plan.stats.setup_s >= 10
+
+
+def test_bad_options_found_in_the_solves_process_name_the_pipeline_file(tmp_path) -> None:
+    """smt refuses a min_horizon above its max_horizon when it is built (in the child)."""
+    path = tmp_path / "mine.yaml"
+    planner = {"name": "smt", "options": {"min_horizon": 5, "max_horizon": 2}}
+    doc = {"task_planner": planner, "grounder": {"name": "refuser"}, "feedback": "block"}
+    path.write_text(json.dumps({**doc, "motion": {"name": "planar"}}))
+    with pytest.raises(InputError) as raised:
+        solve_supervised(op_problem(3, 0), path, _registry(), timeout_s=60.0)
+    assert str(raised.value) == (
+        f"{path}: task_planner.options.min_horizon: 5 is above max_horizon (2)"
+    )
+
+
+class _SleepsInInit(_Refuser):
+    """A grounder whose constructor never returns."""
+
+    name = "sleeps-in-init"
+
+    def __init__(self, *args: object) -> None:
+        time.sleep(3600)
+
+
+def test_a_supervised_solve_stopped_in_its_set_up_blames_the_set_up() -> None:
+    spec = _spec("sleeps-in-init", "planar", task_planner={"name": "smt"}, feedback="block")
+    plan = solve_supervised(op_problem(3, 0), spec, _registry(), "z", 0.5, grace_s=0.25)
+    assert (plan.status, plan.problem, plan.pipeline) == ("timeout", "op-3-seed0", "z")
+    assert plan.message == (
+        "the overall timeout was reached: the set-up (loading the problem and the components) "
+        "had not returned 0.25 s after the deadline, and the solve was stopped"
+    )
+    assert plan.stats.setup_s >= 0.75 and plan.stats.skeletons == 0
+
+
+class _Costed(SamplingGrounder):
+    """smp2's sampler, its grounding given an objective of 2.5 (``optimal``, ``bound``: the
+    class's)."""
+
+    name = "costed"
+    optimal: ClassVar[bool] = False
+    bound: ClassVar[float | None] = None
+
+    def ground(self, skeleton, check, deadline):
+        result = super().ground(skeleton, check, deadline)
+        if result.grounding is None:
+            return result
+        grounding = dataclasses.replace(
+            result.grounding, objective=2.5, optimal=self.optimal, bound=self.bound
+        )
+        return dataclasses.replace(result, grounding=grounding)
+
+
+@pytest.mark.parametrize(
+    ("optimal", "bound", "claimed"),
+    [
+        (True, None, (True, 2.5)),
+        (True, 1.25, (True, 2.5)),
+        (False, 1.25, (False, 1.25)),
+        (False, None, (False, None)),
+    ],
+)
+def test_a_plans_objective_bound_is_the_objective_once_optimal(
+    monkeypatch, optimal, bound, claimed
+) -> None:
+    """``objective_bound``: the objective itself when it is proven optimal, else the
+    grounder's bound, if any."""
+    monkeypatch.setattr(_Costed, "optimal", optimal)
+    monkeypatch.setattr(_Costed, "bound", bound)
+    spec = _spec("costed", "planar", task_planner={"name": "smt"}, feedback="block")
+    plan = solve(op_problem(3, 0), spec, _registry(), "c", 60.0)
+    assert plan.status == "solved", plan.message
+    s = plan.stats
+    assert (s.objective, (s.objective_optimal, s.objective_bound)) == (2.5, claimed)
+
+
 _LOCAL = (
     _Planner,
     _Incomplete,
@@ -919,4 +1021,6 @@ _LOCAL = (
     _Logging,
     _Suicidal,
     _Slow,
+    _SleepsInInit,
+    _Costed,
 )
