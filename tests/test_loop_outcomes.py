@@ -997,6 +997,83 @@ def test_a_plans_objective_bound_is_the_objective_once_optimal(
     assert (s.objective, (s.objective_optimal, s.objective_bound)) == (2.5, claimed)
 
 
+class _BadCheck(PlanarBackend):
+    """planar, raising when the grounder asks it to check a step."""
+
+    name = "bad-check"
+
+    def check_step(self, world, step):
+        raise ValueError("no world")
+
+
+def test_a_backend_that_raises_checking_a_step_for_the_grounder_is_named() -> None:
+    spec = _spec("sampling", "bad-check", task_planner={"name": "smt"}, feedback="block")
+    plan = solve(op_problem(3, 0), spec, _registry(), "b", 60.0)
+    assert (plan.status, plan.message) == (
+        "error",
+        "motion backend 'bad-check' (local) raised ValueError in check_step(): no world",
+    )
+
+
+class _NoList(BlockPolicy):
+    """Learns None from a failure: no list of constraints."""
+
+    name = "no-list"
+
+    def after_grounding(self, skeleton, result):
+        return None
+
+
+def test_a_feedback_policy_that_breaks_its_contract_is_named() -> None:
+    spec = _spec(feedback="no-list")
+    plan = solve(op_problem(3, 0), spec, _registry(), "n", 60.0)
+    assert (plan.status, plan.message) == (
+        "error",
+        "feedback policy 'no-list' (local) after_grounding() returned None, expected a list of "
+        "Constraint",
+    )
+
+
+class _WrongFailure(PlanarBackend):
+    """planar, answering a step check with a string: no StepFailure."""
+
+    name = "wrong-failure"
+
+    def check_step(self, world, step):
+        return "blocked"
+
+
+def test_a_backend_whose_step_check_breaks_its_contract_is_named() -> None:
+    spec = _spec("sampling", "wrong-failure", task_planner={"name": "smt"}, feedback="block")
+    plan = solve(op_problem(3, 0), spec, _registry(), "w", 60.0)
+    assert plan.status == "error"
+    assert plan.message.startswith("motion backend 'wrong-failure' (local) check_step() returned")
+
+
+class _FailsThenProves(_ProvingRefuser):
+    """Declares it proves; fails the first skeleton at step 0 (no proof), then calls every
+    skeleton infeasible (a proof, and nothing learnt)."""
+
+    name = "fails-then-proves"
+    calls: ClassVar[list[int]] = []
+
+    def ground(self, skeleton, check, deadline):
+        _FailsThenProves.calls.append(len(skeleton))
+        if len(_FailsThenProves.calls) == 1:
+            return GroundingResult(GroundingStatus.FAILED, failed_step=0, reason="no sample")
+        return super().ground(skeleton, check, deadline)
+
+
+def test_one_failure_that_proves_nothing_leaves_the_end_of_skeletons_unproven() -> None:
+    _FailsThenProves.calls = []
+    plan = _refused("fails-then-proves", horizon=4)
+    assert len(_FailsThenProves.calls) > 1
+    assert (plan.status, plan.infeasibility_proven) == ("infeasible", False)
+    assert plan.message.endswith(
+        " left after pruning by failures that prove nothing (sampling, motion)"
+    )
+
+
 _LOCAL = (
     _Planner,
     _Incomplete,
@@ -1023,4 +1100,8 @@ _LOCAL = (
     _Slow,
     _SleepsInInit,
     _Costed,
+    _BadCheck,
+    _NoList,
+    _WrongFailure,
+    _FailsThenProves,
 )

@@ -1,6 +1,7 @@
 """Mutation testing of the core's promises with mutmut (``docs/reliability.md``, "Mutation testing").
 
     python tools/mutation.py PROFILE [--jobs N] [--min-score PERCENT] [--fresh] [--list]
+        [--verify [--verify-with TESTS ...]]
 
 A profile names the modules to mutate and the tests that mirror them (``PROFILES`` below). Each
 profile runs in a folder of its own, ``.mutation/PROFILE`` (ignored by git and ruff), holding
@@ -77,11 +78,57 @@ QUICK_PLANS = (
 
 HAND_MADE = ("tests/test_rules.py", "tests/test_validate_rules.py")
 
+# the loop's tests but three that each take seconds and decide nothing the others do not: a
+# dozen hypothesis solves (the in-process solves below reach every path they do), the same
+# plan in two fresh processes (z3's contexts, not the loop), and tamp solve end to end (the
+# cli profile's); the loop's outcomes on a fake clock first, the fastest to fail
+LOOP_TESTS = (
+    "tests/test_loop_outcomes.py",
+    "tests/test_loop.py",
+    "tests/test_supervise.py",
+    "--deselect=tests/test_loop.py::test_every_solved_plan_validates",
+    "--deselect=tests/test_loop.py::test_a_plan_does_not_depend_on_earlier_solves_in_the_process",
+    "--deselect=tests/test_supervise.py::"
+    "test_tamp_solve_writes_the_timeout_plan_of_a_stopped_grounder",
+)
+
+# the command's own logic: not _parser (every test of the command goes through it, so each of
+# its mutants, most of them help texts, would cost the whole of the command's tests; a flag's
+# name and type are exercised by each test that passes it), nor what draws, replays in physics
+# or writes a plugin (cmd_show, show_html, write_html, render_3d, execute_in_physics, cmd_new:
+# tests/viz, the sapien plugin's tests and tests/test_scaffold.py test those)
+CLI_FUNCTIONS = (
+    *(
+        f"x_{f}"
+        for f in (
+            "main",
+            "_silence_stdout",
+            "debugging",
+            "cmd_plugins",
+            "cmd_generate",
+            "_density",
+            "_generated",
+            "cmd_solve",
+            "_gap",
+            "_summary",
+            "_summary_lines",
+            "cmd_validate",
+            "_forget_the_current_folder",
+        )
+    ),
+    "xǁ_EscapingFormatterǁ*",
+    "xǁ_progressǁ*",
+)
+
 PROFILES = {
     "rules": Profile(("rules.py",), HAND_MADE),
     "validate": Profile(("validate.py",), HAND_MADE),
-    "loop": Profile(("loop.py",), ("tests/test_loop.py", "tests/test_supervise.py")),
-    "cli": Profile(("cli.py",), ("tests/test_cli.py", "tests/test_cli_escapes.py")),
+    "loop": Profile(("loop.py",), LOOP_TESTS),
+    "cli": Profile(
+        ("cli.py",),
+        ("tests/test_cli_outcomes.py", "tests/test_cli.py", "tests/test_cli_escapes.py"),
+        functions=tuple(f"tamp_core.cli.{f}__mutmut_*" for f in CLI_FUNCTIONS),
+    ),
     "files": Profile(("files.py",), ("tests/test_files.py", "tests/test_files_writes.py")),
     "contracts": Profile(("contracts.py",), ("tests/test_contracts.py",)),
     # CI's short pass (make mutation-quick): the geometric rules and the validator's checks of
@@ -112,6 +159,13 @@ EXACTLY_1E_6 = (
     "would make a primitive below the 1e-5 m bound"
 )
 
+VALIDATE_TASK = (
+    "validate() grounds the problem itself when given no task: the same task the loop passes"
+)
+STOPPED_NAMES = (
+    "solve_supervised names the plan's problem and pipeline after every path, this one too"
+)
+
 EQUIVALENT: dict[tuple[str, str], str] = {
     (
         "x_check_world_step",
@@ -124,6 +178,69 @@ EQUIVALENT: dict[tuple[str, str], str] = {
         "x_check_step",
         "violations = stacking(None, poses, support, obj, kind, hand_pose, on, step)",
     ): "stacking() does not read its problem argument",
+    (
+        "x_solve_supervised",
+        "plan = Plan(problem='XXXX', pipeline='', status='error', message=str(died))",
+    ): STOPPED_NAMES,
+    (
+        "x_solve_supervised",
+        "plan = Plan(problem='', pipeline='XXXX', status='error', message=str(died))",
+    ): STOPPED_NAMES,
+    (
+        "x__validated",
+        "def f(run: _Run, grounding: Grounding, trajectories: tuple[object, ...] | None, "
+        "grounded_by: str, note: str='XXXX') -> Plan:",
+    ): "the one caller, _iterate, always passes note",
+    ("x__validated", "violations = validate(run.problem, plan, None)"): VALIDATE_TASK,
+    ("x__validated", "violations = validate(run.problem, plan)"): VALIDATE_TASK,
+    **{
+        ("xǁ_Runǁlearn", line): (
+            "the default is never read: every grounder has proves_infeasibility (Grounder's "
+            "False), and a motion failure reaches it with proven False, which ends the and"
+        )
+        for line in (
+            "proven = proven and getattr(type(getattr(self.parts, field)), "
+            "'proves_infeasibility', True)",
+            "proven = proven and getattr(type(getattr(self.parts, field)), "
+            "'proves_infeasibility', None)",
+            "proven = proven and getattr(type(getattr(self.parts, field)), 'proves_infeasibility')",
+        )
+    },
+    **{
+        ("xǁ_Runǁlearn", f"if not getattr(type(self.parts.task_planner), 'stays'{default}):"): (
+            "the default is never read: every task planner has stays (TaskPlanner's False)"
+        )
+        for default in (", None", ", True", "")
+    },
+    ("x__forward_logs", "logger.propagate = None"): (
+        "logging reads propagate as a truth value: None stops a record as False does"
+    ),
+    (
+        "x_solve_supervised",
+        "return solve(problem, spec, registry, None, timeout_s, send, source, started=started, "
+        "checkpoint=send)",
+    ): "the parent names the plan's pipeline by its label whatever the child's solve called it",
+    (
+        "x_solve_supervised",
+        "registry = registry if registry is not None or True else load_registry()",
+    ): (
+        "a registry left None is loaded where it is used, by load_pipeline and by the "
+        "child's solve: the same installed plugins"
+    ),
+    **{
+        (function, "say = progress or (lambda _msg: 0)"): (
+            "what the progress callback returns is never read"
+        )
+        for function in ("x_solve", "x_solve_supervised")
+    },
+    (
+        "x__stopped",
+        "return Plan(problem='XXXX', pipeline='', status='timeout', message=message, stats=stats)",
+    ): STOPPED_NAMES,
+    (
+        "x__stopped",
+        "return Plan(problem='', pipeline='XXXX', status='timeout', message=message, stats=stats)",
+    ): STOPPED_NAMES,
 }
 """(mangled function, the mutated line as :func:`mutated_line` shows it) -> why the mutant
 changes no behaviour; docs/reliability.md groups them."""
@@ -248,17 +365,20 @@ def tally(work: Path, profile: Profile) -> dict[str, Tally]:
     return out
 
 
-def verify(work: Path, profile: Profile, survivors: list[str]) -> list[str]:
+def verify(
+    work: Path, profile: Profile, survivors: list[str], tests: list[str] | None = None
+) -> list[str]:
     """The survivors that the tests as they are now still let live: each is run against the
-    profile's tests (the working tree's, copied over mutmut's copy) the way mutmut runs it,
-    in its copy of the sources with MUTANT_UNDER_TEST naming it."""
+    profile's tests, or ``tests`` (pytest arguments: a survivor already lived through the
+    others), the working tree's copied over mutmut's copy, the way mutmut runs it, in its
+    copy of the sources with MUTANT_UNDER_TEST naming it."""
     mutants = work / "mutants"
     shutil.copytree(ROOT / "tests", mutants / "tests", dirs_exist_ok=True)
     alive = []
     for name in survivors:
         env = dict(os.environ, MUTANT_UNDER_TEST=name, HYPOTHESIS_PROFILE="ci")
         command = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:xdist"]
-        command += ["-p", "no:cacheprovider", "--rootdir=.", *profile.tests]
+        command += ["-p", "no:cacheprovider", "--rootdir=.", *(tests or profile.tests)]
         done = subprocess.run(command, cwd=mutants, env=env, capture_output=True)
         if done.returncode == 0:
             alive.append(name)
@@ -285,6 +405,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--verify", action="store_true", help="run each survivor against the tests as they are"
     )
+    parser.add_argument(
+        "--verify-with",
+        action="append",
+        metavar="TESTS",
+        help="with --verify: run the survivors against these tests only (repeatable)",
+    )
     args = parser.parse_args(argv)
     profile = PROFILES[args.profile]
     work = prepare(args.profile, profile, args.fresh)
@@ -299,9 +425,11 @@ def main(argv: list[str] | None = None) -> int:
     tallies = tally(work, profile)
     if args.verify:
         for t in tallies.values():
-            alive = set(verify(work, profile, [key for key, _ in t.survived]))
-            t.killed += len(t.survived) - len(alive)
-            t.survived = [(key, line) for key, line in t.survived if key in alive]
+            # a mutant mutmut has not run yet stays so: verifying is for survivors
+            survivors = [key for key, line in t.survived if not line.startswith("[not checked]")]
+            alive = set(verify(work, profile, survivors, args.verify_with))
+            t.killed += len(survivors) - len(alive)
+            t.survived = [(k, line) for k, line in t.survived if k in alive or k not in survivors]
     for module, t in tallies.items():
         for key, line in t.wording if args.wording else ():
             print(f"  wording {key}: {line}")
