@@ -84,9 +84,10 @@ class OptOptions(BaseModel):
     formulation, the back ends, the search, the tools.
 
     A user sets ``objective``, ``solver`` (with ``solver: cpsat``, also ``workers`` and
-    ``lattice_m``) and ``export_programs``. The others (``proof_solver`` and the search's
-    ``confine``, ``points``, ``decide``, ``lazy``, ``iis``) are research knobs: each changes how a
-    skeleton's program is settled, and its default is the measured best (docs/grounders.md)."""
+    ``lattice_m``) and ``export_programs``. The others (``proof_solver``, ``outer`` and the
+    search's ``confine``, ``points``, ``decide``, ``lazy``, ``iis``) are research knobs: each
+    changes how a skeleton's program is settled, and its default is the measured best
+    (docs/grounders.md)."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
@@ -123,6 +124,17 @@ class OptOptions(BaseModel):
         "the solver of the last, hardest program of a skeleton (the proof of its optimum "
         "after the pairs' relaxations); none: the solver",
         default=None,
+    )
+    outer: bool = _option(
+        "backends",
+        "research",
+        "circle-miqcp: the grounding programs SCIP would solve go to an exact lazy outer "
+        "approximation on "
+        "HiGHS instead (backends/outer.py: each disc pair's non-overlap as a disjunction over an "
+        "inscribed polygon's edges, refined at the solution's angle, the squared moves by "
+        "tangent cuts, until a checked point is within the proof gap of the bound); not with "
+        "iis: scip. false: SCIP's spatial branch and bound",
+        default=False,
     )
 
     # ---- the search: how a skeleton's program is settled (research knobs)
@@ -320,8 +332,9 @@ class _OptimizationGrounder(Grounder[OptOptions]):
         A CP-SAT solution needs none: it is a point of the lattice, exact, not within a
         tolerance of one. (With the binaries fixed, some rows are no longer difference rows
         on the lattice, so CP-SAT could only call the polish "optimal on the lattice only",
-        and the solution stood anyway.)"""
-        if (gm.solver_name or self.options.solver) == "cpsat":
+        and the solution stood anyway.) Nor does the outer approximation's: its point is a
+        convex QP's, checked against every row (:mod:`.backends.outer`)."""
+        if self._backend(gm.solver_name or self.options.solver) in ("cpsat", "outer"):
             return
         import pyomo.environ as pyo
 
@@ -350,6 +363,13 @@ class _OptimizationGrounder(Grounder[OptOptions]):
 
         options = self.options
         return make_solver(name or options.solver, options.lattice_m, options.workers)
+
+    def _backend(self, name: str) -> str:
+        """The back end that solves a program given to solver ``name``: the outer
+        approximation instead of SCIP for the circle model with option ``outer``."""
+        if name == "scip" and self.shape == "circle" and self.options.outer:
+            return "outer" if self.options.iis != "scip" else name
+        return name
 
     def decides(self) -> bool:
         """Whether hard guesses go to CP-SAT (option ``decide``): it needs the AABB model,
@@ -389,7 +409,7 @@ class _OptimizationGrounder(Grounder[OptOptions]):
         from tamp_grounder_opt.backends import run
         from tamp_grounder_opt.search.warmstart import carry_over
 
-        name = gm.solver_name or self.options.solver
+        name = self._backend(gm.solver_name or self.options.solver)
         if gm.solver is None:
             gm.solver = self.solver_for(gm, name)
         if start:

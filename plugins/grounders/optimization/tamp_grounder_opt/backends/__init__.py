@@ -1,12 +1,14 @@
 """The solver back ends: HiGHS, SCIP and Gurobi through Pyomo's persistent interfaces
-(:mod:`.solve`), and OR-Tools CP-SAT on an integer lattice (:mod:`.cpsat`, :mod:`.lattice`).
+(:mod:`.solve`), OR-Tools CP-SAT on an integer lattice (:mod:`.cpsat`, :mod:`.lattice`), and
+an outer approximation of discs apart on HiGHS (:mod:`.outer`).
 
 A back end takes a Pyomo model, any model, and knows nothing of grounding: it solves what it
 is given and says what came of it. The grounder and the search use the back ends through this
 package only, and this is all of it:
 
 - :func:`make_solver` ``(name, lattice_m, workers)``: a solver that keeps a model (Pyomo's
-  persistent interfaces; CP-SAT's translation), or ValueError saying why there is none;
+  persistent interfaces; CP-SAT's translation; ``outer``, the exact outer approximation on
+  HiGHS of discs apart, :mod:`.outer`), or ValueError saying why there is none;
 - :func:`run` ``(solver, name, model, time_limit, gap, nodes, start)``: one solve, and what
   came of it, an :class:`Outcome`: optimal only when proven (to :data:`PROOF_GAP`), a time
   limit or a solver that cannot take the model an outcome with a reason, never an exception;
@@ -25,7 +27,8 @@ package only, and this is all of it:
 Its modules: :mod:`.solve` (the Pyomo back ends, and the dispatch), :mod:`.cpsat` and
 :mod:`.lattice` (CP-SAT on a lattice, and when that is exact), :mod:`.program` (a linear
 program as arrays, from a model or from an MPS file), :mod:`.highs` (HiGHS's settings, and
-programs as arrays), :mod:`.scip` (points apart), :mod:`.outcome`.
+programs as arrays), :mod:`.scip` (points apart), :mod:`.outer` (the circle model on HiGHS,
+by a lazy outer approximation), :mod:`.outcome`.
 
 May import: nothing of the other layers (``tamp_core`` and third-party libraries only). The
 tools may import its modules directly.

@@ -51,8 +51,19 @@ a metre, the validator's tolerance, and no solver here is more exact."""
 
 def make_solver(name: str, lattice_m: float = 1e-5, workers: int = 2):
     """A persistent solver interface (for ``cpsat``: a translation to a lattice of
-    ``lattice_m`` metres, solved with ``workers`` workers), or ValueError saying why there is
+    ``lattice_m`` metres, solved with ``workers`` workers; for ``outer``: the exact outer
+    approximation on HiGHS of :mod:`.outer`), or ValueError saying why there is
     none."""
+    if name == "outer":
+        try:
+            import highspy  # noqa: F401 - the outer approximation's solver
+        except ImportError as err:
+            raise ValueError(
+                f"solver 'outer' is not available ({INSTALL['highs']}): {err}"
+            ) from None
+        from tamp_grounder_opt.backends.outer import OuterSolver
+
+        return OuterSolver()
     if name == "cpsat":
         try:
             from tamp_grounder_opt.backends.cpsat import CpSatSolver
@@ -206,6 +217,8 @@ def run(
         return Outcome("optimal", value, value)
     if name == "cpsat":
         return solver.solve(model, time_limit, gap)
+    if name == "outer":
+        return solver.solve(model, time_limit, gap, start)
     try:
         with solver_output_discarded():
             res = solver.solve(
