@@ -1,7 +1,7 @@
 """The tables of ``docs/results.md`` whose bench records are kept in the repository, printed in
 Markdown from those records (issue 25, 3).
 
-    python tools/results_tables.py [rearrange] [rearrange-fresh] [--table-i] [--stats]
+    python tools/results_tables.py [TABLE ...] [--table-i] [--stats]    (TABLE: of TABLES below)
     python tools/results_tables.py --records docs/data/DIR/runs.jsonl ... [--table-i]
 
 Only ``docs/data/`` is read, and only the data sets of ``RUNS`` below have records there; every
@@ -18,6 +18,11 @@ fractions of it, the figures issue 26's criteria are stated in.
 cell from the latest file that has it) instead of a named data set, as the statistics table
 (and Table I's layout with ``--table-i``): for a benchmark whose records were just added,
 such as the paper's protocol on seeds 0-49 and 10000-10049, before it has a data set here.
+
+``table-i``: the paper's protocol (OP-3 … OP-9, Chess, Tower; OPT-IIS) on seeds 0-49, in
+Table I's layout beside the paper's rows (``docs/data/table-i/runs-0-49.jsonl``);
+``table-i-fresh``: the same on seeds 10000-10049, which nothing was tuned on, as the
+statistics table (``runs-10000-10049.jsonl``). ``--stats`` adds the statistics to the first.
 
 ``rearrange``: the table of results.md's "Rearrange" section, one row per cell (family, size
 and density) in Table I's order, from ``docs/data/rearrange/``. A cell that several runs
@@ -70,6 +75,8 @@ RUNS = {
         ROOT / "docs/data/rearrange/runs-multistay-d60.jsonl",
     ),
     "rearrange-fresh": (ROOT / "docs/data/rearrange/runs-multistay-fresh.jsonl",),
+    "table-i": (ROOT / "docs/data/table-i/runs-0-49.jsonl",),
+    "table-i-fresh": (ROOT / "docs/data/table-i/runs-10000-10049.jsonl",),
 }
 """Per data set, its runs oldest first: a later run's cell replaces an earlier run's."""
 
@@ -207,7 +214,17 @@ def _fraction(ours: float | None, paper: float | None) -> str:
     return f"{ours / paper:.2g}"
 
 
-TABLES = {"rearrange": rearrange_table, "rearrange-fresh": rearrange_table}
+def table_i(records: list[dict]) -> str:
+    """Table I's layout, as ``tamp bench`` writes ``table.md``, with the paper's rows."""
+    return table_markdown(records) + seeds_note(records)
+
+
+TABLES = {
+    "rearrange": rearrange_table,
+    "rearrange-fresh": rearrange_table,
+    "table-i": table_i,
+    "table-i-fresh": stats_table,
+}
 """Per data set of ``RUNS``, the function that prints its table."""
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -95,3 +96,34 @@ def test_the_kept_rearrange_records_print_their_statistics(capsys):
     )
     row += f"| {cell['median']} | {cell['p90']} | {cell['max']} | - | - | - |"
     assert row in shown.splitlines() and row in alone.splitlines()
+
+
+GENERATED = re.compile(
+    r"<!-- generated: python tools/results_tables\.py (?P<args>[^>]*?) -->\n"
+    r"(?P<body>.*?)<!-- end generated -->",
+    re.S,
+)
+"""A block of docs/results.md printed by the tool: the command in the opening comment."""
+
+
+def test_every_generated_table_of_the_results_page_is_what_the_tool_prints(capsys):
+    """Each block of docs/results.md between ``<!-- generated: python tools/results_tables.py
+    ARGS -->`` and ``<!-- end generated -->`` is exactly what the tool prints for ARGS from
+    the records kept under docs/data/: a table there cannot drift from its records."""
+    tool = _tool()
+    text = (ROOT / "docs/results.md").read_text()
+    blocks = list(GENERATED.finditer(text))
+    assert len(blocks) >= 3
+    for block in blocks:
+        assert tool.main(block["args"].split()) == 0
+        printed = capsys.readouterr().out
+        assert block["body"].strip() == printed.strip(), block["args"]
+
+
+def test_a_block_that_differs_from_its_records_is_found():
+    """The pattern reads a block, and a changed figure would not match the tool's output."""
+    page = "<!-- generated: python tools/results_tables.py table-i --stats -->\n| a |\n"
+    page += "<!-- end generated -->\n"
+    (block,) = GENERATED.finditer(page)
+    assert block["args"].split() == ["table-i", "--stats"]
+    assert block["body"].strip() == "| a |"
