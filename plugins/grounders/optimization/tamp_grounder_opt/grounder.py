@@ -238,12 +238,16 @@ class _OptimizationGrounder(Grounder[OptOptions]):
         from tamp_grounder_opt.tools.export import ProgramExport
 
         self.builder = ModelBuilder(problem, self.shape, options.objective)
+        self.needed: set[Group] = set()
+        """The lazy groups a solution of the skeleton being grounded violated
+        (:meth:`solve_lazily`)."""
         self.export = ProgramExport(options.export_programs) if options.export_programs else None
 
     def ground(self, skeleton: Skeleton, check: StepCheck, deadline: float) -> GroundingResult:
         from tamp_grounder_opt.search.confined import ConfinedSearch
         from tamp_grounder_opt.search.relax import NO_BUFFER, Screening, cuts_of, screen
 
+        self.needed = set()
         if self.export is not None:
             self.export.start(len(skeleton))
         try:
@@ -479,10 +483,17 @@ class _OptimizationGrounder(Grounder[OptOptions]):
         for every group, is the full model's optimum; and if a relaxation is infeasible, so is
         the full model. Most pairs never bind (the table is large), so the models solved stay
         small: this is what makes grounding a long skeleton fast.
+
+        A group that a solution of this skeleton violated once, in any of its programs
+        (``needed``), starts on in the next ones: any set of groups switched on is a
+        relaxation, and the guesses and the proof of one skeleton bind the same pairs, so
+        each would otherwise repeat the rounds that found them (circle OP-5 seeds 0-4 and
+        10000-10004: the same optima, median CPU 8.4 s -> 4.8 s; design notes).
         """
         if self.options.lazy:
             for group in gm.lazy:
-                gm.groups[group].deactivate()
+                if group not in self.needed:
+                    gm.groups[group].deactivate()
         while True:
             # each round from the start: it satisfies every group, the round's solution not
             outcome = self.solve_once(gm, deadline, nodes, kind, start=gm.start is not None)
@@ -493,6 +504,7 @@ class _OptimizationGrounder(Grounder[OptOptions]):
                 return outcome
             for group in violated:
                 gm.groups[group].activate()
+                self.needed.add(group)
 
     def _grounding(
         self, skeleton, gm: GroundingModel, objective, optimal, bound: float | None = None
