@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tamp_grounder_opt.backends.solve import make_solver, run
 from tamp_grounder_opt.formulation.model import ModelBuilder
 from tamp_grounder_opt.grounder import CircleMiqcpGrounder, OptOptions
 from tamp_grounder_opt.search.points import Disc, PointProgram, lone_points
@@ -22,6 +21,7 @@ from tamp_core.grounding import GroundingStatus
 from tamp_core.model import Problem
 from tamp_core.skeleton import Skeleton
 from tamp_core.validate import validate
+from tests.plugins.grounders.optimization.irreducible import assert_irreducible_for_scip
 
 FAR = 1e9
 
@@ -245,17 +245,7 @@ def test_an_iis_found_by_geometry_is_irreducible_for_scip(n, seed, parked):
     gm = g.builder.build(skeleton)
     iis = {grp for grp in gm.groups if grp.conflict() in result.conflicts}
     assert len(iis) == len(result.conflicts)
-    solver = make_solver("scip")
-    gm.model.objective.deactivate()
-
-    def feasible(active) -> bool:
-        for grp, block in gm.groups.items():
-            block.activate() if grp in active else block.deactivate()
-        return run(solver, "scip", gm.model, 60).status != "infeasible"
-
-    assert not feasible(iis)
-    for grp in iis:
-        assert feasible(iis - {grp}), grp
+    assert_irreducible_for_scip(gm, iis)
 
 
 def test_the_parts_are_the_coupled_components_and_lone_buffers():
