@@ -85,8 +85,8 @@ def programs(draw):
 @settings(max_examples=6, deadline=None, derandomize=True)
 @given(programs())
 def test_outer_and_scip_agree_on_status_and_optimum(args):
-    """Six derandomized draws (each a dozen outer rounds or more;
-    fifteen took 57 s): the option is a research one, measured in the design notes."""
+    """Six derandomized draws (fifteen took 57 s here): the option is a research one, and its
+    speed is measured in the design notes, not here."""
     scip = run(make_solver("scip"), "scip", _program(*args), 120)
     model = _program(*args)
     outer = run(make_solver("outer"), "outer", model, 120)
