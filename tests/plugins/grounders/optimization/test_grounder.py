@@ -25,6 +25,7 @@ from tamp_core.rules import check_step, hand_clearance
 from tamp_core.skeleton import Skeleton
 from tamp_core.validate import validate
 from tests.conftest import op_problem, target_and_blocker
+from tests.plugins.grounders.optimization.irreducible import assert_irreducible
 
 FAR = 1e9
 QUARTERS = (0.0, math.pi / 2)
@@ -180,17 +181,7 @@ def test_iis_is_infeasible_and_irreducible():
     gm = g.builder.build(skeleton)
     iis = [grp for grp in gm.groups if grp.conflict() in result.conflicts]
     assert len(iis) == len(result.conflicts)
-    solver = make_solver("highs")
-    gm.model.objective.deactivate()
-
-    def feasible(active) -> bool:
-        for grp, block in gm.groups.items():
-            block.activate() if grp in active else block.deactivate()
-        return run(solver, "highs", gm.model, 60).status != "infeasible"
-
-    assert not feasible(set(iis))
-    for grp in iis:
-        assert feasible(set(iis) - {grp}), grp
+    assert_irreducible(gm, iis, "highs")
 
 
 def test_a_time_limit_inside_the_iis_search_is_a_reported_status():
@@ -356,6 +347,7 @@ from tamp_core.families.op import OpFamily
 from tamp_core.loop import solve
 from tamp_core.pipeline import load_pipeline
 from tamp_core.plugins import load_registry
+from tests.plugins.grounders.optimization.irreducible import assert_irreducible
 spec, label = load_pipeline("opt-iis")
 plan = solve(OpFamily().generate(3, 0), spec, load_registry(), label, timeout_s=60)
 print(plan.status, "|", plan.message)

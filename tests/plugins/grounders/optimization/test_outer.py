@@ -21,7 +21,7 @@ from tamp_core.families.op import OpFamily
 from tamp_core.grounding import GroundingStatus
 from tamp_core.skeleton import Skeleton
 from tamp_core.validate import validate
-from tests.plugins.grounders.optimization.irreducible import assert_irreducible_for_scip
+from tests.plugins.grounders.optimization.irreducible import assert_irreducible
 from tests.plugins.grounders.optimization.test_grounder import TOY_PLAN, cramped
 
 FAR = 1e9
@@ -159,4 +159,4 @@ def test_an_iis_on_outer_is_infeasible_and_every_proper_subset_feasible():
     gm = g.builder.build(skeleton)
     iis = [grp for grp in gm.groups if grp.conflict() in result.conflicts]
     assert len(iis) == len(result.conflicts)
-    assert_irreducible_for_scip(gm, iis)
+    assert_irreducible(gm, iis)

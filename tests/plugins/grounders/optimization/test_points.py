@@ -21,7 +21,7 @@ from tamp_core.grounding import GroundingStatus
 from tamp_core.model import Problem
 from tamp_core.skeleton import Skeleton
 from tamp_core.validate import validate
-from tests.plugins.grounders.optimization.irreducible import assert_irreducible_for_scip
+from tests.plugins.grounders.optimization.irreducible import assert_irreducible
 
 FAR = 1e9
 
@@ -245,7 +245,7 @@ def test_an_iis_found_by_geometry_is_irreducible_for_scip(n, seed, parked):
     gm = g.builder.build(skeleton)
     iis = {grp for grp in gm.groups if grp.conflict() in result.conflicts}
     assert len(iis) == len(result.conflicts)
-    assert_irreducible_for_scip(gm, iis)
+    assert_irreducible(gm, iis)
 
 
 def test_the_parts_are_the_coupled_components_and_lone_buffers():
