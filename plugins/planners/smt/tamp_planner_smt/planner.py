@@ -99,6 +99,21 @@ def _private_z3_context(solver, env: Environment) -> None:
     solver.converter = Z3Converter(env, z3_ctx=ctx)
 
 
+Template = tuple[Any, list[tuple[Any, Callable[[str, int], str], str, int]]]
+"""The transition at step 0 as z3's term, and each of its symbols with its naming function,
+what it names and its offset from the step."""
+
+
+def atom_name(atom: str, t: int) -> str:
+    """The symbol of ``atom`` in state ``t``."""
+    return f"{atom}@{t}"
+
+
+def action_name(action: str, t: int) -> str:
+    """The symbol of ``action`` taken at step ``t``."""
+    return f"{action}#{t}"
+
+
 EMPTY = object()
 """The guide's answer when its complete search proves a horizon has no plan."""
 
@@ -188,18 +203,17 @@ class SmtPlanner(TaskPlanner[SmtOptions]):
         self._guide_trusted = True
         self._horizon = max(options.min_horizon, self._lower)
         self._goal_lits: dict[int, FNode] = {}
-        self._template: tuple[Any, list[tuple[Any, str, int]]] | None = None
-        """With z3: the transition at step 0 as z3's term, and its symbols, each with its name
-        but the number and the offset from the step (0 or 1) that renames it
-        (:meth:`_encode_transition`)."""
+        self._template: Template | None = None
+        """With z3: the transition at step 0 as z3's term, and its symbols, each with how it is
+        named, what it names and its offset from the step (0 or 1) (:meth:`_encode_transition`)."""
         self._assert_init()
 
     # ----------------------------------------------------------------- symbols
     def _atom(self, atom: str, t: int) -> FNode:
-        return self._fm.Symbol(f"{atom}@{t}", BOOL)
+        return self._fm.Symbol(atom_name(atom, t), BOOL)
 
     def _act(self, action: str, t: int) -> FNode:
-        return self._fm.Symbol(f"{action}#{t}", BOOL)
+        return self._fm.Symbol(action_name(action, t), BOOL)
 
     def _literal(self, lit: Literal_, t: int) -> FNode:
         atom, value = lit
@@ -261,15 +275,15 @@ class SmtPlanner(TaskPlanner[SmtOptions]):
         ctx = z3_solver.ctx
         if self._template is None:
             term = self._solver.converter.convert(self._fm.And(self._transition(0)))
-            prefixes = [(f"{atom}@", k) for k in (0, 1) for atom in self.task.atoms]
-            prefixes += [(f"{a.name}#", 0) for a in self.task.actions]
-            symbols = [(z3.Bool(f"{prefix}{k}", ctx), prefix, k) for prefix, k in prefixes]
+            named = [(atom_name, atom, k) for k in (0, 1) for atom in self.task.atoms]
+            named += [(action_name, a.name, 0) for a in self.task.actions]
+            symbols = [(z3.Bool(name(x, k), ctx), name, x, k) for name, x, k in named]
             self._template = (term, symbols)
         term, symbols = self._template
         if t == 0:
             z3_solver.add(term)
             return
-        pairs = [(const, z3.Bool(f"{prefix}{t + k}", ctx)) for const, prefix, k in symbols]
+        pairs = [(const, z3.Bool(name(x, t + k), ctx)) for const, name, x, k in symbols]
         z3_solver.add(z3.substitute(term, *pairs))
 
     def _constraint_at(self, c: Constraint, t: int) -> FNode:
