@@ -9,6 +9,7 @@ import time
 
 import pyomo.environ as pyo
 import pytest
+from tamp_grounder_opt.backends.highs import quiet_highs
 from tamp_grounder_opt.backends.program import START_SUFFIX, from_file, read_start
 from tamp_grounder_opt.backends.solve import make_solver
 from tamp_grounder_opt.grounder import AabbMipGrounder, OptOptions
@@ -124,6 +125,29 @@ def test_compare_prints_one_row_per_program(exported, capsys):
     assert "HiGHS's defaults, 1 thread" in table[0]
     assert len(table) == 2 + len(compare.programs(folder, final=True))
     assert "!" not in "\n".join(table) and "error" not in "\n".join(table)
+
+
+def _scheduler_threads() -> int:
+    """The threads of HiGHS's process-wide scheduler, once a default run has sized it."""
+    h = quiet_highs()
+    h.addVar(0.0, 1.0)
+    h.run()
+    return h.getThreadSchedulerNumThreads()
+
+
+def test_compare_leaves_the_highs_scheduler_to_the_next_run(exported):
+    """HiGHS sizes one thread scheduler per process at its first run and keeps it. Compare's
+    one-thread solve used to leave its scheduler behind: a grounding later in the same process
+    then searched on one thread, on another path (one OP-3 outer-approximation grounding took
+    276 s instead of 9 s in the test suite). After compare, a default run is sized as in a
+    fresh process."""
+    import highspy
+
+    highspy.Highs.resetGlobalScheduler(True)
+    fresh = _scheduler_threads()
+    program = compare.programs(exported / "programs", final=True)[0]
+    assert compare.highs(program, 30).status == "optimal"
+    assert _scheduler_threads() == fresh
 
 
 def test_iis_checks_are_exported_as_feasibility_programs(tmp_path):

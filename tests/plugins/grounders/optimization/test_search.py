@@ -53,8 +53,8 @@ def _check(problem, nodes: int) -> bool | None:
     plan's validity and its bound against its own objective are checked.
 
     HiGHS sizes one thread scheduler per process at its first run, and a one-thread
-    scheduler (``compare.highs`` leaves one behind) settles more in one node: restarting it
-    gives every test the scheduler of a fresh ``tamp solve``."""
+    scheduler settles more in one node: restarting it gives every test the scheduler of a
+    fresh ``tamp solve``, whatever ran before it in this worker."""
     import highspy
 
     highspy.Highs.resetGlobalScheduler(True)

@@ -24,6 +24,7 @@ import csv
 import sys
 import time
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -64,11 +65,27 @@ Start = dict[str, float] | None
 
 def highs(path: Path, limit: float, start: Start = None, search: bool = True) -> Result:
     """HiGHS as the grounder runs it (``search``: :data:`HIGHS_SEARCH`), or with its defaults."""
+    # HiGHS sizes one scheduler per process at its first run and keeps it: restart it for this
+    # one-thread solve, and again after it (_one_thread), so that a later run in this process
+    # (the grounder's, when compare is called from Python) is sized by its own options
+    with _one_thread():
+        return _highs(path, limit, start, search)
+
+
+@contextmanager
+def _one_thread():
     import highspy
+
+    highspy.Highs.resetGlobalScheduler(True)
+    try:
+        yield
+    finally:
+        highspy.Highs.resetGlobalScheduler(True)
+
+
+def _highs(path: Path, limit: float, start: Start, search: bool) -> Result:
     import numpy as np
 
-    # HiGHS sizes one scheduler per process at its first run: restart it with one thread
-    highspy.Highs.resetGlobalScheduler(True)
     h = quiet_highs()
     h.readModel(str(path))
     own = {"threads": 1, "mip_rel_gap": 0.0, "time_limit": limit}
