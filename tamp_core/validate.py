@@ -64,7 +64,7 @@ def validate(problem: Problem, plan: Plan, task: GroundedTask | None = None) -> 
     n = len(plan.actions)
     try:
         out += _final(problem, world, n)
-    except ValueError as err:  # as above, for where the replay left the objects
+    except ValueError as err:  # as above; a guard: _geometry replayed these poses first
         out.append(Violation("hand-orientation", n, (), f"the end cannot be replayed: {err}"))
     return out + _stats(plan)
 
@@ -121,7 +121,9 @@ def _stats(plan: Plan) -> list[Violation]:
 
 
 def _final(problem: Problem, world: World, step: int) -> list[Violation]:
-    """The replayed final world: the hand empty, bottoms at their goal poses, stacks in order."""
+    """The replayed final world: the hand empty, bottoms at their goal poses or inside their
+    goal regions. (Stacks in their goal order are the PDDL goal's ``on`` atoms, which
+    :func:`_symbolic` has checked on the same actions.)"""
     out = []
     if world.held is not None:
         held = world.held[0]
@@ -137,16 +139,6 @@ def _final(problem: Problem, world: World, step: int) -> list[Violation]:
                     step,
                     (name,),
                     f"{name!r} ends at {_fmt(world.poses[name])}, not at its goal {_fmt(goal.pose)}",
-                )
-            )
-    for upper, lower in problem.goal_supports.items():
-        if world.support.get(upper) != lower:
-            out.append(
-                Violation(
-                    "goal",
-                    step,
-                    (upper, lower),
-                    f"{upper!r} ends on {world.support.get(upper, 'the table')!r}, not on {lower!r}",
                 )
             )
     return out
@@ -200,7 +192,7 @@ def _symbolic(problem: Problem, plan: Plan, task: GroundedTask) -> list[Violatio
             message = f"{shown(action.name)} is not an action of the domain{why}"
             return [Violation("action", i, tuple(args), message)]
         objects = tuple(pddl_name(a) for a in args)
-        if not strips.applicable(lifted, schemas[schema], objects, state):
+        if not strips.applicable(schemas[schema], objects, state):
             message = f"{action.name} is not applicable in the state reached"
             return [Violation("symbolic", i, tuple(args), message)]
         state = strips.apply(schemas[schema], objects, state)

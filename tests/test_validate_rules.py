@@ -986,3 +986,76 @@ def test_exactly_1e_6_off_is_within_the_tolerance(one_box: Problem, off: float, 
     steps += [("pick(t2)", A_GOAL), ("stack(t2, t1)", (0.6, off, 0.0))]
     plan = plan_of(problem, steps)
     assert rules(problem, plan) == ([] if ok else [("stack-pose", 3, ("t2", "t1"))])
+
+
+# --------------------------------------------------------------------- what a violation says
+
+
+def violations(problem: Problem, plan: Plan) -> list[tuple[str, int, tuple[str, ...], str]]:
+    """Each violation whole: rule, step, objects and message."""
+    return [(v.rule, v.step, v.objects, v.message) for v in validate(problem, plan)]
+
+
+def test_an_unsolved_plan_is_one_status_violation_naming_its_status(one_box: Problem) -> None:
+    plan = plan_of(one_box, pick_place())
+    plan.status = "timeout"
+    expected = ("status", 0, (), "the plan's status is 'timeout', not 'solved'")
+    assert violations(one_box, plan) == [expected]
+
+
+def test_actions_that_miss_the_goal_are_a_symbolic_violation_after_the_last(one_box) -> None:
+    plan = plan_of(one_box, [("pick(a)", A_START), ("place-buffer(a)", (0.3, 0.2, 0.0))])
+    expected = ("symbolic", 2, (), "the actions do not reach the goal")
+    assert violations(one_box, plan) == [expected]
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "says"),
+    [
+        ("object", "b", "grasp 'b' at 'start'"),
+        ("kind", "release", "release 'a' at 'start'"),
+        ("location", "goal", "grasp 'a' at 'goal'"),
+    ],
+)
+def test_a_field_that_disagrees_with_the_name_is_said_as_the_plan_says_it(
+    one_box: Problem, field: str, value: str, says: str
+) -> None:
+    plan = plan_of(one_box, pick_place())
+    setattr(plan.actions[0], field, value)
+    message = f"pick(a) grasps 'a' at 'start', but the plan says {says}"
+    assert violations(one_box, plan) == [("action", 0, ("a",), message)]
+
+
+def test_a_hand_theta_off_a_quarter_turn_is_said_with_its_value(one_box: Problem) -> None:
+    plan = _with_hand_theta(plan_of(one_box, pick_place()), {1: 0.3})
+    message = "hand theta 0.3 is not a multiple of pi/2"
+    assert violations(one_box, plan) == [("hand-orientation", 1, ("a",), message)]
+
+
+def test_an_unknown_action_is_said_by_its_name(one_box: Problem) -> None:
+    plan = plan_of(one_box, pick_place())
+    plan.actions[0].name = "fly(a)"
+    message = "'fly(a)' is not an action of the domain"
+    assert violations(one_box, plan) == [("action", 0, ("a",), message)]
+
+
+def test_spaces_around_an_action_name_and_its_arguments_do_not_matter(one_box) -> None:
+    plan = plan_of(one_box, pick_place())
+    plan.actions[0].name = " pick( a ) "
+    assert violations(one_box, plan) == []
+
+
+def test_a_region_goal_missed_is_said_where_the_object_is_placed_and_where_it_ends() -> None:
+    """Placed outside its region, then ``b`` picked: the goal at the release and at the end,
+    and the hand not empty at the end, each said with the pose to four places."""
+    problem = scene(
+        [box("a", (0.03, 0.03, 0.03), A_START), box("b", (0.03, 0.03, 0.03), (0.6, -0.2, 0))],
+        [{"object": "a", "region": {"center": list(A_GOAL[:2]), "size": [0.05, 0.05]}}],
+    )
+    plan = plan_of(problem, [*pick_place((0.3, -0.2, 0.0)), ("pick(b)", (0.6, -0.2, 0.0))])
+    pose, out = "(0.3000, -0.2000, 0.0000)", "outside its goal region by 0.390000 m"
+    assert violations(problem, plan) == [
+        ("goal", 1, ("a",), f"'a' placed at {pose}, {out}"),
+        ("hand-empty", 3, ("b",), "the plan ends holding 'b'"),
+        ("goal", 3, ("a",), f"'a' ends at {pose}, {out}"),
+    ]

@@ -122,7 +122,7 @@ CLI_FUNCTIONS = (
 
 PROFILES = {
     "rules": Profile(("rules.py",), HAND_MADE),
-    "validate": Profile(("validate.py",), HAND_MADE),
+    "validate": Profile(("validate.py",), (*HAND_MADE, "tests/test_validate.py")),
     "loop": Profile(("loop.py",), LOOP_TESTS),
     "cli": Profile(
         ("cli.py",),
@@ -155,8 +155,8 @@ PROFILES = {
 EXACTLY_1E_6 = (
     "no input makes how far a footprint sticks out exactly 1e-6 m in doubles: the difference of "
     "two coordinates is a multiple of their unit in the last place, which 1e-6 is not for "
-    "coordinates of 2^-19 m and more, and a table edge and a primitive's side both that near 0 "
-    "would make a primitive below the 1e-5 m bound"
+    "coordinates of 2^-19 m and more, and a table's or a goal region's edge and a primitive's "
+    "side both that near 0 would make a primitive below the 1e-5 m bound"
 )
 
 VALIDATE_TASK = (
@@ -174,6 +174,10 @@ EQUIVALENT: dict[tuple[str, str], str] = {
         "if step.kind == 'release' or True else None)",
     ): "check_step reads `on` at a release only (step_bases, stacking): a grasp's is ignored",
     ("x_placement", "if sticking_out >= TOLERANCE_M:"): EXACTLY_1E_6,
+    ("x__region_goal", "if out is None or out < TOLERANCE_M:"): EXACTLY_1E_6,
+    ("x__geometry", "on = support_in(role.location) if role.kind == 'release' or True else None"): (
+        "check_step reads `on` at a release only (step_bases, stacking): a grasp's is ignored"
+    ),
     (
         "x_check_step",
         "violations = stacking(None, poses, support, obj, kind, hand_pose, on, step)",
@@ -237,6 +241,20 @@ EQUIVALENT: dict[tuple[str, str], str] = {
         "x__stopped",
         "return Plan(problem='XXXX', pipeline='', status='timeout', message=message, stats=stats)",
     ): STOPPED_NAMES,
+    **{
+        (
+            "x__finish",
+            f"return Plan(problem='{problem}', pipeline='{pipeline}', status=status, "
+            "message=message, actions=actions, stats=stats, learnt=learnt)",
+        ): "solve names the plan's problem and pipeline after the loop, on every path"
+        for problem, pipeline in (("XXXX", ""), ("", "XXXX"))
+    },
+    ("xǁPhaseClockǁ__init__", "self._mark = None"): (
+        "_mark is read only while a phase runs, and entering the first phase sets it"
+    ),
+    ("xǁ_Runǁ__init__", "self.skeleton: Skeleton | None = ''"): (
+        "_iterate sets it to None before any call into a component, the first thing that can fail"
+    ),
     (
         "x__stopped",
         "return Plan(problem='', pipeline='XXXX', status='timeout', message=message, stats=stats)",
@@ -244,6 +262,20 @@ EQUIVALENT: dict[tuple[str, str], str] = {
 }
 """(mangled function, the mutated line as :func:`mutated_line` shows it) -> why the mutant
 changes no behaviour; docs/reliability.md groups them."""
+
+UNREACHABLE: dict[tuple[str, str], str] = {
+    (
+        "x_validate",
+        "out.append(Violation('hand-orientation', n, (), f'the end cannot be replayed: {err}'))",
+    ): (
+        "a guard no plan reaches: the end reads the poses of the goal objects as their last "
+        "releases left them, and _geometry computed each of those poses at the release, where "
+        "the same ValueError stops the replay first; an object never released is not at its "
+        "goal, which _symbolic reports before any replay"
+    ),
+}
+"""(mangled function, an original line) -> why no input reaches it: its every mutant is
+equivalent."""
 
 
 def prepare(name: str, profile: Profile, fresh: bool) -> Path:
@@ -352,7 +384,7 @@ def tally(work: Path, profile: Profile) -> dict[str, Tally]:
             t.total += 1
             if code in KILLED:
                 t.killed += 1
-            elif (function, line) in EQUIVALENT:
+            elif (function, line) in EQUIVALENT or (function, before) in UNREACHABLE:
                 t.equivalent += 1
             elif code is None:
                 t.not_checked += 1

@@ -405,7 +405,7 @@ def ground_all(task: Task) -> Iterator[Ground]:
                 yield action
 
 
-def applicable(task: Task, schema: Schema, args: tuple[str, ...], state: frozenset) -> bool:
+def applicable(schema: Schema, args: tuple[str, ...], state: frozenset) -> bool:
     """Whether the lifted ``schema`` on ``args`` may run in ``state`` (a set of true atoms, the
     static ones included): every precondition literal holds there."""
     binding = dict(zip((v for v, _ in schema.parameters), args, strict=True))

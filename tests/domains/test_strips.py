@@ -153,7 +153,7 @@ def test_the_replay_agrees_with_unified_plannings_validator(data):
     for i, name in enumerate(names):
         schema, args = _split(name)
         pddl_args = tuple(pddl_name(a) for a in args)
-        if not strips.applicable(lifted, lifted.domain.actions[schema], pddl_args, state):
+        if not strips.applicable(lifted.domain.actions[schema], pddl_args, state):
             mine = i
             break
         state = strips.apply(lifted.domain.actions[schema], pddl_args, state)
