@@ -24,7 +24,7 @@ from typing import ClassVar
 import numpy
 import pytest
 from tamp_grounder_sampling.sampler import SamplingGrounder
-from tamp_planner_smt.planner import SmtPlanner
+from tamp_planner_smt.planner import SmtOptions, SmtPlanner
 from tamp_sim_planar.backend import PlanarBackend
 
 import tamp_core.loop
@@ -730,6 +730,7 @@ def test_a_component_that_cannot_be_built_is_an_error_of_the_set_up(clock) -> No
 def test_a_solve_takes_a_built_in_pipeline_by_name_with_the_installed_plugins() -> None:
     plan = solve(op_problem(3, 0), "smp2")
     assert (plan.status, plan.pipeline) == ("solved", "smp2")
+    assert solve(op_problem(3, 0)).pipeline == "smp2"  # the default
     assert solve(op_problem(3, 0), "smp2", label="mine").pipeline == "mine"
 
 
@@ -1074,6 +1075,184 @@ def test_one_failure_that_proves_nothing_leaves_the_end_of_skeletons_unproven() 
     )
 
 
+class _BadSkeleton(_Planner):
+    """The timed smt, proposing an action's name instead of a skeleton."""
+
+    name = "bad-skeleton"
+
+    def next_skeleton(self, deadline: float):
+        return "pick(target)"
+
+
+def test_a_planner_whose_skeleton_breaks_its_contract_is_named(clock) -> None:
+    spec = _spec(task_planner={"name": "bad-skeleton"})
+    plan = solve(op_problem(3, 0), spec, _registry(), "s", 60.0)
+    assert plan.status == "error"
+    assert plan.message.startswith("task planner 'bad-skeleton' (local) next_skeleton() returned")
+
+
+class _NoFailedStep(PlanarBackend):
+    """planar, failing a refinement without saying at which step."""
+
+    name = "no-failed-step"
+
+    def refine(self, skeleton, grounding, deadline):
+        return MotionResult(False, reason="lost")
+
+
+def test_a_backend_whose_refinement_breaks_its_contract_is_named(clock) -> None:
+    spec = _spec("sampling", "no-failed-step")
+    plan = solve(op_problem(3, 0), spec, _registry(), "m", 60.0)
+    assert (plan.status, plan.message) == (
+        "error",
+        "motion backend 'no-failed-step' (local) refine() returned a failure without "
+        "failed_step: the feedback policy cannot learn from it; set failed_step to the step "
+        "whose motion failed",
+    )
+
+
+class _NoResult(Grounder):
+    """Returns nothing from ``ground``."""
+
+    name = "no-result"
+
+    def ground(self, skeleton, check, deadline):
+        return None
+
+
+@pytest.mark.parametrize(("grounder", "fallback"), [("no-result", None), ("refuser", "no-result")])
+def test_a_grounder_whose_result_breaks_its_contract_is_named(clock, grounder, fallback) -> None:
+    """The grounder, or the fallback the grounder's ``infeasible`` sent the skeleton to."""
+    plan = _failing(grounder, fallback)
+    assert plan.status == "error"
+    assert plan.message.startswith("grounder 'no-result' (local) ground() returned None")
+
+
+class _SeesDeadline(PlanarBackend):
+    """planar, remembering the deadline each refinement is given."""
+
+    name = "sees-deadline"
+    deadlines: ClassVar[list[float]] = []
+
+    def refine(self, skeleton, grounding, deadline):
+        _SeesDeadline.deadlines.append(deadline)
+        return super().refine(skeleton, grounding, deadline)
+
+
+def test_a_refinement_is_given_the_solves_deadline(clock, monkeypatch) -> None:
+    monkeypatch.setattr(_SeesDeadline, "deadlines", [])
+    started = clock.now
+    plan = solve(op_problem(3, 0), _spec("sampling", "sees-deadline"), _registry(), "d", 60.0)
+    assert plan.status == "solved", plan.message
+    assert _SeesDeadline.deadlines == [started + 60.0]
+
+
+class _StuckAtDeadline(PlanarBackend):
+    """planar, whose first refinement fails at step 1 exactly at the deadline."""
+
+    name = "stuck-at-deadline"
+    calls: ClassVar[list[int]] = []
+
+    def refine(self, skeleton, grounding, deadline):
+        _StuckAtDeadline.calls.append(len(skeleton))
+        if len(_StuckAtDeadline.calls) == 1:
+            CLOCK.wait(deadline - CLOCK.now, "motion_planning")
+            assert CLOCK.now == deadline
+            return MotionResult(False, failed_step=1, reason="arm stuck", objects=("b1",))
+        return super().refine(skeleton, grounding, deadline)
+
+
+def test_a_motion_failure_at_the_deadline_is_learnt_from(clock, monkeypatch) -> None:
+    """The loop is late only past its deadline: a failure exactly at it is learnt from (and
+    the next skeleton then takes the solve past it)."""
+    monkeypatch.setattr(_StuckAtDeadline, "calls", [])
+    lines: list[str] = []
+    spec = _spec("sampling", "stuck-at-deadline")
+    plan = solve(op_problem(3, 0), spec, _registry(), "s", 60.0, lines.append)
+    assert (plan.status, plan.message) == ("timeout", "the overall timeout was reached")
+    motion = "motion backend 'stuck-at-deadline' (local)"
+    assert Learnt(component=motion, constraints=1, proofs=0) in plan.learnt
+    assert [line.endswith("motion failed at step 1: arm stuck") for line in lines][-1:] == [True]
+
+
+class _ClaimsProofs(_StuckOnce):
+    """stuck-once, declaring that it proves infeasibility: a motion failure still proves
+    nothing (a motion planner's failure is one attempt)."""
+
+    name = "claims-proofs"
+    proves_infeasibility = True
+
+
+def test_a_motion_failure_is_no_proof_even_from_a_backend_that_claims_it(clock, monkeypatch):
+    monkeypatch.setattr(_StuckOnce, "calls", [])
+    spec = _spec("sampling", "claims-proofs")
+    plan = solve(op_problem(3, 0), spec, _registry(), "c", 60.0)
+    assert plan.status == "solved", plan.message
+    motion = "motion backend 'claims-proofs' (local)"
+    assert Learnt(component=motion, constraints=1, proofs=0) in plan.learnt
+
+
+class _Unproven(SamplingGrounder):
+    """smp2's sampler, saying why its grounding's objective is not proven optimal."""
+
+    name = "unproven"
+
+    def ground(self, skeleton, check, deadline):
+        result = super().ground(skeleton, check, deadline)
+        return dataclasses.replace(result, reason="the proof ran out of time")
+
+
+def test_a_grounders_reason_is_the_solved_plans_message_and_in_its_progress_line(clock) -> None:
+    lines: list[str] = []
+    spec = _spec("unproven", "planar")
+    plan = solve(op_problem(3, 0), spec, _registry(), "u", 60.0, lines.append)
+    assert (plan.status, plan.message) == ("solved", "the proof ran out of time")
+    assert lines[-1].endswith("s; the proof ran out of time)")
+
+
+class _TunedOptions(SmtOptions):
+    tuned: int = 0
+
+
+class _Tuned(SmtPlanner):
+    """An ``smt`` of another distribution, with an option the installed one lacks."""
+
+    Options = _TunedOptions
+
+
+@pytest.mark.parametrize("run", [solve, solve_supervised])
+def test_a_pipeline_files_options_are_checked_against_the_registry_given(run, tmp_path) -> None:
+    """The file names ``smt`` with an option that only the given registry's ``smt`` has."""
+    registry = Registry()
+    for cls in builtin.tamp_components():
+        registry.add(cls, "tamp-core", "0", "core")
+    registry.add(_Tuned, "tamp-planner-smt", "0")
+    registry.add(_Refuser, "local", "0")
+    registry.add(PlanarBackend, "tamp-sim-planar", "0")
+    path = tmp_path / "tuned.yaml"
+    planner = {"name": "smt", "options": {"max_horizon": 2, "tuned": 1}}
+    pipeline = {"grounder": {"name": "refuser"}, "feedback": "block", "motion": {"name": "planar"}}
+    path.write_text(json.dumps({"task_planner": planner, **pipeline}))
+    plan = run(op_problem(3, 0), path, registry, timeout_s=60.0)
+    assert (plan.status, plan.pipeline) == ("infeasible", "tuned")
+
+
+def test_a_supervised_solve_is_killed_its_grace_past_the_deadline(monkeypatch) -> None:
+    """The grace given reaches the supervisor (which kills the child that long past the
+    deadline; tests/test_supervise.py shows that it does)."""
+    graces: list[float] = []
+    real = tamp_core.loop.supervised
+
+    def spy(work, deadline, note, grace_s):
+        graces.append(grace_s)
+        return real(work, deadline, note, grace_s)
+
+    monkeypatch.setattr(tamp_core.loop, "supervised", spy)
+    spec = _spec("sampling", "planar", task_planner={"name": "smt"}, feedback="block")
+    plan = solve_supervised(op_problem(3, 0), spec, _registry(), timeout_s=60.0, grace_s=7.25)
+    assert (plan.status, graces) == ("solved", [7.25])
+
+
 _LOCAL = (
     _Planner,
     _Incomplete,
@@ -1104,4 +1283,11 @@ _LOCAL = (
     _NoList,
     _WrongFailure,
     _FailsThenProves,
+    _BadSkeleton,
+    _NoFailedStep,
+    _NoResult,
+    _SeesDeadline,
+    _ClaimsProofs,
+    _Unproven,
+    _StuckAtDeadline,
 )
