@@ -1183,9 +1183,19 @@ class _ClaimsProofs(_StuckOnce):
     proves_infeasibility = True
 
 
+class _ProofsAfterMotion(BlockPolicy):
+    """block, calling what it learns from a motion failure a proof."""
+
+    name = "proofs-after-motion"
+
+    def after_motion(self, skeleton, result):
+        return [dataclasses.replace(c, proof=True) for c in super().after_motion(skeleton, result)]
+
+
 def test_a_motion_failure_is_no_proof_even_from_a_backend_that_claims_it(clock, monkeypatch):
+    """Neither the backend's claim nor the policy's makes a motion failure a proof."""
     monkeypatch.setattr(_StuckOnce, "calls", [])
-    spec = _spec("sampling", "claims-proofs")
+    spec = _spec("sampling", "claims-proofs", feedback="proofs-after-motion")
     plan = solve(op_problem(3, 0), spec, _registry(), "c", 60.0)
     assert plan.status == "solved", plan.message
     motion = "motion backend 'claims-proofs' (local)"
@@ -1290,4 +1300,5 @@ _LOCAL = (
     _ClaimsProofs,
     _Unproven,
     _StuckAtDeadline,
+    _ProofsAfterMotion,
 )
