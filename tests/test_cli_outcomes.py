@@ -607,3 +607,163 @@ def test_solve_charges_loading_the_plugins_to_set_up(capsys, monkeypatch, op3, t
         in out.splitlines()
     )
     assert load_plan(tmp_path / "plan.json").stats.setup_s == 5.0
+
+
+# ------------------------------------------------------------ refusals, each naming its flag
+
+
+def test_generate_names_the_flag_it_refuses(capsys, tmp_path) -> None:
+    out = tmp_path / "p.yaml"
+    cases = {
+        ("chess", "--size", "3"): "--size: family 'chess' has no size",
+        ("op", "--size", "3", "--shape", "cone"): "--shape: family 'op' has shapes box, circle",
+        ("op", "--size", "3", "--seed", "-1"): "--seed: expected a non-negative integer",
+    }
+    for args, says in cases.items():
+        seed = [] if "--seed" in args else ["--seed", "0"]
+        assert (
+            bad(capsys, "generate", *args, *seed, "-o", out)
+            == f"tamp: error: tamp generate: {says}"
+        )
+    line = bad(capsys, "generate", "op", "--size", "3", "--seed", "0", "-o", tmp_path)
+    assert line.startswith("tamp: error: tamp generate: -o: ")
+    assert not out.exists()
+
+
+class _Dense(Family):
+    """Takes densities 0.25..0.5 and gives OP-3 whatever it is asked."""
+
+    name = "dense"
+    densities = (0.25, 0.5)
+
+    def generate(self, size, seed, shape="box", density=None):
+        from tests.conftest import op_problem
+
+        return op_problem(3, seed)
+
+
+@pytest.mark.parametrize(("density", "code"), [("0.5", 0), ("0.5000001", 2), ("0.25", 0)])
+def test_generate_takes_both_ends_of_a_familys_densities(
+    capsys, monkeypatch, tmp_path, density, code
+) -> None:
+    registry = Registry()
+    for cls in (*builtin.tamp_components(), _Dense):
+        registry.add(cls, "tamp-core" if cls.__module__.startswith("tamp_core") else "local", "0")
+    monkeypatch.setattr(tamp_core.plugins, "load_registry", lambda *a, **k: registry)
+    out = tmp_path / "p.yaml"
+    got, _, err = run(capsys, "generate", "dense", "--seed", "0", "--density", density, "-o", out)
+    assert (got, out.exists()) == (code, code == 0), err
+
+
+@pytest.mark.parametrize(
+    ("value", "shown"), [("1", True), ("yes", True), ("0", False), ("", False)]
+)
+def test_tamp_debug_shows_a_components_traceback_unless_it_is_0_or_empty(
+    capsys, monkeypatch, tmp_path, value, shown
+) -> None:
+    registry = Registry()
+    for cls in (*builtin.tamp_components(), _Crashing):
+        registry.add(cls, "tamp-core" if cls.__module__.startswith("tamp_core") else "local", "0")
+    monkeypatch.setattr(tamp_core.plugins, "load_registry", lambda *a, **k: registry)
+    monkeypatch.setenv("TAMP_DEBUG", value)
+    code, _, err = run(capsys, "generate", "crashing", "--seed", "0", "-o", tmp_path / "p.yaml")
+    assert code == 1
+    assert err.startswith("Traceback (most recent call last):") == shown
+    assert err.endswith("(" + TRACEBACK_HINT + ")\n") != shown
+
+
+def test_solve_names_the_flag_it_refuses(capsys, op3, tmp_path) -> None:
+    line = bad(capsys, "solve", op3, "--timeout", "-1", "--out", tmp_path)
+    assert line.startswith("tamp: error: tamp solve: --timeout: ")
+    (tmp_path / "file").write_text("")
+    line = bad(capsys, "solve", op3, "--out", tmp_path / "file")
+    assert line.startswith("tamp: error: tamp solve: --out: ")
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "plan.json").symlink_to(tmp_path / "elsewhere.json")
+    line = bad(capsys, "solve", op3, "--out", tmp_path / "out")
+    assert line.startswith("tamp: error: tamp solve: --out: ") and "plan.json" in line
+    assert not (tmp_path / "elsewhere.json").exists()
+
+
+# ------------------------------------------------------------ a backend's renderer and physics
+
+
+class _Physical(PlanarBackend):
+    """planar, with a renderer that writes what it is given and physics whose verdict is
+    :attr:`ok`; every call is kept."""
+
+    name = "physical"
+    calls: list[tuple] = []
+    ok = True
+
+    @classmethod
+    def render(cls, problem, options, plan, output, animate):
+        cls.calls.append(("render", problem.name, plan.status, output.name, animate))
+        output.write_text("frames")
+        return output
+
+    @classmethod
+    def execute(cls, problem, options, plan):
+        from tamp_core.roles import ExecutionReport
+
+        cls.calls.append(("execute", problem.name, plan.status, type(options).__name__))
+        return ExecutionReport(cls.ok, "executed", ("b1: 0.001 m",))
+
+
+def _physical(monkeypatch, tmp_path: Path, grounder: str = "sampling") -> Path:
+    """The installed plugins' stand-in with ``physical``, and a pipeline file naming it and
+    ``grounder``."""
+    from tamp_grounder_sampling.sampler import SamplingGrounder
+
+    registry = _registry_with_the_raiser()
+    registry.add(_Physical, "local", "0")
+    registry.add(SamplingGrounder, "tamp-grounder-sampling", "0")
+    monkeypatch.setattr(tamp_core.plugins, "load_registry", lambda *a, **k: registry)
+    monkeypatch.setattr(_Physical, "calls", [])
+    pipeline = tmp_path / "physical.yaml"
+    spec = {"task_planner": {"name": "smt"}, "grounder": {"name": grounder}}
+    spec |= {"feedback": "block", "motion": {"name": "physical"}}
+    pipeline.write_text(json.dumps(spec))
+    return pipeline
+
+
+def test_solve_render_asks_the_backend_for_an_animation_of_the_plan(
+    capsys, monkeypatch, op3, tmp_path
+) -> None:
+    pipeline = _physical(monkeypatch, tmp_path)
+    out = tmp_path / "out"
+    code, stdout, _ = run(capsys, "solve", op3, "--pipeline", pipeline, "--out", out, "--render")
+    assert code == 0
+    assert _Physical.calls == [("render", "op-3-seed0", "solved", "animation.gif", True)]
+    assert (out / "animation.gif").read_text() == "frames"
+    assert f"animation: {out / 'animation.gif'}" in stdout.splitlines()
+
+
+@pytest.mark.parametrize(("ok", "code"), [(True, 0), (False, 1)])
+def test_solve_execute_replays_the_plan_in_the_backends_physics(
+    capsys, monkeypatch, op3, tmp_path, ok, code
+) -> None:
+    pipeline = _physical(monkeypatch, tmp_path)
+    monkeypatch.setattr(_Physical, "ok", ok)
+    got, stdout, _ = run(
+        capsys, "solve", op3, "--pipeline", pipeline, "--out", tmp_path, "--execute"
+    )
+    assert got == code
+    assert _Physical.calls == [("execute", "op-3-seed0", "solved", "NoOptions")]
+    assert stdout.splitlines()[-2:] == ["executed", "  b1: 0.001 m"]
+
+
+def test_solve_execute_replays_nothing_that_is_not_solved(capsys, monkeypatch, op3, tmp_path):
+    pipeline = _physical(monkeypatch, tmp_path, "raiser")  # the solve is an error
+    got, _, _ = run(capsys, "solve", op3, "--pipeline", pipeline, "--out", tmp_path, "--execute")
+    assert got == 1 and _Physical.calls == []
+
+
+def test_validate_physics_replays_the_plan_of_the_problem_given(
+    capsys, monkeypatch, op3, solved, tmp_path
+) -> None:
+    pipeline = _physical(monkeypatch, tmp_path)
+    code, stdout, _ = run(capsys, "validate", op3, solved, "--physics", "--pipeline", pipeline)
+    assert code == 0
+    assert _Physical.calls == [("execute", "op-3-seed0", "solved", "NoOptions")]
+    assert stdout.splitlines()[-2:] == ["executed", "  b1: 0.001 m"]
