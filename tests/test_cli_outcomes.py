@@ -767,3 +767,45 @@ def test_validate_physics_replays_the_plan_of_the_problem_given(
     assert code == 0
     assert _Physical.calls == [("execute", "op-3-seed0", "solved", "NoOptions")]
     assert stdout.splitlines()[-2:] == ["executed", "  b1: 0.001 m"]
+
+
+# ------------------------------------------------------------ interrupted, or tamp's own crash
+
+
+def test_an_interrupted_command_is_exit_130_and_one_line(capsys, monkeypatch) -> None:
+    def interrupted(_args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "cmd_plugins", interrupted)
+    assert run(capsys, "plugins") == (130, "", "tamp: interrupted\n")
+
+
+@pytest.mark.parametrize("traceback", [False, True])
+def test_tamps_own_crash_is_one_line_naming_the_exception(capsys, monkeypatch, traceback) -> None:
+    """An exception that is no component's: exit 1, its type and message on one line, and the
+    hint, or the traceback above it with --traceback."""
+
+    def crashing(_args):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(cli, "cmd_plugins", crashing)
+    code, out, err = run(capsys, "plugins", *(["--traceback"] if traceback else []))
+    assert (code, out) == (1, "")
+    if traceback:
+        assert err.startswith("Traceback (most recent call last):")
+        assert err.endswith("RuntimeError: boom\ntamp: error: RuntimeError: boom\n")
+    else:
+        assert err == f"tamp: error: RuntimeError: boom ({TRACEBACK_HINT})\n"
+
+
+def test_solve_render_says_why_there_is_no_storyboard_and_still_writes_the_viewer(
+    capsys, monkeypatch, op3, tmp_path
+) -> None:
+    import tamp_core.viz.topdown
+
+    monkeypatch.setattr(tamp_core.viz.topdown, "MAX_STORYBOARD_ACTIONS", 2)
+    code, out, err = run(capsys, "solve", op3, "--out", tmp_path, "--render")
+    assert code == 0
+    assert err == "no storyboard: 6 actions: a storyboard draws at most 2\n"
+    assert out.splitlines()[-1] == f"viewer: {tmp_path / 'plan.html'}"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plan.html", "plan.json"]
