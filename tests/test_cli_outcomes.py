@@ -809,3 +809,21 @@ def test_solve_render_says_why_there_is_no_storyboard_and_still_writes_the_viewe
     assert err == "no storyboard: 6 actions: a storyboard draws at most 2\n"
     assert out.splitlines()[-1] == f"viewer: {tmp_path / 'plan.html'}"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["plan.html", "plan.json"]
+
+
+def test_solve_render_shows_the_plan_in_the_viewer_with_the_arm_of_its_backend(
+    capsys, monkeypatch, op3, tmp_path
+) -> None:
+    """smp2-sapien: the viewer holds each action of the plan and the UR5 that the pipeline's
+    backend draws from its trajectories (the 3-D animation, tests/plugins/sims/sapien's, is
+    left out here)."""
+    monkeypatch.setattr(cli, "render_3d", lambda *args: False)
+    code, out, err = run(
+        capsys, "solve", op3, "--pipeline", "smp2-sapien", "--out", tmp_path, "--render"
+    )
+    assert code == 0, err
+    viewer = (tmp_path / "plan.html").read_text()
+    plan = load_plan(tmp_path / "plan.json")
+    assert all(f'"name":"{a.name}"' in viewer for a in plan.actions)
+    assert '"arm":{"robot":"ur5"' in viewer
+    assert "no arm" not in err
