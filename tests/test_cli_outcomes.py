@@ -827,3 +827,34 @@ def test_solve_render_shows_the_plan_in_the_viewer_with_the_arm_of_its_backend(
     assert all(f'"name":"{a.name}"' in viewer for a in plan.actions)
     assert '"arm":{"robot":"ur5"' in viewer
     assert "no arm" not in err
+
+
+class _Unfollowable(_Physical):
+    """physical, giving trajectories that its own arm then refuses to follow."""
+
+    name = "unfollowable"
+
+    def refine(self, skeleton, grounding, deadline):
+        import dataclasses
+
+        result = super().refine(skeleton, grounding, deadline)
+        paths = tuple([[0.0, 1.0]] for _ in range(len(skeleton)))
+        return dataclasses.replace(result, trajectories=paths)
+
+    @classmethod
+    def arm_motion(cls, problem, options, plan):
+        from tamp_core.errors import InputError
+
+        raise InputError("robot", "actions[0].trajectory", "2 joints, expected 6")
+
+
+def test_a_trajectory_the_viewers_arm_refuses_names_the_plan_file(
+    capsys, monkeypatch, op3, tmp_path
+) -> None:
+    pipeline = _physical(monkeypatch, tmp_path)
+    tamp_core.plugins.load_registry().add(_Unfollowable, "local", "0")
+    pipeline.write_text(pipeline.read_text().replace('"physical"', '"unfollowable"'))
+    out = tmp_path / "out"
+    code, _, err = run(capsys, "solve", op3, "--pipeline", pipeline, "--out", out, "--render")
+    assert code == 2
+    assert err == f"tamp: error: {out / 'plan.json'}: actions[0].trajectory: 2 joints, expected 6\n"
