@@ -858,3 +858,21 @@ def test_a_trajectory_the_viewers_arm_refuses_names_the_plan_file(
     code, _, err = run(capsys, "solve", op3, "--pipeline", pipeline, "--out", out, "--render")
     assert code == 2
     assert err == f"tamp: error: {out / 'plan.json'}: actions[0].trajectory: 2 joints, expected 6\n"
+
+
+def test_solve_export_programs_needs_a_grounder_with_the_option(capsys, op3, tmp_path) -> None:
+    line = bad(capsys, "solve", op3, "--out", tmp_path, "--export-programs", tmp_path / "p")
+    assert line == (
+        "tamp: error: tamp solve: --export-programs: grounder 'sampling' has no option "
+        "'export_programs' (the optimization grounders do: opt, aabb-mip, circle-miqcp)"
+    )
+
+
+def test_solve_execute_needs_a_backend_with_physics_naming_the_pipeline(capsys, op3, tmp_path):
+    """The plan is solved and written first; the refusal names the pipeline's motion field."""
+    code, out, err = run(capsys, "solve", op3, "--out", tmp_path, "--execute")
+    assert code == 2 and out.startswith("op-3-seed0 with smp2: solved\n")
+    assert err == (
+        "tamp: error: smp2: motion.name: motion backend 'planar' has no physics: use a "
+        "*-sapien pipeline (tamp-sim-sapien, pip install -e plugins/sims/sapien)\n"
+    )

@@ -219,6 +219,25 @@ EQUIVALENT: dict[tuple[str, str], str] = {
     ("x__forward_logs", "logger.propagate = None"): (
         "logging reads propagate as a truth value: None stops a record as False does"
     ),
+    **{
+        ("x_cmd_solve", f"spec, label = load_pipeline(args.pipeline{none})"): (
+            "load_pipeline loads the installed plugins when given no registry: the command's "
+            "own registry is that same load_registry()"
+        )
+        for none in (", None", "")
+    },
+    (
+        "x_cmd_solve",
+        "write_html(problem, plan, html, spec.motion, registry, None, str(args.out / 'plan.json'))",
+    ): (
+        "plan_arm passes the pipeline only to the registry's look-up of the backend, whose "
+        "error it shows without the file, and to its options, which load_pipeline checked"
+    ),
+    (
+        "x_debugging",
+        "return bool(getattr(args, 'traceback', None)) or os.environ.get('TAMP_DEBUG', '')"
+        ".strip() not in ('', '0')",
+    ): "bool() of the default: None is False as False is",
     (
         "x_solve_supervised",
         "return solve(problem, spec, registry, None, timeout_s, send, source, started=started, "
