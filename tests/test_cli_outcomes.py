@@ -61,6 +61,16 @@ class _NotAProblem(Family):
         return {"objects": []}
 
 
+def _install_families(monkeypatch: pytest.MonkeyPatch, *families: type[Family]) -> None:
+    """The installed plugins, for the command, as tamp-core's components and ``families``."""
+    registry = Registry()
+    for cls in builtin.tamp_components():
+        registry.add(cls, "tamp-core", "0", "core")
+    for cls in families:
+        registry.add(cls, "local", "0")
+    monkeypatch.setattr(tamp_core.plugins, "load_registry", lambda *a, **k: registry)
+
+
 @pytest.mark.parametrize(
     ("family", "message"),
     [
@@ -73,10 +83,7 @@ class _NotAProblem(Family):
 )
 def test_generate_names_a_family_that_fails(capsys, monkeypatch, tmp_path, family, message) -> None:
     """Exit 1, one line naming the family; with --traceback, the traceback of one that raised."""
-    registry = Registry()
-    for cls in (*builtin.tamp_components(), _Crashing, _NotAProblem):
-        registry.add(cls, "tamp-core" if cls.__module__.startswith("tamp_core") else "local", "0")
-    monkeypatch.setattr(tamp_core.plugins, "load_registry", lambda *a, **k: registry)
+    _install_families(monkeypatch, _Crashing, _NotAProblem)
     code, out, err = run(capsys, "generate", family, "--seed", "0", "-o", tmp_path / "p.yaml")
     assert (code, out, err) == (1, "", f"tamp: error: {message} ({TRACEBACK_HINT})\n")
     code, out, err = run(
@@ -646,10 +653,7 @@ class _Dense(Family):
 def test_generate_takes_both_ends_of_a_familys_densities(
     capsys, monkeypatch, tmp_path, density, code
 ) -> None:
-    registry = Registry()
-    for cls in (*builtin.tamp_components(), _Dense):
-        registry.add(cls, "tamp-core" if cls.__module__.startswith("tamp_core") else "local", "0")
-    monkeypatch.setattr(tamp_core.plugins, "load_registry", lambda *a, **k: registry)
+    _install_families(monkeypatch, _Dense)
     out = tmp_path / "p.yaml"
     got, _, err = run(capsys, "generate", "dense", "--seed", "0", "--density", density, "-o", out)
     assert (got, out.exists()) == (code, code == 0), err
@@ -661,10 +665,7 @@ def test_generate_takes_both_ends_of_a_familys_densities(
 def test_tamp_debug_shows_a_components_traceback_unless_it_is_0_or_empty(
     capsys, monkeypatch, tmp_path, value, shown
 ) -> None:
-    registry = Registry()
-    for cls in (*builtin.tamp_components(), _Crashing):
-        registry.add(cls, "tamp-core" if cls.__module__.startswith("tamp_core") else "local", "0")
-    monkeypatch.setattr(tamp_core.plugins, "load_registry", lambda *a, **k: registry)
+    _install_families(monkeypatch, _Crashing)
     monkeypatch.setenv("TAMP_DEBUG", value)
     code, _, err = run(capsys, "generate", "crashing", "--seed", "0", "-o", tmp_path / "p.yaml")
     assert code == 1
