@@ -290,3 +290,61 @@ def test_the_pure_python_parser_reads_the_same(tmp_path: Path) -> None:
     first, second = done.stdout.splitlines()
     assert json.loads(first) == {"a": ["on", 0.001, 31, True, None], "b": {"c": "2024-01-01"}}
     assert second == f"{dup}: line 2, column 1: duplicate key 'a'"
+
+
+# --------------------------------------------------------------------- exactly what is read
+
+
+@pytest.mark.parametrize(
+    ("text", "value"),
+    [("-3", -3), ("-017", -17), ("+0x1F", "+0x1F"), ("-0x1F", "-0x1F"), ("-0o17", "-0o17")],
+)
+def test_yaml_signed_integers(tmp_path: Path, text: str, value: object) -> None:
+    """The core schema signs decimal integers only: a signed hex or octal one is a string."""
+    assert _yaml(tmp_path, f"a: {text}\n") == {"a": value}
+
+
+def test_a_hex_integer_counts_its_digits_not_its_prefix(tmp_path: Path) -> None:
+    assert _yaml(tmp_path, "a: 0x" + "f" * 4300 + "\n")["a"] == int("f" * 4300, 16)
+    err = _refused(tmp_path, "a: 0x" + "f" * 4301 + "\n")
+    assert err.field == "a" and "4301 digits" in err.message
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("!!int 1.5", "not an integer: '1.5'"),
+        ("!!float x", "not a number: 'x'"),
+        ("!!bool yes", "not a boolean: 'yes'"),
+    ],
+)
+def test_a_tagged_scalar_that_is_not_its_type_is_named(tmp_path, text, message) -> None:
+    err = _refused(tmp_path, f"a: {text}\n")
+    assert err.message.endswith(message), err
+
+
+def test_each_reading_error_names_the_file(tmp_path: Path) -> None:
+    path = str(tmp_path / "f.json")
+    for text in ("[1, ]", "[" * 200 + "]" * 200, '{"a": ' + "9" * 5000 + "}"):
+        assert _refused(tmp_path, text, loader=_json).source == path, text
+    path = str(tmp_path / "f.yaml")
+    for text in ("a: [1,\n", "a: !!python/name:os.system x\n", "[" * 200 + "]" * 200):
+        assert _refused(tmp_path, text).source == path, text
+
+
+def test_a_yaml_syntax_error_gives_line_and_column(tmp_path: Path) -> None:
+    err = _refused(tmp_path, "a: 1\nb: [2,\n")
+    assert err.field == "line 3, column 1" and err.message.startswith("malformed YAML")
+
+
+@pytest.mark.parametrize(
+    ("text", "where"),
+    [
+        ("\n[1, ]", "line 2, column 5"),
+        ("[1,\n ]", "line 2, column 2"),
+        ("\n\n  ]", "line 3, column 3"),
+    ],
+)
+def test_a_json_error_is_placed_from_the_first_character(tmp_path, text, where) -> None:
+    """A newline first counts as a line; a column counts from the last newline before."""
+    assert _refused(tmp_path, text, loader=_json).field == where

@@ -282,3 +282,46 @@ def _kill_a_writer(folder: Path, source: Path, when: float | str, expected: set[
         assert stale.name.startswith(".plan.json.") and stale.name.endswith(".tmp")
         stale.unlink()
     return len(left)
+
+
+def test_a_new_file_is_0o666_less_the_umask(tmp_path: Path) -> None:
+    """Under umask 022 (others may read, not write) a new file is 0o644: read and write for
+    its owner, read for the rest, executable by no one."""
+    mask = os.umask(0o022)
+    try:
+        write_text(tmp_path / "new.json", "new\n")
+    finally:
+        os.umask(mask)
+    assert stat.S_IMODE((tmp_path / "new.json").stat().st_mode) == 0o644
+
+
+def test_a_folder_that_does_not_exist_is_one_line_naming_the_file(tmp_path: Path) -> None:
+    path = tmp_path / "missing" / "plan.json"
+    with pytest.raises(InputError) as err:
+        write_text(path, "x")
+    assert str(err.value) == f"{path}: cannot write: No such file or directory"
+
+
+def test_a_taken_temporary_name_is_passed_over_until_a_free_one(tmp_path, monkeypatch) -> None:
+    """Names are drawn at random; one taken is skipped, and after 100 taken in a row the
+    write is refused, naming the file."""
+    import tamp_core.files
+
+    names = iter(["aaaa", "bbbb"])
+    drawn: list[str] = []
+
+    def token_hex(_n: int) -> str:
+        drawn.append(next(names, "cccc"))
+        return drawn[-1]
+
+    monkeypatch.setattr(tamp_core.files.secrets, "token_hex", token_hex)
+    path = tmp_path / "plan.json"
+    (tmp_path / f".plan.json.aaaa{TEMPORARY_SUFFIX}").write_text("")
+    write_text(path, "x")
+    assert (path.read_text(), drawn) == ("x", ["aaaa", "bbbb"])
+    (tmp_path / f".plan.json.cccc{TEMPORARY_SUFFIX}").write_text("")
+    drawn.clear()
+    with pytest.raises(InputError) as err:
+        write_text(path, "y")
+    assert str(err.value) == f"{path}: cannot write: no free temporary name beside it"
+    assert (len(drawn), path.read_text()) == (100, "x")
