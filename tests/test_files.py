@@ -348,3 +348,25 @@ def test_a_yaml_syntax_error_gives_line_and_column(tmp_path: Path) -> None:
 def test_a_json_error_is_placed_from_the_first_character(tmp_path, text, where) -> None:
     """A newline first counts as a line; a column counts from the last newline before."""
     assert _refused(tmp_path, text, loader=_json).field == where
+
+
+@pytest.mark.parametrize(
+    ("text", "where"), [("\nab\x07", "line 2, column 3"), ("\n\nab\x07", "line 3, column 3")]
+)
+def test_a_character_not_allowed_is_placed_from_the_first_character(tmp_path, text, where):
+    """A newline first counts as a line; a column counts from the last newline before."""
+    err = _refused(tmp_path, text)
+    assert (err.field, err.message.startswith("not allowed in YAML")) == (where, True)
+
+
+def test_a_json_integer_of_4300_digits_is_read(tmp_path: Path) -> None:
+    assert _json(tmp_path, '{"a": ' + "9" * 4300 + "}") == {"a": int("9" * 4300)}
+
+
+def test_a_folder_that_cannot_be_created_says_why(tmp_path: Path) -> None:
+    (tmp_path / "f").write_text("")
+    with pytest.raises(InputError) as err:
+        output_dir(tmp_path / "f" / "sub", "tamp solve", "--out")
+    assert str(err.value) == (
+        f"tamp solve: --out: cannot create the folder {tmp_path / 'f' / 'sub'}: Not a directory"
+    )
