@@ -87,7 +87,7 @@ def test_a_proof_that_highs_ends_within_its_tolerances_is_a_proof(seed: int):
     2.2e-7 and 8.8e-7 above its bound (its tolerances are 1e-6). Within PROVEN_GAP that is
     the optimum proven, not an unproven grounding; the plan validates, and its bound is the
     objective's to PROVEN_GAP."""
-    from tamp_grounder_opt.backends.solve import PROOF_GAP, PROVEN_GAP
+    from tamp_grounder_opt.backends.outcome import PROOF_GAP, PROVEN_GAP
 
     from tamp_core.loop import solve
     from tamp_core.plugins import load_registry

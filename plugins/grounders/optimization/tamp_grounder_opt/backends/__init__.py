@@ -36,10 +36,10 @@ tools may import its modules directly.
 
 from tamp_grounder_opt.backends.highs import HIGHS_SEARCH, least_cover, quiet_highs, solve_rows
 from tamp_grounder_opt.backends.lattice import PACKING_MIN, Box, Side
-from tamp_grounder_opt.backends.outcome import Outcome, Status
+from tamp_grounder_opt.backends.outcome import PROOF_GAP, Outcome, Status
 from tamp_grounder_opt.backends.program import mark_valid
 from tamp_grounder_opt.backends.scip import Point, points_apart
-from tamp_grounder_opt.backends.solve import PROOF_GAP, make_solver, run, scip_iis
+from tamp_grounder_opt.backends.solve import make_solver, run, scip_iis
 
 __all__ = [
     "HIGHS_SEARCH",

@@ -36,15 +36,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tamp_grounder_opt.backends.highs import HIGHS_SEARCH, quiet_highs
-from tamp_grounder_opt.backends.outcome import Outcome
+from tamp_grounder_opt.backends.outcome import PROOF_GAP, Outcome, proven
 
 log = logging.getLogger("tamp.grounder.opt.outer")
 """One debug record per solve: its rounds, masters and refinements (``tamp solve -vv``)."""
 
-PROOF_GAP = 1e-7
-"""The gap asked (absolute below 1, else relative), as of the other solvers (solve.py)."""
-PROVEN_GAP = 1e-6
-"""The gap at which a proof that runs out of time or refinements still counts as one."""
 FEASTOL = 1e-9
 """How far a point may miss a quadratic row and still satisfy it (SCIP's, as solve.py sets)."""
 LINEAR_TOL = 1e-7
@@ -417,10 +413,10 @@ class OuterSolver:
                 skip_validation=True,
             )
         bound = min(bound, best_value)
-        proven = best_value - bound <= PROVEN_GAP * max(1.0, abs(best_value))
-        if proven and gap == 0.0:
+        closed = proven(best_value, bound)
+        if closed and gap == 0.0:
             return Outcome("optimal", best_value, bound), p, rounds
-        if proven:
+        if closed:
             reason = ""
         elif time.monotonic() >= deadline:
             reason = "time limit"

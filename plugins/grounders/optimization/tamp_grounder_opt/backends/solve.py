@@ -22,7 +22,7 @@ from pyomo.contrib.solver.common.results import SolutionStatus, TerminationCondi
 from pyomo.core.expr.visitor import identify_variables
 
 from tamp_grounder_opt.backends.highs import HIGHS_SEARCH
-from tamp_grounder_opt.backends.outcome import Outcome
+from tamp_grounder_opt.backends.outcome import PROOF_GAP, Outcome, proven
 
 SOLVERS = {"highs": "highs", "scip": "scip_persistent", "gurobi": "gurobi_persistent"}
 """Solvers driven through Pyomo's persistent interfaces; ``cpsat`` is ours (:mod:`cpsat`)."""
@@ -35,18 +35,6 @@ INSTALL = {
 }
 GUROBI_LIMIT = 2000
 """Variables and rows that gurobipy's pip licence allows (each)."""
-
-
-PROOF_GAP = 1e-7
-"""The gap between incumbent and bound (relative, and absolute below 1) that a proof asks the
-solver to close: 0.1 µm on a path of a metre. The search also keeps its caps this far below
-an incumbent."""
-PROVEN_GAP = 1e-6
-"""The gap at which a solver that says it converged has proven the optimum. Its tolerances
-(feasibility 1e-6, HiGHS's bound computations) let a solver asked for :data:`PROOF_GAP` stop
-a little short of it: HiGHS ended OP-4 seed 29's proof 2.2e-7 and seed 225's 8.8e-7 above
-its bound, each proof complete as far as its tolerances can tell. 1e-6 is 1 µm on a path of
-a metre, the validator's tolerance, and no solver here is more exact."""
 
 
 def make_solver(name: str, lattice_m: float = 1e-5, workers: int = 2):
@@ -242,9 +230,8 @@ def run(
         res.solution_loader.load_vars()
     if tc == TerminationCondition.convergenceCriteriaSatisfied and has_solution:
         inc, bound = res.incumbent_objective, res.objective_bound
-        proven = inc is None or bound is None or abs(inc - bound) <= PROVEN_GAP * max(1.0, abs(inc))
-        proven = proven and gap == 0.0
-        return Outcome("optimal" if proven else "feasible", inc, bound)
+        optimal = gap == 0.0 and proven(inc, bound)
+        return Outcome("optimal" if optimal else "feasible", inc, bound)
     if tc in (TerminationCondition.maxTimeLimit, TerminationCondition.iterationLimit):
         if has_solution:
             return Outcome("feasible", res.incumbent_objective, res.objective_bound, "time limit")
