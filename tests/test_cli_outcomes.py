@@ -12,6 +12,7 @@ import os
 import re
 import sys
 from pathlib import Path
+from typing import ClassVar
 
 import pytest
 from tamp_planner_smt.planner import SmtPlanner
@@ -319,14 +320,18 @@ def test_solve_hints_at_a_components_traceback_or_shows_it(
         assert err == TRACEBACK_HINT + "\n"
 
 
+NO_PHYSICS = (
+    "tamp: error: smp2: motion.name: motion backend 'planar' has no physics: use a "
+    "*-sapien pipeline (tamp-sim-sapien, pip install -e plugins/sims/sapien)\n"
+)
+"""The refusal of physics for smp2's planar backend, naming the pipeline's field."""
+
+
 def test_validate_physics_needs_a_backend_with_physics(capsys, op3, solved) -> None:
     code, out, err = run(capsys, "validate", op3, solved, "--physics")
     assert code == 2
     assert out == "valid: 6 actions reach the goal of op-3-seed0\n"
-    assert err == (
-        "tamp: error: smp2: motion.name: motion backend 'planar' has no physics: use a "
-        "*-sapien pipeline (tamp-sim-sapien, pip install -e plugins/sims/sapien)\n"
-    )
+    assert err == NO_PHYSICS
 
 
 @pytest.mark.parametrize("how", ["pipeline", "default"])
@@ -694,8 +699,8 @@ class _Physical(PlanarBackend):
     :attr:`ok`; every call is kept."""
 
     name = "physical"
-    calls: list[tuple] = []
-    ok = True
+    calls: ClassVar[list[tuple]] = []
+    ok: ClassVar[bool] = True
 
     @classmethod
     def render(cls, problem, options, plan, output, animate):
@@ -711,19 +716,22 @@ class _Physical(PlanarBackend):
         return ExecutionReport(cls.ok, "executed", ("b1: 0.001 m",))
 
 
-def _physical(monkeypatch, tmp_path: Path, grounder: str = "sampling") -> Path:
-    """The installed plugins' stand-in with ``physical``, and a pipeline file naming it and
-    ``grounder``."""
+def _physical(
+    monkeypatch, tmp_path: Path, grounder: str = "sampling", motion: str = "physical"
+) -> Path:
+    """The installed plugins' stand-in with ``physical`` (and ``unfollowable``), and a pipeline
+    file naming ``grounder`` and ``motion``."""
     from tamp_grounder_sampling.sampler import SamplingGrounder
 
     registry = _registry_with_the_raiser()
     registry.add(_Physical, "local", "0")
+    registry.add(_Unfollowable, "local", "0")
     registry.add(SamplingGrounder, "tamp-grounder-sampling", "0")
     monkeypatch.setattr(tamp_core.plugins, "load_registry", lambda *a, **k: registry)
     monkeypatch.setattr(_Physical, "calls", [])
     pipeline = tmp_path / "physical.yaml"
     spec = {"task_planner": {"name": "smt"}, "grounder": {"name": grounder}}
-    spec |= {"feedback": "block", "motion": {"name": "physical"}}
+    spec |= {"feedback": "block", "motion": {"name": motion}}
     pipeline.write_text(json.dumps(spec))
     return pipeline
 
@@ -852,9 +860,7 @@ class _Unfollowable(_Physical):
 def test_a_trajectory_the_viewers_arm_refuses_names_the_plan_file(
     capsys, monkeypatch, op3, tmp_path
 ) -> None:
-    pipeline = _physical(monkeypatch, tmp_path)
-    tamp_core.plugins.load_registry().add(_Unfollowable, "local", "0")
-    pipeline.write_text(pipeline.read_text().replace('"physical"', '"unfollowable"'))
+    pipeline = _physical(monkeypatch, tmp_path, motion="unfollowable")
     out = tmp_path / "out"
     code, _, err = run(capsys, "solve", op3, "--pipeline", pipeline, "--out", out, "--render")
     assert code == 2
@@ -873,7 +879,4 @@ def test_solve_execute_needs_a_backend_with_physics_naming_the_pipeline(capsys, 
     """The plan is solved and written first; the refusal names the pipeline's motion field."""
     code, out, err = run(capsys, "solve", op3, "--out", tmp_path, "--execute")
     assert code == 2 and out.startswith("op-3-seed0 with smp2: solved\n")
-    assert err == (
-        "tamp: error: smp2: motion.name: motion backend 'planar' has no physics: use a "
-        "*-sapien pipeline (tamp-sim-sapien, pip install -e plugins/sims/sapien)\n"
-    )
+    assert err == NO_PHYSICS

@@ -100,12 +100,17 @@ def test_permissions_are_kept_or_follow_the_umask(tmp_path: Path) -> None:
     kept.chmod(0o640)
     write_text(kept, "new\n")
     assert stat.S_IMODE(kept.stat().st_mode) == 0o640
-    mask = os.umask(0o027)
+    assert _new_file_mode(tmp_path, 0o027) == 0o640
+
+
+def _new_file_mode(folder: Path, umask: int) -> int:
+    """The permission bits of a file :func:`write_text` creates in ``folder`` under ``umask``."""
+    mask = os.umask(umask)
     try:
-        write_text(tmp_path / "new.json", "new\n")
+        write_text(folder / "new.json", "new\n")
     finally:
         os.umask(mask)
-    assert stat.S_IMODE((tmp_path / "new.json").stat().st_mode) == 0o640
+    return stat.S_IMODE((folder / "new.json").stat().st_mode)
 
 
 def test_a_long_name_still_gets_a_temporary(tmp_path: Path) -> None:
@@ -287,12 +292,7 @@ def _kill_a_writer(folder: Path, source: Path, when: float | str, expected: set[
 def test_a_new_file_is_0o666_less_the_umask(tmp_path: Path) -> None:
     """Under umask 022 (others may read, not write) a new file is 0o644: read and write for
     its owner, read for the rest, executable by no one."""
-    mask = os.umask(0o022)
-    try:
-        write_text(tmp_path / "new.json", "new\n")
-    finally:
-        os.umask(mask)
-    assert stat.S_IMODE((tmp_path / "new.json").stat().st_mode) == 0o644
+    assert _new_file_mode(tmp_path, 0o022) == 0o644
 
 
 def test_a_folder_that_does_not_exist_is_one_line_naming_the_file(tmp_path: Path) -> None:

@@ -159,6 +159,9 @@ EXACTLY_1E_6 = (
     "side both that near 0 would make a primitive below the 1e-5 m bound"
 )
 
+ON_AT_A_RELEASE = (
+    "check_step reads `on` at a release only (step_bases, stacking): a grasp's is ignored"
+)
 VALIDATE_TASK = (
     "validate() grounds the problem itself when given no task: the same task the loop passes"
 )
@@ -172,11 +175,11 @@ EQUIVALENT: dict[tuple[str, str], str] = {
         "return check_step(problem, world.poses, step.object, step.kind, step.hand_pose, "
         "step.object_pose, step.step, support=world.support, on=support_in(step.location) "
         "if step.kind == 'release' or True else None)",
-    ): "check_step reads `on` at a release only (step_bases, stacking): a grasp's is ignored",
+    ): ON_AT_A_RELEASE,
     ("x_placement", "if sticking_out >= TOLERANCE_M:"): EXACTLY_1E_6,
     ("x__region_goal", "if out is None or out < TOLERANCE_M:"): EXACTLY_1E_6,
     ("x__geometry", "on = support_in(role.location) if role.kind == 'release' or True else None"): (
-        "check_step reads `on` at a release only (step_bases, stacking): a grasp's is ignored"
+        ON_AT_A_RELEASE
     ),
     (
         "x_check_step",
@@ -256,10 +259,14 @@ EQUIVALENT: dict[tuple[str, str], str] = {
         )
         for function in ("x_solve", "x_solve_supervised")
     },
-    (
-        "x__stopped",
-        "return Plan(problem='XXXX', pipeline='', status='timeout', message=message, stats=stats)",
-    ): STOPPED_NAMES,
+    **{
+        (
+            "x__stopped",
+            f"return Plan(problem='{problem}', pipeline='{pipeline}', status='timeout', "
+            "message=message, stats=stats)",
+        ): STOPPED_NAMES
+        for problem, pipeline in (("XXXX", ""), ("", "XXXX"))
+    },
     **{
         (
             "x__finish",
@@ -274,10 +281,6 @@ EQUIVALENT: dict[tuple[str, str], str] = {
     ("xǁ_Runǁ__init__", "self.skeleton: Skeleton | None = ''"): (
         "_iterate sets it to None before any call into a component, the first thing that can fail"
     ),
-    (
-        "x__stopped",
-        "return Plan(problem='', pipeline='XXXX', status='timeout', message=message, stats=stats)",
-    ): STOPPED_NAMES,
 }
 """(mangled function, the mutated line as :func:`mutated_line` shows it) -> why the mutant
 changes no behaviour; docs/reliability.md groups them."""
