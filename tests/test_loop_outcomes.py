@@ -634,16 +634,19 @@ def test_the_loops_own_crash_is_an_error_with_its_traceback(clock) -> None:
 
 
 class _StuckOnce(PlanarBackend):
-    """planar, failing its first refinement at step 1 (after ``wait`` s)."""
+    """planar, failing its first refinement at step 1 (after ``wait`` s; None: exactly at the
+    deadline)."""
 
     name = "stuck-once"
-    wait: ClassVar[float] = 0.0
+    wait: ClassVar[float | None] = 0.0
     calls: ClassVar[list[int]] = []
 
     def refine(self, skeleton, grounding, deadline):
         _StuckOnce.calls.append(len(skeleton))
         if len(_StuckOnce.calls) == 1:
-            CLOCK.wait(_StuckOnce.wait, "motion_planning")
+            wait = _StuckOnce.wait
+            CLOCK.wait(deadline - CLOCK.now if wait is None else wait, "motion_planning")
+            assert wait is not None or CLOCK.now == deadline
             return MotionResult(False, failed_step=1, reason="arm stuck", objects=("b1",))
         return super().refine(skeleton, grounding, deadline)
 
@@ -1147,30 +1150,16 @@ def test_a_refinement_is_given_the_solves_deadline(clock, monkeypatch) -> None:
     assert _SeesDeadline.deadlines == [started + 60.0]
 
 
-class _StuckAtDeadline(PlanarBackend):
-    """planar, whose first refinement fails at step 1 exactly at the deadline."""
-
-    name = "stuck-at-deadline"
-    calls: ClassVar[list[int]] = []
-
-    def refine(self, skeleton, grounding, deadline):
-        _StuckAtDeadline.calls.append(len(skeleton))
-        if len(_StuckAtDeadline.calls) == 1:
-            CLOCK.wait(deadline - CLOCK.now, "motion_planning")
-            assert CLOCK.now == deadline
-            return MotionResult(False, failed_step=1, reason="arm stuck", objects=("b1",))
-        return super().refine(skeleton, grounding, deadline)
-
-
 def test_a_motion_failure_at_the_deadline_is_learnt_from(clock, monkeypatch) -> None:
     """The loop is late only past its deadline: a failure exactly at it is learnt from (and
     the next skeleton then takes the solve past it)."""
-    monkeypatch.setattr(_StuckAtDeadline, "calls", [])
+    monkeypatch.setattr(_StuckOnce, "calls", [])
+    monkeypatch.setattr(_StuckOnce, "wait", None)
     lines: list[str] = []
-    spec = _spec("sampling", "stuck-at-deadline")
+    spec = _spec("sampling", "stuck-once")
     plan = solve(op_problem(3, 0), spec, _registry(), "s", 60.0, lines.append)
     assert (plan.status, plan.message) == ("timeout", "the overall timeout was reached")
-    motion = "motion backend 'stuck-at-deadline' (local)"
+    motion = "motion backend 'stuck-once' (local)"
     assert Learnt(component=motion, constraints=1, proofs=0) in plan.learnt
     assert [line.endswith("motion failed at step 1: arm stuck") for line in lines][-1:] == [True]
 
@@ -1299,6 +1288,5 @@ _LOCAL = (
     _SeesDeadline,
     _ClaimsProofs,
     _Unproven,
-    _StuckAtDeadline,
     _ProofsAfterMotion,
 )
