@@ -93,6 +93,13 @@ def said(problem: Problem, plan: Plan) -> list[str]:
     return [v.message for v in validate(problem, plan, task_of(problem))]
 
 
+def violations(problem: Problem, plan: Plan) -> list[tuple[str, int, tuple[str, ...], str]]:
+    """Each violation whole: rule, step, objects and message."""
+    return [
+        (v.rule, v.step, v.objects, v.message) for v in validate(problem, plan, task_of(problem))
+    ]
+
+
 A_START, A_GOAL = (0.45, 0.0, 0.0), (0.45, 0.2, 0.0)
 
 
@@ -989,11 +996,6 @@ def test_exactly_1e_6_off_is_within_the_tolerance(one_box: Problem, off: float, 
 
 
 # --------------------------------------------------------------------- what a violation says
-
-
-def violations(problem: Problem, plan: Plan) -> list[tuple[str, int, tuple[str, ...], str]]:
-    """Each violation whole: rule, step, objects and message."""
-    return [(v.rule, v.step, v.objects, v.message) for v in validate(problem, plan)]
 
 
 def test_an_unsolved_plan_is_one_status_violation_naming_its_status(one_box: Problem) -> None:
