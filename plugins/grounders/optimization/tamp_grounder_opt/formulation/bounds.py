@@ -90,6 +90,7 @@ class Convex:
         cuts = np.concatenate([self.lo, self.hi, domain])
         self.breaks = np.unique(np.clip(cuts, *domain))
         self.best = self._minimiser()
+        self._walks: dict[int, tuple[np.ndarray, ...]] = {}
 
     def __call__(self, v: np.ndarray) -> np.ndarray:
         v = np.asarray(v, dtype=float)
@@ -129,19 +130,10 @@ class Convex:
     def reach(self, levels: np.ndarray, side: int) -> np.ndarray:
         """How far from the minimiser towards ``side`` (0: down, 1: up) the cost stays within
         each level (levels below the minimum give the minimiser; round outwards)."""
-        b = self.breaks
-        b = b[b <= self.best] if side == 0 else b[b >= self.best]
-        b = np.unique(np.concatenate([b, [self.best]]))
-        if side == 0:
-            b = b[::-1]  # walk away from the minimiser
-        values = self(b)
+        b, values, lo, hi, a, bb, c = self._walk(side)
         out = np.full(len(levels), b[-1])
         if len(b) < 2:
             return out
-        lo, hi = np.minimum(b[:-1], b[1:]), np.maximum(b[:-1], b[1:])
-        a, bb, c = self._pieces(np.sort(b))
-        if side == 0:
-            a, bb, c = a[::-1], bb[::-1], c[::-1]
         seg = np.searchsorted(values, levels, side="right") - 1  # values rise along b
         inner = seg < len(b) - 1
         s = np.clip(seg, 0, len(b) - 2)
@@ -151,6 +143,24 @@ class Convex:
         root = np.clip(root, lo[s], hi[s])
         out = np.where(inner, root, out)
         return out - SLACK if side == 0 else out + SLACK
+
+    def _walk(self, side: int) -> tuple[np.ndarray, ...]:
+        """The breakpoints from the minimiser towards ``side``, the cost at each, and each
+        segment's ends and coefficients: the part of :meth:`reach` that no level changes,
+        computed once per side (a confinement asks for many levels, cell by cell)."""
+        if side not in self._walks:
+            b = self.breaks
+            b = b[b <= self.best] if side == 0 else b[b >= self.best]
+            b = np.unique(np.concatenate([b, [self.best]]))
+            if side == 0:
+                b = b[::-1]  # walk away from the minimiser
+            values = self(b)
+            lo, hi = np.minimum(b[:-1], b[1:]), np.maximum(b[:-1], b[1:])
+            a, bb, c = self._pieces(np.sort(b)) if len(b) >= 2 else (b[:0], b[:0], b[:0])
+            if side == 0:
+                a, bb, c = a[::-1], bb[::-1], c[::-1]
+            self._walks[side] = (b, values, lo, hi, a, bb, c)
+        return self._walks[side]
 
     @staticmethod
     def _solve(a, b, c, side: int) -> np.ndarray:
@@ -170,6 +180,9 @@ class _Costs:
         self.power = 2 if objective == "squared" else 1
         self.free = {k: (free or {}).get(k) or [Region(table)] for k in self.keys}
         self._cells: dict[tuple[int, Box], list[tuple[np.ndarray, np.ndarray]]] = {}
+        self._axes: dict[tuple[int, bytes, Box], tuple[Convex, Convex]] = {}
+        self.least: dict[tuple[int, bytes, Box], float] = {}
+        """:func:`least_cost` by buffer, far ends and box."""
 
     def ends(
         self, key: int, boxes: dict[int, Box], owned: bool = False, skip: int | None = None
@@ -197,7 +210,15 @@ class _Costs:
         return self._cells[key, box]
 
     def axes(self, key: int, ends: np.ndarray, box: Box) -> tuple[Convex, Convex]:
-        return tuple(Convex(ends[:, a, :], self.power, box.axis(a)) for a in (0, 1))
+        """Both coordinates' costs, kept: a confinement round asks for the same buffer's
+        costs again wherever its neighbours' boxes did not change."""
+        memo = (key, ends.tobytes(), box)
+        if memo not in self._axes:
+            self._axes[memo] = (
+                Convex(ends[:, 0, :], self.power, box.x),
+                Convex(ends[:, 1, :], self.power, box.y),
+            )
+        return self._axes[memo]
 
 
 def _cells(region: Region, box: Box) -> Iterator[tuple[np.ndarray, np.ndarray]]:
@@ -228,11 +249,14 @@ def least_cost(costs: _Costs, key: int, ends: np.ndarray, boxes: dict[int, Box])
     """The least cost of the moves to ``ends`` from anywhere ``key`` may stand (inf: nowhere)."""
     if len(ends) == 0:
         return 0.0
-    gx, gy = costs.axes(key, ends, boxes[key])
-    best = np.inf
-    for cx, cy in costs.cells(key, boxes[key]):
-        best = min(best, float((gx.least(cx) + gy.least(cy)).min()))
-    return best
+    memo = (key, ends.tobytes(), boxes[key])
+    if memo not in costs.least:
+        gx, gy = costs.axes(key, ends, boxes[key])
+        best = np.inf
+        for cx, cy in costs.cells(key, boxes[key]):
+            best = min(best, float((gx.least(cx) + gy.least(cy)).min()))
+        costs.least[memo] = best
+    return costs.least[memo]
 
 
 def confine(costs: _Costs, key: int, boxes: dict[int, Box], budget: float) -> Box | None:
