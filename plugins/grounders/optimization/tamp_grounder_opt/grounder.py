@@ -349,7 +349,9 @@ class _OptimizationGrounder(Grounder[OptOptions]):
         for v in binaries:
             v.fix(round(v.value or 0))
         try:
-            if self.solve_once(gm, deadline, kind="polish").status == "optimal":
+            # the search's last solve of gm left this solution; only the binaries are fixed since
+            polished = self.solve_once(gm, deadline, kind="polish", vars_only=True)
+            if polished.status == "optimal":
                 return
             for v in gm.model.component_data_objects(pyo.Var):
                 v.set_value(values[id(v)], skip_validation=True)
@@ -405,11 +407,14 @@ class _OptimizationGrounder(Grounder[OptOptions]):
         nodes: int | None = None,
         kind: str = "table",
         start: bool = False,
+        vars_only: bool = False,
     ) -> Outcome:
         """One solve of ``gm`` as its groups are set, by a solver kept for this model (a
         persistent interface then updates, instead of rebuilding, between solves), from the
-        grounding of ``gm.start`` with ``start``. With ``export_programs``, the program is
-        written first, named by ``kind`` (:mod:`.tools.export`)."""
+        grounding of ``gm.start`` with ``start``; ``vars_only`` when nothing but variables
+        changed since that solver's last solve of ``gm`` (:func:`.backends.run`). With
+        ``export_programs``, the program is written first, named by ``kind``
+        (:mod:`.tools.export`)."""
         from tamp_grounder_opt.backends import run
         from tamp_grounder_opt.search.warmstart import carry_over
 
@@ -422,7 +427,15 @@ class _OptimizationGrounder(Grounder[OptOptions]):
         if self.export is not None:
             outcome = self.export.run(kind, gm.solver, name, gm.model, deadline, nodes, start)
         else:
-            outcome = run(gm.solver, name, gm.model, deadline - began, nodes=nodes, start=start)
+            outcome = run(
+                gm.solver,
+                name,
+                gm.model,
+                deadline - began,
+                nodes=nodes,
+                start=start,
+                vars_only=vars_only,
+            )
         if log.isEnabledFor(logging.DEBUG):
             log.debug(_solved(kind, name, gm, outcome, time.monotonic() - began, nodes, start))
         return outcome

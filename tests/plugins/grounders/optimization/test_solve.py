@@ -101,3 +101,38 @@ def test_a_proof_that_highs_ends_within_its_tolerances_is_a_proof(seed: int):
     assert plan.stats.objective_optimal is True
     gap = plan.stats.objective - plan.stats.objective_bound
     assert 0 <= gap <= PROVEN_GAP * max(1.0, plan.stats.objective)
+
+
+def _two_choices():
+    """``min x`` with ``x >= 0.5 + b`` over a binary ``b``: 0.5 with b free, 1.5 with b fixed
+    at 1."""
+    import pyomo.environ as pyo
+
+    m = pyo.ConcreteModel()
+    m.b = pyo.Var(domain=pyo.Binary)
+    m.x = pyo.Var(bounds=(0, 10))
+    m.low = pyo.Constraint(expr=m.x >= 0.5 + m.b)
+    m.objective = pyo.Objective(expr=m.x)
+    return m
+
+
+@pytest.mark.parametrize("vars_only", [False, True])
+def test_a_solve_after_fixing_sees_the_fixed_binary(vars_only: bool):
+    """The polish fixes binaries and solves again with ``vars_only`` (the interface checks the
+    variables alone): HiGHS gets the binary as a fixed column, and the optimum moves with it,
+    exactly as after a full check of the model."""
+    from tamp_grounder_opt.backends import make_solver, run
+
+    m = _two_choices()
+    solver = make_solver("highs")
+    first = run(solver, "highs", m, 60.0)
+    assert first.status == "optimal" and first.objective == pytest.approx(0.5)
+    m.b.fix(1)
+    fixed = run(solver, "highs", m, 60.0, vars_only=vars_only)
+    assert fixed.status == "optimal" and fixed.objective == pytest.approx(1.5)
+    lp = solver._solver_model.getLp()
+    column = solver._pyomo_var_to_solver_var_map[id(m.b)]
+    assert lp.col_lower_[column] == lp.col_upper_[column] == 1.0
+    m.b.unfix()
+    again = run(solver, "highs", m, 60.0, vars_only=vars_only)
+    assert again.status == "optimal" and again.objective == pytest.approx(0.5)

@@ -33,6 +33,23 @@ INSTALL = {
     "size-limited licence",
     "cpsat": "pip install ortools",
 }
+VARS_ONLY = MappingProxyType(
+    {
+        "check_for_new_or_removed_constraints": False,
+        "check_for_new_or_removed_vars": False,
+        "check_for_new_or_removed_params": False,
+        "check_for_new_objective": False,
+        "update_constraints": False,
+        "update_vars": True,
+        "update_parameters": False,
+        "update_named_expressions": False,
+        "update_objective": False,
+    }
+)
+"""A persistent interface's checks before a solve (``auto_updates``) when only variables
+changed: the scan of every constraint that the default makes was most of the time of the
+polish (:meth:`tamp_grounder_opt.grounder._OptimizationGrounder._polish`), which only fixes
+binaries."""
 GUROBI_LIMIT = 2000
 """Variables and rows that gurobipy's pip licence allows (each)."""
 
@@ -58,7 +75,11 @@ def make_solver(name: str, lattice_m: float = 1e-5, workers: int = 2):
         except ImportError as err:
             raise ValueError(f"solver 'cpsat' is not available ({INSTALL[name]}): {err}") from None
         return CpSatSolver(lattice_m, workers)
-    solver = SolverFactory(SOLVERS[name])
+    # HiGHS is given linear programs only, so a fixed variable need not be a parameter: it
+    # stays a column whose bounds are fixed, and the polish, which fixes every binary, changes
+    # bounds instead of rewriting every row that holds one
+    options = {"treat_fixed_vars_as_params": False} if name == "highs" else {}
+    solver = SolverFactory(SOLVERS[name], **options)
     available = solver.available() if solver is not None else None
     if not available:
         if name == "gurobi" and available is not None and available.name == "BadLicense":
@@ -188,6 +209,7 @@ def run(
     gap: float = 0.0,
     nodes: int | None = None,
     start: bool = False,
+    vars_only: bool = False,
 ) -> Outcome:
     """Solve ``model`` within ``time_limit`` seconds, to a relative ``gap`` (0: proven
     optimal); load the solution when there is one. Only gap 0 can report ``optimal``.
@@ -195,7 +217,9 @@ def run(
     ``nodes``: a limit on branch-and-bound nodes, a measure of effort that, unlike time,
     gives the same outcome on every run (HiGHS and SCIP; CP-SAT has no nodes, Gurobi is not
     given it). ``start``: the integer variables' current values are a solution to start from
-    (ignored by CP-SAT)."""
+    (ignored by CP-SAT). ``vars_only``: since ``solver`` last solved ``model``, only its
+    variables changed (bounds, fixing), so a persistent interface checks those alone
+    (:data:`VARS_ONLY`) instead of scanning every constraint for changes."""
     if time_limit <= 0:
         return Outcome("timeout", reason="no time left")
     if _unconstrained(model):
@@ -217,6 +241,7 @@ def run(
                 solver_options=_options(name, gap, nodes),
                 warmstart_discrete_vars=start,
                 tee=False,
+                **({"auto_updates": dict(VARS_ONLY)} if vars_only else {}),
             )
     except Exception as err:  # noqa: BLE001 - e.g. HiGHS refusing a MIQP: a reported outcome
         if "size-limited" in str(err):
