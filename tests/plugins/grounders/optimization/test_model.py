@@ -7,9 +7,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from pyomo.core.expr.visitor import identify_variables
-from tamp_grounder_opt.formulation.model import Affine, Placed, Position, place_at
+from tamp_grounder_opt.formulation.model import Affine, ModelBuilder, Placed, Position, place_at
 
+from tamp_core.domains import ground
 from tamp_core.model.geometry import Rect
+from tamp_core.skeleton import Skeleton
+from tests.conftest import op_problem
 
 offsets = st.floats(-0.2, 0.2)
 sizes = st.floats(0.005, 0.3)
@@ -69,3 +72,34 @@ def test_a_gap_between_boxes_on_one_base_counts_the_base_once(a, b, x, y, turns)
 
 def test_an_affine_form_of_a_number_has_no_variable():
     assert Affine.of(0.25).plus(1, 0.5, 0.125) == Affine(0.875)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    size=st.integers(3, 6),
+    seed=st.integers(0, 10_000),
+    moved=st.permutations(["b1", "b2", "b3", "b4", "b5"]),
+    count=st.integers(0, 5),
+)
+def test_a_build_that_stops_at_the_first_conflict_finds_the_full_builds_first(
+    size, seed, moved, count
+):
+    """``first_conflict`` ends the build at the first group no choice satisfies: the one a
+    full build lists first, the only one it holds, with the groups built before it; without
+    a constant conflict, it is the full build, every group of it."""
+    problem = op_problem(size, seed)
+    names = []
+    for obj in [o for o in moved if o in problem.by_name][:count]:
+        names += [f"pick({obj})", f"place-buffer({obj})"]
+    names += ["pick(target)", "place(target)"]
+    task = ground(problem)
+    skeleton = Skeleton.from_actions(task, names)
+    builder = ModelBuilder(problem, "aabb", "l1")
+    full = builder.build(skeleton)
+    early = builder.build(skeleton, first_conflict=True)
+    if full.constant_conflicts:
+        assert early.constant_conflicts == full.constant_conflicts[:1]
+        assert list(early.groups) == list(full.groups)[: len(early.groups)]
+    else:
+        assert early.constant_conflicts == []
+        assert list(early.groups) == list(full.groups)

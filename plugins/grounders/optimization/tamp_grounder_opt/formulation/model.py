@@ -284,6 +284,14 @@ def _value(v: Scalar | int) -> float:
     return float(v) if isinstance(v, int | float) else float(pyo.value(v))
 
 
+class _Conflict(Exception):
+    """A constant conflict that ends a build (:meth:`ModelBuilder.build`'s ``first_conflict``)."""
+
+    def __init__(self, model: GroundingModel) -> None:
+        super().__init__()
+        self.model = model
+
+
 class ModelBuilder:
     """Builds :class:`GroundingModel` for a skeleton of a problem."""
 
@@ -314,10 +322,25 @@ class ModelBuilder:
         x0, y0, x1, y1 = self.region.bounds()
         return Box((x0, x1), (y0, y1))
 
-    def build(self, skeleton: Skeleton, boxes: dict[int, Box] | None = None) -> GroundingModel:
+    def build(
+        self, skeleton: Skeleton, boxes: dict[int, Box] | None = None, first_conflict: bool = False
+    ) -> GroundingModel:
         """The program of ``skeleton``; ``boxes`` bound the buffer placed at each step (the
-        table's bounds when absent): tighter boxes give fewer pairs and smaller big-Ms."""
+        table's bounds when absent): tighter boxes give fewer pairs and smaller big-Ms.
+
+        With ``first_conflict``, a group that no choice satisfies ends the build: the model
+        returned is incomplete and holds that one constant conflict, the first in step order,
+        which is what the grounder reports. Most skeletons the task planner proposes first
+        end so, at an early step, and building the rest of their programs was a tenth of an
+        OP-5 solve."""
         self.boxes = boxes or {}
+        self.first_conflict = first_conflict
+        try:
+            return self._build(skeleton)
+        except _Conflict as conflict:
+            return conflict.model
+
+    def _build(self, skeleton: Skeleton) -> GroundingModel:
         m = pyo.ConcreteModel()
         # initialised: an orientation no active group mentions keeps 0, and a solver leaves
         # a variable it never saw without a value
@@ -542,7 +565,10 @@ class ModelBuilder:
             if sides is None:
                 # no values within the bounds separate them: over the whole table, an IIS
                 # by itself; within a confinement, only that confinement is infeasible
-                (gm.empty if self.boxes else gm.constant_conflicts).append(group)
+                if self.boxes:
+                    gm.empty.append(group)
+                else:
+                    self._constant_conflict(gm, group)
                 return
             if sides:
                 needed.append((a, b, sides))
@@ -584,7 +610,7 @@ class ModelBuilder:
         if not cuts:
             return
         if len(cuts) == 2 ** len(keys):  # infeasible whatever the binaries: an IIS by itself
-            gm.constant_conflicts.append(group)
+            self._constant_conflict(gm, group)
             return
         if len(keys) == 1:  # it forbids one value of one binary
             gm.forbids.setdefault((keys[0], cuts[0][keys[0]]), group)
@@ -595,6 +621,11 @@ class ModelBuilder:
             block.cuts.add(
                 sum((1 - binaries[k]) if v else binaries[k] for k, v in values.items()) >= 1
             )
+
+    def _constant_conflict(self, gm: GroundingModel, group: Group) -> None:
+        gm.constant_conflicts.append(group)
+        if self.first_conflict:
+            raise _Conflict(gm)
 
     def _sides(self, a: Placed, b: Placed) -> list | None:
         """What keeps ``a`` and ``b`` apart within the variables' bounds: None when nothing
