@@ -660,7 +660,7 @@ class ModelBuilder:
         arithmetic, in :meth:`_sides`), and a half-plane that no values can satisfy is left
         out: both keep the relaxation tight, which is most of what makes the MIP fast.
         """
-        d = pyo.Var(range(len(possible)), domain=pyo.Binary)
+        d = pyo.Var(pyo.Any, dense=False, domain=pyo.Binary)  # no index set to build
         block.add_component(f"d{i}", d)
         for k, (gap, lo) in enumerate(possible):
             # gap >= MARGIN_M when d[k] is 1, gap >= lo (true within the bounds) when it is 0
