@@ -22,6 +22,7 @@ HIGHS_SEARCH: Mapping[str, bool] = MappingProxyType(
         "mip_find_analytic_centre": False,
         "mip_heuristic_run_rins": False,
         "mip_heuristic_run_rens": False,
+        "mip_heuristic_run_feasibility_jump": False,
     }
 )
 """HiGHS's branch and bound as the grounder runs it: cuts at the root only, no analytic centre,
@@ -31,7 +32,12 @@ HiGHS's time goes to separating cuts in the tree and to sub-MIP heuristics, whic
 with a start (the incumbent, for a proof) or a cap does not need. With these four switched off
 the proofs of OP-7 and OP-12 take 1.4-2.2x less time over HiGHS's random seeds, and whole
 groundings 1.1-1.4x (docs/design-notes.md, "Kept: HiGHS's search without its node cuts and
-sub-MIPs")."""
+sub-MIPs").
+
+Nor does HiGHS run its feasibility jump, a primal heuristic at the root: it cost every MIP about
+7 ms whatever its size, most of the whole solve of the small programs of OP-3 and OP-5 (OP-3's
+guess program: 7 ms with it, 0.5-0.8 ms without, the same optimum), and the grounder's
+programs get their incumbents from its own starts."""
 
 
 def quiet_highs():
