@@ -223,6 +223,22 @@ class OptOptions(BaseModel):
         return self
 
 
+def _import_the_search() -> None:
+    """Import what grounding a skeleton uses, when the grounder is made (the set-up), not
+    inside the first skeleton's grounding: in a fresh process those imports and the solver's
+    (highspy, through Pyomo) were about 60 ms of an OP-3 solve's 0.16 s of planning. Listing
+    the plugins, or a pipeline that names another grounder, still imports none of it (the
+    module's top imports the layers only for type checking). CP-SAT (OR-Tools) stays lazy:
+    only a hard guess asks it (option ``decide``)."""
+    import tamp_grounder_opt.formulation.freespace
+    import tamp_grounder_opt.search.confined
+    import tamp_grounder_opt.search.iis
+    import tamp_grounder_opt.search.packing
+    import tamp_grounder_opt.search.points
+    import tamp_grounder_opt.search.relax
+    import tamp_grounder_opt.search.warmstart  # noqa: F401
+
+
 class _OptimizationGrounder(Grounder[OptOptions]):
     proves_infeasibility = True  # HiGHS / SCIP prove a skeleton's program infeasible
 
@@ -246,6 +262,8 @@ class _OptimizationGrounder(Grounder[OptOptions]):
         (:meth:`solve_lazily`)."""
         self.export = ProgramExport(options.export_programs) if options.export_programs else None
         self._why_unavailable: str | None | object = UNCHECKED
+        _import_the_search()
+        self._unavailable()  # makes the solvers once: imports highspy (or SCIP's, Gurobi's)
 
     def ground(self, skeleton: Skeleton, check: StepCheck, deadline: float) -> GroundingResult:
         from tamp_grounder_opt.search.confined import ConfinedSearch

@@ -358,3 +358,27 @@ print(plan.status, "|", plan.message)
     status, message = out.stdout.strip().splitlines()[-1].split(" | ", 1)
     assert status == "error"
     assert "'highs' is not available" in message and "pip install highspy" in message
+
+
+def test_the_search_and_its_solver_are_imported_with_the_grounder_not_in_its_first_grounding():
+    """Making the grounder (the set-up) imports the search's modules and the solver's, so that
+    a skeleton's grounding, which the planning time counts, imports nothing; before it is
+    made, none of them is imported."""
+    import subprocess
+    import sys
+
+    script = """
+import sys
+from tamp_core.domains import ground
+from tamp_core.families.op import OpFamily
+from tamp_grounder_opt.grounder import AabbMipGrounder, OptOptions
+names = ["tamp_grounder_opt.search.confined", "tamp_grounder_opt.search.relax", "highspy"]
+before = [n for n in names if n in sys.modules]
+problem = OpFamily().generate(3, 0)
+AabbMipGrounder(problem, ground(problem), OptOptions(solver="highs", objective="l1"), 0)
+print(before, [n for n in names if n not in sys.modules])
+"""
+    out = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=300, check=True
+    )
+    assert out.stdout.strip().splitlines()[-1] == "[] []"
