@@ -229,7 +229,10 @@ def _import_the_search() -> None:
     (highspy, through Pyomo) were about 60 ms of an OP-3 solve's 0.16 s of planning. Listing
     the plugins, or a pipeline that names another grounder, still imports none of it (the
     module's top imports the layers only for type checking). CP-SAT (OR-Tools) stays lazy:
-    only a hard guess asks it (option ``decide``)."""
+    only a hard guess asks it (option ``decide``). NumPy's ``ma``, which NumPy imports at the
+    first ``np.unique`` (the implied bounds'), was another 15 ms."""
+    import numpy.ma  # noqa: F401
+
     import tamp_grounder_opt.formulation.freespace
     import tamp_grounder_opt.search.confined
     import tamp_grounder_opt.search.iis

@@ -378,8 +378,14 @@ class SmtPlanner(TaskPlanner[SmtOptions]):
             return
         import z3
 
-        convert = self._solver.converter.convert
-        guard = convert(goal)
+        guard = self._solver.converter.convert(goal)
+        ctx = z3_solver.ctx
+
+        def act(name: str, t: int):
+            # the z3 constant of the action's symbol, by its name: what PySMT's converter
+            # makes of it, without a walk of the formula per step and action
+            return z3.Bool(action_name(name, t), ctx)
+
         slack = h - len(self._landmarks)
         if slack < 0:
             z3_solver.add(z3.Not(guard))
@@ -387,15 +393,12 @@ class SmtPlanner(TaskPlanner[SmtOptions]):
         inside: set[str] = set()
         for landmark in self._landmarks:
             inside |= landmark
-            steps = [convert(self._act(a, t)) for t in range(h) for a in sorted(landmark)]
+            steps = [act(a, t) for t in range(h) for a in sorted(landmark)]
             z3_solver.add(z3.Implies(guard, z3.Or(steps)))
             if slack + 1 < len(steps):
                 z3_solver.add(z3.Implies(guard, z3.AtMost(*steps, slack + 1)))
         outside = [
-            convert(self._act(a.name, t))
-            for t in range(h)
-            for a in self.task.actions
-            if a.name not in inside
+            act(a.name, t) for t in range(h) for a in self.task.actions if a.name not in inside
         ]
         if outside and slack < len(outside):
             z3_solver.add(z3.Implies(guard, z3.AtMost(*outside, slack)))
