@@ -116,23 +116,27 @@ def _two_choices():
     return m
 
 
+@pytest.mark.parametrize("name", ["highs", "scip"])
 @pytest.mark.parametrize("vars_only", [False, True])
-def test_a_solve_after_fixing_sees_the_fixed_binary(vars_only: bool):
-    """The polish fixes binaries and solves again with ``vars_only`` (the interface checks the
-    variables alone): HiGHS gets the binary as a fixed column, and the optimum moves with it,
-    exactly as after a full check of the model."""
+def test_a_solve_after_fixing_sees_the_fixed_binary(name: str, vars_only: bool):
+    """The polish fixes binaries and solves again with ``vars_only`` (HiGHS's interface then
+    checks the variables alone): the optimum moves with the fixed binary, exactly as after a
+    full check of the model, and HiGHS gets it as a fixed column. SCIP's interface, which has
+    no such settings, checks everything (given them, it refused the solve, and every circle
+    polish failed)."""
     from tamp_grounder_opt.backends import make_solver, run
 
     m = _two_choices()
-    solver = make_solver("highs")
-    first = run(solver, "highs", m, 60.0)
+    solver = make_solver(name)
+    first = run(solver, name, m, 60.0)
     assert first.status == "optimal" and first.objective == pytest.approx(0.5)
     m.b.fix(1)
-    fixed = run(solver, "highs", m, 60.0, vars_only=vars_only)
+    fixed = run(solver, name, m, 60.0, vars_only=vars_only)
     assert fixed.status == "optimal" and fixed.objective == pytest.approx(1.5)
-    lp = solver._solver_model.getLp()
-    column = solver._pyomo_var_to_solver_var_map[id(m.b)]
-    assert lp.col_lower_[column] == lp.col_upper_[column] == 1.0
+    if name == "highs":
+        lp = solver._solver_model.getLp()
+        column = solver._pyomo_var_to_solver_var_map[id(m.b)]
+        assert lp.col_lower_[column] == lp.col_upper_[column] == 1.0
     m.b.unfix()
-    again = run(solver, "highs", m, 60.0, vars_only=vars_only)
+    again = run(solver, name, m, 60.0, vars_only=vars_only)
     assert again.status == "optimal" and again.objective == pytest.approx(0.5)

@@ -218,8 +218,10 @@ def run(
     gives the same outcome on every run (HiGHS and SCIP; CP-SAT has no nodes, Gurobi is not
     given it). ``start``: the integer variables' current values are a solution to start from
     (ignored by CP-SAT). ``vars_only``: since ``solver`` last solved ``model``, only its
-    variables changed (bounds, fixing), so a persistent interface checks those alone
-    (:data:`VARS_ONLY`) instead of scanning every constraint for changes."""
+    variables changed (bounds, fixing), so HiGHS's persistent interface checks those alone
+    (:data:`VARS_ONLY`) instead of scanning every constraint for changes; the others check
+    everything, as SCIP's interface has no such settings (it refused them: the polish of
+    every circle grounding failed, and its values stood unpolished)."""
     if time_limit <= 0:
         return Outcome("timeout", reason="no time left")
     if _unconstrained(model):
@@ -241,7 +243,7 @@ def run(
                 solver_options=_options(name, gap, nodes),
                 warmstart_discrete_vars=start,
                 tee=False,
-                **({"auto_updates": dict(VARS_ONLY)} if vars_only else {}),
+                **({"auto_updates": dict(VARS_ONLY)} if vars_only and name == "highs" else {}),
             )
     except Exception as err:  # noqa: BLE001 - e.g. HiGHS refusing a MIQP: a reported outcome
         if "size-limited" in str(err):
