@@ -49,9 +49,6 @@ BUDGET_SLACK = 1e-9
 """Added to a budget, so that a grounding that costs exactly that much is not cut off."""
 
 
-UNCHECKED = object()
-"""Whether the solvers are available is not known yet (:meth:`_OptimizationGrounder._unavailable`)."""
-
 MIN_LATTICE_M = 1e-7
 """The finest CP-SAT lattice: 0.1 µm, the scale of the solvers' own tolerances (a finer one
 means nothing), and a coordinate of 1 km is still 1e10 steps, far inside CP-SAT's integers
@@ -264,9 +261,11 @@ class _OptimizationGrounder(Grounder[OptOptions]):
         """The lazy groups a solution of the skeleton being grounded violated
         (:meth:`solve_lazily`)."""
         self.export = ProgramExport(options.export_programs) if options.export_programs else None
-        self._why_unavailable: str | None | object = UNCHECKED
         _import_the_search()
-        self._unavailable()  # makes the solvers once: imports highspy (or SCIP's, Gurobi's)
+        self.unavailable = self._solvers_missing()
+        """Why a solver the options name cannot run (None: each can), reported by every
+        grounding: found once, when the grounder is made, since availability does not change
+        within a solve (making the solvers again for each skeleton cost each a few ms)."""
 
     def ground(self, skeleton: Skeleton, check: StepCheck, deadline: float) -> GroundingResult:
         from tamp_grounder_opt.search.confined import ConfinedSearch
@@ -275,9 +274,8 @@ class _OptimizationGrounder(Grounder[OptOptions]):
         self.needed = set()
         if self.export is not None:
             self.export.start(len(skeleton))
-        unavailable = self._unavailable()
-        if unavailable is not None:
-            return GroundingResult(GroundingStatus.ERROR, reason=unavailable)
+        if self.unavailable is not None:
+            return GroundingResult(GroundingStatus.ERROR, reason=self.unavailable)
         whole = self.builder.build(skeleton, first_conflict=True)
         if whole.constant_conflicts:
             group = whole.constant_conflicts[0]
@@ -386,19 +384,16 @@ class _OptimizationGrounder(Grounder[OptOptions]):
         status = GroundingStatus.TIMEOUT if outcome.status == "timeout" else GroundingStatus.ERROR
         return GroundingResult(status, reason=outcome.reason)
 
-    def _unavailable(self) -> str | None:
-        """Why a solver the options name cannot run (None: each can), found on the first
-        skeleton by making them: availability does not change within a solve, and making
-        solvers again for every skeleton cost each a few milliseconds."""
-        if self._why_unavailable is UNCHECKED:
-            self._why_unavailable = None
-            try:
-                self._make_solver()
-                if self.options.proof_solver is not None:
-                    self._make_solver(self.options.proof_solver)
-            except ValueError as err:
-                self._why_unavailable = str(err)
-        return self._why_unavailable  # type: ignore[return-value]
+    def _solvers_missing(self) -> str | None:
+        """Why a solver the options name cannot run, found by making each (which imports
+        highspy, or SCIP's or Gurobi's module); None when each can."""
+        try:
+            self._make_solver()
+            if self.options.proof_solver is not None:
+                self._make_solver(self.options.proof_solver)
+        except ValueError as err:
+            return str(err)
+        return None
 
     def _make_solver(self, name: str | None = None):
         from tamp_grounder_opt.backends import make_solver
