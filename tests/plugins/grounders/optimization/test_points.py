@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from tamp_grounder_opt.formulation.model import ModelBuilder
 from tamp_grounder_opt.grounder import CircleMiqcpGrounder, OptOptions
@@ -174,11 +174,26 @@ def _region(program: PointProgram, spacing: float) -> np.ndarray:
     return grid[clear]
 
 
+def _apart_on_some_grid(a: PointProgram, b: PointProgram, reach: float) -> bool:
+    """Two points of the regions stand ``reach`` apart, up to a grid's spacing, on a grid of
+    1 cm or, where a region's thin slivers fall between its points, of 3 or 1 mm (seed
+    1000000, 8 discs, reach 0.75: 0.658 m apart at 1 cm, 0.868 m at 3 mm)."""
+    for spacing in SPACINGS:
+        ra, rb = _region(a, spacing), _region(b, spacing)
+        if len(ra) and len(rb) and _widest(ra, rb) >= reach - 2 * spacing:
+            return True
+    return False
+
+
+SPACINGS = (0.01, 0.003, 0.001)
+
+
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(1, 12), st.floats(0.3, 1.2))
+@example(1_000_000, 8, 0.75)
 def test_two_coupled_buffers_are_apart_exactly_when_their_regions_allow(seed, discs, reach):
     """The pair test is exact: when it says no, no two grid points of the two regions stand
-    ``reach`` apart; when it says yes, two do, up to the grid's spacing."""
+    ``reach`` apart; when it says yes, two do, up to the spacing of a grid fine enough."""
     from tamp_grounder_opt.formulation.model import Group
     from tamp_grounder_opt.search.points import Coupling, LonePoints
 
@@ -197,11 +212,10 @@ def test_two_coupled_buffers_are_apart_exactly_when_their_regions_allow(seed, di
     assert answer is not None
     if not len(ra) or not len(rb):
         return  # regions thinner than the grid: nothing to compare against
-    widest = _widest(ra, rb)
     if answer:
-        assert widest >= reach - 2 * spacing
+        assert _apart_on_some_grid(a, b, reach)
     else:
-        assert widest < reach
+        assert _widest(ra, rb) < reach
 
 
 def test_a_coupling_left_out_of_the_active_groups_does_not_count():
