@@ -19,7 +19,7 @@ from tamp_core.model import Problem
 from tamp_core.plugins import Registry
 from tamp_core.testing import op_problem, solve_and_validate, target_and_blocker, with_goals
 
-__all__ = ["fake_distribution", "op_problem", "target_and_blocker", "with_goals"]
+__all__ = ["core_registry", "fake_distribution", "op_problem", "target_and_blocker", "with_goals"]
 
 settings.register_profile("ci", derandomize=True, print_blob=True)
 """``make test`` (and so CI) loads this profile (``HYPOTHESIS_PROFILE=ci``): every run draws
@@ -27,6 +27,21 @@ the same examples, so a clean clone, which has no example database, cannot fail 
 that no one has seen; a run without it explores new draws, which is how OP-4 seed 225 (a
 proof that stops 8.8e-7 short of its gap) was found."""
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
+
+
+def core_registry(*components: tuple[type, str]) -> Registry:
+    """tamp-core's own components, and each of ``components`` (a class and the distribution
+    it is registered under, version 0): a registry made by hand, without the testing kit's
+    look-up of each class's installed distribution (seconds per registry), so that a message
+    names the distribution a test chose."""
+    from tamp_core import builtin
+
+    registry = Registry()
+    for cls in builtin.tamp_components():
+        registry.add(cls, "tamp-core", "0", "core")
+    for cls, distribution in components:
+        registry.add(cls, distribution, "0")
+    return registry
 
 
 @pytest.fixture(scope="session")

@@ -19,12 +19,13 @@ from tamp_planner_smt.planner import SmtPlanner
 from tamp_sim_planar.backend import PlanarBackend
 
 import tamp_core.plugins
-from tamp_core import builtin, cli
+from tamp_core import cli
 from tamp_core.cli import TRACEBACK_HINT, main
 from tamp_core.pipeline import ComponentRef
 from tamp_core.plan import Plan, Stats, load_plan
 from tamp_core.plugins import BrokenPlugin, Registry
 from tamp_core.roles import Family, Grounder
+from tests.conftest import core_registry
 
 
 def run(capsys: pytest.CaptureFixture[str], *argv: object) -> tuple[int, str, str]:
@@ -64,11 +65,7 @@ class _NotAProblem(Family):
 
 def _install_families(monkeypatch: pytest.MonkeyPatch, *families: type[Family]) -> None:
     """The installed plugins, for the command, as tamp-core's components and ``families``."""
-    registry = Registry()
-    for cls in builtin.tamp_components():
-        registry.add(cls, "tamp-core", "0", "core")
-    for cls in families:
-        registry.add(cls, "local", "0")
+    registry = core_registry(*((cls, "local") for cls in families))
     monkeypatch.setattr(tamp_core.plugins, "load_registry", lambda *a, **k: registry)
 
 
@@ -277,13 +274,9 @@ class _Raiser(Grounder):
 
 
 def _registry_with_the_raiser() -> Registry:
-    registry = Registry()
-    for cls in builtin.tamp_components():
-        registry.add(cls, "tamp-core", "0", "core")
-    registry.add(SmtPlanner, "tamp-planner-smt", "0")
-    registry.add(PlanarBackend, "tamp-sim-planar", "0")
-    registry.add(_Raiser, "local", "0")
-    return registry
+    return core_registry(
+        (SmtPlanner, "tamp-planner-smt"), (PlanarBackend, "tamp-sim-planar"), (_Raiser, "local")
+    )
 
 
 @pytest.mark.parametrize("traceback", [False, True])
@@ -427,9 +420,7 @@ def test_render_3d_says_when_a_backend_draws_nothing(capsys, op3, solved, tmp_pa
 
 
 def _broken_registry() -> Registry:
-    registry = Registry()
-    for cls in builtin.tamp_components():
-        registry.add(cls, "tamp-core", "0", "core")
+    registry = core_registry()
     registry._broken.append(
         BrokenPlugin(
             "bad",

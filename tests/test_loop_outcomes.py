@@ -28,7 +28,6 @@ from tamp_planner_smt.planner import SmtOptions, SmtPlanner
 from tamp_sim_planar.backend import PlanarBackend
 
 import tamp_core.loop
-from tamp_core import builtin
 from tamp_core.constraints import Stay, StayConstraint
 from tamp_core.errors import InputError
 from tamp_core.feedback import BlockPolicy, block_state_action
@@ -39,7 +38,7 @@ from tamp_core.plan import Learnt, Plan, PlanAction, Stats
 from tamp_core.plugins import Registry
 from tamp_core.roles import Grounder, MotionResult
 from tamp_core.validate import validate
-from tests.conftest import op_problem
+from tests.conftest import core_registry, op_problem
 
 E = 2.0**-22
 """Less than half a microsecond: a figure rounded to 6 decimals drops it, one rounded to 7
@@ -173,15 +172,12 @@ def _registry(*_more: object) -> Registry:
 def _components() -> Registry:
     """One registry for the module: each component under its distribution's name, without the
     testing kit's look-up of it (seconds per registry)."""
-    registry = Registry()
-    for cls in builtin.tamp_components():
-        registry.add(cls, "tamp-core", "0", "core")
-    registry.add(SmtPlanner, "tamp-planner-smt", "0")
-    registry.add(SamplingGrounder, "tamp-grounder-sampling", "0")
-    registry.add(PlanarBackend, "tamp-sim-planar", "0")
-    for cls in _LOCAL:
-        registry.add(cls, "local", "0")
-    return registry
+    return core_registry(
+        (SmtPlanner, "tamp-planner-smt"),
+        (SamplingGrounder, "tamp-grounder-sampling"),
+        (PlanarBackend, "tamp-sim-planar"),
+        *((cls, "local") for cls in _LOCAL),
+    )
 
 
 def _timed_validate(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -1222,12 +1218,9 @@ class _Tuned(SmtPlanner):
 @pytest.mark.parametrize("run", [solve, solve_supervised])
 def test_a_pipeline_files_options_are_checked_against_the_registry_given(run, tmp_path) -> None:
     """The file names ``smt`` with an option that only the given registry's ``smt`` has."""
-    registry = Registry()
-    for cls in builtin.tamp_components():
-        registry.add(cls, "tamp-core", "0", "core")
-    registry.add(_Tuned, "tamp-planner-smt", "0")
-    registry.add(_Refuser, "local", "0")
-    registry.add(PlanarBackend, "tamp-sim-planar", "0")
+    registry = core_registry(
+        (_Tuned, "tamp-planner-smt"), (_Refuser, "local"), (PlanarBackend, "tamp-sim-planar")
+    )
     path = tmp_path / "tuned.yaml"
     planner = {"name": "smt", "options": {"max_horizon": 2, "tuned": 1}}
     pipeline = {"grounder": {"name": "refuser"}, "feedback": "block", "motion": {"name": "planar"}}
