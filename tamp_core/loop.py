@@ -24,6 +24,7 @@ from tamp_core import contracts
 from tamp_core.constraints import Feedback, StayConstraint
 from tamp_core.contracts import ComponentFailure, ContractError, one_line
 from tamp_core.domains import GroundedTask, ground
+from tamp_core.greedy import covers, greedy_skeleton
 from tamp_core.grounding import (
     GroundedStep,
     Grounding,
@@ -45,6 +46,24 @@ T = TypeVar("T")
 
 PHASES = ("task_planning", "grounding", "iis", "motion_planning")
 Progress = Callable[[str], None]
+
+INCUMBENT_AFTER = 0.1
+"""The share of the time to the deadline after which a loop with no plan seeks an incumbent
+(docs: concepts, Incumbents): most solves end well before, and pay nothing for it."""
+INCUMBENT_SEARCH = 0.1
+"""The share of the time left that the greedy rearrangement may search."""
+INCUMBENT_GROUNDING = 0.5
+"""The share of the time left that grounding and refining the incumbent may take: the rest
+stays with the shortest-first search."""
+PLAN_FIELDS = (
+    "makespan",
+    "ee_displacement_m",
+    "objective",
+    "objective_optimal",
+    "objective_bound",
+    "validation_s",
+)
+"""The statistics of a plan itself, as opposed to those of the search that returns it."""
 
 
 class PhaseClock:
@@ -122,9 +141,16 @@ class _Run:
         clock: PhaseClock,
         deadline: float,
         checkpoint: Callable[[Checkpoint], None] | None = None,
+        incumbent: bool = False,
+        held: Callable[[Plan], None] | None = None,
     ):
         self.problem, self.task, self.parts = problem, task, parts
         self.clock, self.deadline = clock, deadline
+        self.incumbent: Plan | None = None  # a solved plan held while shorter ones are ruled out
+        self.incumbent_due: float | None = None  # when to seek one; None: not (again)
+        if incumbent and covers(problem, task):
+            self.incumbent_due = clock.start + INCUMBENT_AFTER * (deadline - clock.start)
+        self._held = held
         self.stats = Stats()
         self.only_proofs = True  # every skeleton removed so far was proven ungroundable
         self.learnt: dict[str, list[int]] = {}  # component -> [constraints, proofs]
@@ -168,24 +194,26 @@ class _Run:
             failure = self.call("motion", "check_step", self.parts.motion.check_step, world, step)
         return self.checked("motion", contracts.check_step_failure, failure)
 
-    def ground(self, skeleton: Skeleton) -> tuple[GroundingResult, str]:
-        """The grounding result and the pipeline field of the grounder that produced it."""
+    def ground(
+        self, skeleton: Skeleton, deadline: float | None = None
+    ) -> tuple[GroundingResult, str]:
+        """The grounding result and the pipeline field of the grounder that produced it; the
+        grounder's deadline is the solve's unless ``deadline`` is given."""
+        deadline = self.deadline if deadline is None else deadline
         with self.clock.phase("grounding"):
             field = "grounder"
-            result = self._ground_with(field, self.parts.grounder, skeleton)
+            result = self._ground_with(field, self.parts.grounder, skeleton, deadline)
             fallback = self.parts.fallback_grounder
             if result.status == GroundingStatus.INFEASIBLE and fallback is not None:
                 field = "fallback_grounder"
-                result = self._ground_with(field, fallback, skeleton)
+                result = self._ground_with(field, fallback, skeleton, deadline)
         self.clock.move(result.iis_s, "grounding", "iis")
         return result, field
 
     def _ground_with(
-        self, field: str, grounder: Grounder[Any], skeleton: Skeleton
+        self, field: str, grounder: Grounder[Any], skeleton: Skeleton, deadline: float
     ) -> GroundingResult:
-        result = self.call(
-            field, "ground", grounder.ground, skeleton, self.timed_check, self.deadline
-        )
+        result = self.call(field, "ground", grounder.ground, skeleton, self.timed_check, deadline)
         return self.checked(field, contracts.check_grounding_result, result, skeleton, self.problem)
 
     def feedback(
@@ -216,6 +244,66 @@ class _Run:
             self.call("task_planner", "reject", planner.reject, skeleton)
         self.stats.constraints_added += len(constraints)
 
+    def seek_incumbent(self, say: Progress) -> Plan | None:
+        """Once, when :attr:`incumbent_due` has come: a greedy rearrangement's skeleton,
+        grounded, refined and validated, becomes :attr:`incumbent` (and goes to ``held``, so
+        that a supervisor keeps it). A failure on the way, or its own deadline, drops it and
+        teaches the planner nothing. Returned is only a plan that ends the solve: the error of
+        a plan the validator rejects."""
+        self.incumbent_due = None
+        with self.clock.phase("task_planning"):
+            left = self.deadline - time.monotonic()
+            skeleton = greedy_skeleton(
+                self.problem, self.task, time.monotonic() + INCUMBENT_SEARCH * left
+            )
+        head = f"[{self.clock.elapsed():7.1f}s] incumbent"
+        if skeleton is None:
+            say(f"{head}: the greedy rearrangement found no plan")
+            return None
+        until = time.monotonic() + INCUMBENT_GROUNDING * (self.deadline - time.monotonic())
+        try:
+            failure, plan = self._incumbent(skeleton, until)
+        except PlanningTimeout:  # the incumbent's deadline, not necessarily the solve's
+            failure, plan = "its deadline passed", None
+        if time.monotonic() > self.deadline:
+            raise PlanningTimeout
+        if plan is None:
+            say(f"{head} ({len(skeleton)} actions) dropped: {failure}")
+            return None
+        if plan.status != "solved":
+            return plan
+        self.incumbent = plan
+        if self._held is not None:
+            self._held(plan)
+        say(f"{head}: {len(skeleton)} actions, held while shorter plans are ruled out")
+        return None
+
+    def _incumbent(self, skeleton: Skeleton, until: float) -> tuple[str, Plan | None]:
+        """``skeleton`` grounded and refined by ``until``, and validated: why not, or the plan
+        (solved, or the validator's error)."""
+        result, grounded_by = self.ground(skeleton, until)
+        if result.status == GroundingStatus.ERROR:
+            raise ComponentFailure(
+                self.parts.labels[grounded_by], f"reported an error: {result.reason}"
+            )
+        if result.status != GroundingStatus.GROUNDED:
+            return f"grounding {result.status}: {result.reason}", None
+        assert result.grounding is not None  # check_grounding_result guarantees it
+        motion = self.parts.motion
+        with self.clock.phase("motion_planning"):
+            refined = self.call(
+                "motion", "refine", motion.refine, skeleton, result.grounding, until
+            )
+        refined = self.checked("motion", contracts.check_motion_result, refined, skeleton)
+        if not refined.ok:
+            return f"motion failed at step {refined.failed_step}: {refined.reason}", None
+        plan = _validated(
+            self, result.grounding, refined.trajectories, grounded_by, result.reason, final=False
+        )
+        if plan.status == "solved":
+            plan.stats.makespan_optimal = False
+        return "", plan
+
 
 def solve(
     problem: Problem,
@@ -228,6 +316,7 @@ def solve(
     *,
     started: float | None = None,
     checkpoint: Callable[[Checkpoint], None] | None = None,
+    held: Callable[[Plan], None] | None = None,
 ) -> Plan:
     """Run the loop on ``problem`` with a pipeline; never raises for an outcome.
 
@@ -247,7 +336,8 @@ def solve(
     caller can charge its own set-up, such as loading the problem, to it. Every component gets
     the deadline, but in this process it is only as firm as the component makes it:
     :func:`solve_supervised` stops one that overruns. ``checkpoint`` receives a
-    :class:`Checkpoint` before each call into a component.
+    :class:`Checkpoint` before each call into a component, and ``held`` each incumbent plan
+    when it is found (docs: concepts, Incumbents).
     """
     registry = registry if registry is not None else load_registry()
     spec, label, source = _pipeline(spec, registry, label, source)
@@ -260,12 +350,15 @@ def solve(
         return _failed_setup(problem, label, setup_start, failure, say)
     clock = PhaseClock()
     deadline = setup_start + (timeout_s if timeout_s is not None else spec.timeout_s)
-    run = _Run(problem, task, parts, clock, deadline, checkpoint)
+    run = _Run(problem, task, parts, clock, deadline, checkpoint, spec.incumbent != "none", held)
     run.stats.setup_s = round(clock.start - setup_start, 6)
     try:
         plan = _iterate(run, say)
     except PlanningTimeout:
-        plan = _finish(run, "timeout", "the overall timeout was reached")
+        if run.incumbent is not None:
+            plan = _holding(run, _unproven(TIMED_OUT, run.stats.horizon, run.incumbent))
+        else:
+            plan = _finish(run, "timeout", TIMED_OUT)
     except ComponentFailure as failure:
         _say_failure(run, failure, say)
         plan = _finish(run, "error", str(failure))
@@ -302,10 +395,13 @@ def solve_supervised(
     say = progress or (lambda _msg: None)
     deadline = started + (timeout_s if timeout_s is not None else spec.timeout_s)
     last: list[Checkpoint] = []
+    incumbent: list[Plan] = []
 
     def note(message: object) -> None:
         if isinstance(message, Checkpoint):
             last[:] = [message]
+        elif isinstance(message, Plan):
+            incumbent[:] = [message]
         elif isinstance(message, logging.LogRecord):
             logging.getLogger(message.name).handle(message)
         else:
@@ -323,12 +419,16 @@ def solve_supervised(
             source,
             started=started,
             checkpoint=send,
+            held=send,
         )
 
     try:
         plan = supervised(work, deadline, note, grace_s)
     except Overran:
         plan = _stopped(last[0] if last else None, started, grace_s)
+        if incumbent:
+            message = _unproven(plan.message, plan.stats.horizon, incumbent[0])
+            plan = _held_plan(incumbent[0], plan, message)
     except Died as died:
         plan = Plan(problem="", pipeline="", status="error", message=str(died))
         plan.stats = Stats(setup_s=round(time.monotonic() - started, 6))
@@ -362,6 +462,42 @@ def _forward_logs(send: Callable[[object], None]) -> None:
     logger.propagate = False
 
 
+TIMED_OUT = "the overall timeout was reached"
+
+
+def _unproven(why: str, horizon: int, incumbent: Plan) -> str:
+    """The message of an incumbent returned before shorter plans were ruled out."""
+    message = (
+        f"makespan not proven optimal: {why} with the task planner at horizon {horizon}; "
+        "this plan is the greedy rearrangement's"
+    )
+    return f"{message}; {incumbent.message}" if incumbent.message else message
+
+
+def _held_plan(incumbent: Plan, search: Plan, message: str, proven: bool = False) -> Plan:
+    """What a solve returns when it ends holding ``incumbent``: its actions and plan
+    statistics (:data:`PLAN_FIELDS`), with the statistics and the learnt constraints of the
+    whole ``search``."""
+    stats = search.stats.model_copy()
+    for name in PLAN_FIELDS:
+        setattr(stats, name, getattr(incumbent.stats, name))
+    stats.makespan_optimal = proven
+    return search.model_copy(
+        update={
+            "status": "solved",
+            "message": message,
+            "actions": incumbent.actions,
+            "stats": stats,
+        }
+    )
+
+
+def _holding(run: _Run, message: str, proven: bool = False) -> Plan:
+    """The solve's end with :attr:`_Run.incumbent`."""
+    assert run.incumbent is not None
+    return _held_plan(run.incumbent, _finish(run, "solved", message), message, proven)
+
+
 def _stopped(where: Checkpoint | None, started: float, grace_s: float) -> Plan:
     """The timeout plan of a solve that was killed: the time since the last checkpoint goes
     to the phase it was in (set-up, if the loop never started)."""
@@ -377,7 +513,7 @@ def _stopped(where: Checkpoint | None, started: float, grace_s: float) -> Plan:
         stats.total_s = round(now - where.loop_started, 6)
         culprit = where.component
     message = (
-        f"the overall timeout was reached: {culprit} had not returned {grace_s:g} s after "
+        f"{TIMED_OUT}: {culprit} had not returned {grace_s:g} s after "
         "the deadline, and the solve was stopped"
     )
     return Plan(problem="", pipeline="", status="timeout", message=message, stats=stats)
@@ -416,18 +552,30 @@ def _say_failure(run: _Run, failure: ComponentFailure, say: Progress) -> None:
 
 def _iterate(run: _Run, say: Progress) -> Plan:
     planner = run.parts.task_planner
+    complete = type(planner).complete
     while True:
         if time.monotonic() > run.deadline:
             raise PlanningTimeout
         run.skeleton = None
+        if run.incumbent_due is not None and time.monotonic() >= run.incumbent_due:
+            rejected = run.seek_incumbent(say)
+            if rejected is not None:
+                return rejected
         with run.clock.phase("task_planning"):
             proposed = run.call(
                 "task_planner", "next_skeleton", planner.next_skeleton, run.deadline
             )
             skeleton = run.checked("task_planner", contracts.check_skeleton, proposed, run.task)
             run.stats.horizon = run.call("task_planner", "horizon", lambda: planner.horizon)
+        held = run.incumbent
         if skeleton is None:
+            if held is not None:
+                why = "the task planner has no skeleton left"
+                return _holding(run, _unproven(why, run.stats.horizon, held))
             return _no_skeleton_left(run, run.stats.horizon)
+        if held is not None and len(skeleton) >= (held.stats.makespan or 0):
+            say(f"[{run.clock.elapsed():7.1f}s] every shorter skeleton ruled out: the incumbent")
+            return _holding(run, held.message, run.only_proofs and complete)
         run.skeleton = skeleton
         run.stats.skeletons += 1
         grounding_started = time.monotonic()
@@ -475,14 +623,17 @@ def _validated(
     trajectories: tuple[object, ...] | None,
     grounded_by: str,
     note: str = "",
+    final: bool = True,
 ) -> Plan:
     """The solved plan, once the independent validator accepts it; its message is ``note``,
-    the grounder's reason why its objective is not proven optimal, if it is not.
+    the grounder's reason why its objective is not proven optimal, if it is not. ``final``:
+    the loop's clock stops before (else the search goes on, as after an incumbent).
 
     A plan it rejects is the grounder's fault (it chose the poses) and the motion backend's (it
     accepted them): the error names both and the first violation.
     """
-    run.clock.stop()
+    if final:
+        run.clock.stop()
     plan = _finish(run, "solved", note, grounding, trajectories)
     started = time.monotonic()
     violations = validate(run.problem, plan, run.task)

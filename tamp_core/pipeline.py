@@ -13,7 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from traceback import format_exc
-from typing import Annotated, Any, TypeVar
+from typing import Annotated, Any, Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
@@ -64,6 +64,11 @@ class PipelineSpec(_Strict):
     motion: ComponentRef
     timeout_s: Timeout = 1000.0
     seed: Integer = 0
+    incumbent: Literal["greedy", "none"] = Field(
+        default="greedy",
+        description="a plan to hold while shorter ones are ruled out: greedy (a greedy "
+        "rearrangement's, sought on rearrangements once a tenth of the time is gone) or none",
+    )
 
 
 _SMT = {"name": "smt"}

@@ -1,0 +1,276 @@
+"""A greedy rearrangement: a skeleton that solves a dense tabletop rearrangement, found in
+seconds, with no claim that it is shortest.
+
+The loop's search is shortest first. On ten discs at density 0.6 it proves horizon after
+horizon empty, one skeleton at a time, for minutes, and holds no plan while it does. This
+module gives the loop a plan to hold meanwhile, its *incumbent* (:mod:`tamp_core.loop`). It
+builds it the way rearrangement planners do (Gao et al., TRLB): an object whose goal is free
+goes there; while none is, an object that blocks goals still to be reached is parked where
+it blocks the fewest. The search is best first over such moves, each state scored by the
+moves made plus :data:`WEIGHT` times a bound on the moves left, so it prefers short plans
+without promising one.
+
+Geometry is the validator's footprints, kept :data:`CLEARANCE_M` apart; parking places are
+looked for on a grid of :data:`GRID_M`. The skeleton is only a proposal: the grounder
+grounds it like any other (the buffer poses are its choice, not these) and the plan is
+validated, so this module decides only which object goes where, in which order.
+
+It covers rearrangements (:func:`covers`): the ``op`` domain, every movable object with a
+pose goal. The hand is ignored: where it would block something, the grounder refuses the
+skeleton, and only the guess is lost.
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tamp_core.domains import GroundedTask
+from tamp_core.model import Problem
+from tamp_core.model.geometry import Circle, Pose, Primitive, Rect, intersects
+from tamp_core.skeleton import Skeleton
+
+CLEARANCE_M = 1e-4
+"""The gap kept between footprints, ten times the optimization grounders' margin (1e-5 m):
+a guess that the grounder must refuse for want of room is a guess wasted."""
+GRID_M = 0.005
+"""The spacing of the parking places tried: 5 mm, a fraction of an object's size."""
+STATES = 2000
+"""The states the search expands before it gives up (at ten discs, D = 0.6: 30-60 s)."""
+WEIGHT = 2.0
+"""How much the bound on the moves left weighs against the moves made: above 1, a greedier
+search that finds a plan sooner and a longer one."""
+PLACES = 3
+"""The parking places tried for one object, each at least its size from the others."""
+
+OP_ACTIONS = ("pick", "pick-buffer", "place", "place-buffer")
+
+Poses = tuple[tuple[str, Pose], ...]
+"""A state of the search: every object's pose, in the problem's order."""
+
+
+@dataclass(frozen=True)
+class Move:
+    """One pick and place: ``obj`` from its start or from a buffer, to its goal or a buffer."""
+
+    obj: str
+    from_start: bool
+    to_goal: bool
+
+    def actions(self) -> tuple[str, str]:
+        pick = "pick" if self.from_start else "pick-buffer"
+        place = "place" if self.to_goal else "place-buffer"
+        return f"{pick}({self.obj})", f"{place}({self.obj})"
+
+
+def covers(problem: Problem, task: GroundedTask) -> bool:
+    """Whether the problem is a rearrangement this module plans: the ``op`` domain's actions,
+    every goal a pose, and every movable object with a goal."""
+    schemas = {a.name.split("(")[0] for a in task.actions}
+    if problem.domain != "op" or not set(OP_ACTIONS) <= schemas:
+        return False
+    goals = {g.object for g in problem.goals if g.object is not None and g.pose is not None}
+    if len(goals) != len(problem.goals):
+        return False
+    return all(o.name in goals for o in problem.objects if o.movable)
+
+
+def greedy_skeleton(problem: Problem, task: GroundedTask, until: float) -> Skeleton | None:
+    """A skeleton that brings every object to its goal, or None: the problem is not one
+    :func:`covers`, or the search ran out of states or of time (``until``, a
+    :func:`time.monotonic` time)."""
+    if not covers(problem, task):
+        return None
+    moves = _Search(problem, until).moves()
+    if moves is None:
+        return None
+    names = [name for move in moves for name in move.actions()]
+    try:
+        return Skeleton.from_actions(task, names)
+    except ValueError:  # a domain named op whose actions do not mean what ours do
+        return None
+
+
+@dataclass(order=True)
+class _Node:
+    score: float
+    made: int
+    tie: int
+    poses: Poses = field(compare=False)
+    pending: tuple[str, ...] = field(compare=False)
+    path: tuple[Move, ...] = field(compare=False)
+
+
+class _Search:
+    """Best first over moves from the start poses; see the module docstring."""
+
+    def __init__(self, problem: Problem, until: float) -> None:
+        self.problem, self.until = problem, until
+        self.starts = problem.start_poses
+        self.goals = {g.object: g.pose for g in problem.goals if g.object and g.pose}
+        self.movable = [o.name for o in problem.objects if o.movable]
+        self._footprints: dict[tuple[str, Pose], list[Primitive]] = {}
+        self._masks: dict[tuple[Primitive, Primitive | None], np.ndarray] = {}
+        x0, y0, x1, y1 = problem.table.region.bounds()
+        xs = np.arange(x0, x1 + GRID_M / 2, GRID_M)
+        ys = np.arange(y0, y1 + GRID_M / 2, GRID_M)
+        self.gx, self.gy = np.meshgrid(xs, ys, indexing="ij")
+
+    def moves(self) -> list[Move] | None:
+        """The moves of the first plan found; None when the states or the time ran out."""
+        poses = tuple(self.starts.items())
+        pending = tuple(o for o in self.movable if self.starts[o] != self.goals[o])
+        frontier = [_Node(self._estimate(dict(poses), pending), 0, 0, poses, pending, ())]
+        seen: set[Poses] = set()
+        ties = 0
+        while frontier and len(seen) < STATES and time.monotonic() < self.until:
+            node = heapq.heappop(frontier)
+            if not node.pending:
+                return list(node.path)
+            if node.poses in seen:
+                continue
+            seen.add(node.poses)
+            pose = dict(node.poses)
+            for obj, target in self._options(pose, node.pending):
+                home = target == self.goals[obj]
+                move = Move(obj, pose[obj] == self.starts[obj], home)
+                after = {**pose, obj: target}
+                rest = tuple(o for o in node.pending if o != obj) if home else node.pending
+                ties += 1
+                score = node.made + 1 + WEIGHT * self._estimate(after, rest)
+                heapq.heappush(
+                    frontier,
+                    _Node(
+                        score, node.made + 1, ties, tuple(after.items()), rest, (*node.path, move)
+                    ),
+                )
+        return None
+
+    def _estimate(self, pose: dict[str, Pose], pending: tuple[str, ...]) -> int:
+        """Moves still needed at least: one per pending object, and one more for each whose
+        goal is covered now (it, or what covers it, must move first)."""
+        return len(pending) + sum(not self._goal_free(pose, o) for o in pending)
+
+    def _options(
+        self, pose: dict[str, Pose], pending: tuple[str, ...]
+    ) -> Iterator[tuple[str, Pose]]:
+        """Objects whose goal is free, parked ones first (each one home frees a place); then
+        parks of the objects that cover pending goals, the parks that free most goals first."""
+        homes = [o for o in pending if self._goal_free(pose, o)]
+        homes.sort(key=lambda o: pose[o] == self.starts[o])
+        yield from ((o, self.goals[o]) for o in homes)
+        goal_parts = {o: self._parts(o, self.goals[o]) for o in pending}
+        covering: dict[str, int] = {}
+        for obj in self.movable:
+            if obj not in pending and obj in self.goals:
+                continue  # at its goal, for good
+            mine = self._parts(obj, pose[obj])
+            covering[obj] = sum(
+                _overlap(mine, parts) for o, parts in goal_parts.items() if o != obj
+            )
+        parks = []
+        for obj in sorted((o for o in covering if covering[o]), key=lambda o: -covering[o]):
+            goals = [p for o, parts in goal_parts.items() if o != obj for p in parts]
+            parks += [(obj, place) for place in self._free_places(pose, obj, goals)]
+        parks.sort(key=lambda park: -self._freed(pose, park, pending))
+        yield from parks
+
+    def _freed(
+        self, pose: dict[str, Pose], park: tuple[str, Pose], pending: tuple[str, ...]
+    ) -> int:
+        """How many pending goals are free once ``park`` is made: a look one move ahead."""
+        obj, place = park
+        after = {**pose, obj: place}
+        return sum(self._goal_free(after, o) for o in pending if o != obj)
+
+    def _parts(self, obj: str, pose: Pose) -> list[Primitive]:
+        key = (obj, pose)
+        if key not in self._footprints:
+            self._footprints[key] = [p for p, _ in self.problem.by_name[obj].footprint(pose)]
+        return self._footprints[key]
+
+    def _goal_free(self, pose: dict[str, Pose], obj: str) -> bool:
+        mine = self._parts(obj, self.goals[obj])
+        return not any(_overlap(mine, self._parts(o, pose[o])) for o in pose if o != obj)
+
+    def _mask(self, part: Primitive, other: Primitive | None) -> np.ndarray:
+        """Where ``part``, moved by each grid offset, keeps clear of ``other`` (None: where the
+        table holds it); kept, since objects move one at a time and most masks recur."""
+        key = (part, other)
+        if key not in self._masks:
+            if other is None:
+                self._masks[key] = _inside(part, self.gx, self.gy, self.problem.table.region)
+            else:
+                self._masks[key] = _apart(part, self.gx, self.gy, other, CLEARANCE_M)
+        return self._masks[key]
+
+    def _free_places(self, pose: dict[str, Pose], obj: str, goals: list[Primitive]) -> list[Pose]:
+        """Up to :data:`PLACES` free places for ``obj``: those that cover the fewest of
+        ``goals`` first, then the nearest, each at least the object's size from the others."""
+        x0, y0, theta = pose[obj]
+        local = self._parts(obj, (0.0, 0.0, theta))
+        free = np.ones(self.gx.shape, dtype=bool)
+        for part in local:
+            free &= self._mask(part, None)
+            for other in pose:
+                if other != obj:
+                    for prim in self._parts(other, pose[other]):
+                        free &= self._mask(part, prim)
+        if not free.any():
+            return []
+        covered = np.zeros(self.gx.shape)
+        for part in local:
+            for prim in goals:
+                covered += ~self._mask(part, prim)
+        score = np.where(free, covered * 10.0 + np.hypot(self.gx - x0, self.gy - y0), np.inf)
+        size = max(max(b[2] - b[0], b[3] - b[1]) for b in map(_bounds, local))
+        places: list[Pose] = []
+        for flat in np.argsort(score, axis=None)[: int(free.sum())]:
+            i, j = np.unravel_index(int(flat), score.shape)
+            x, y = float(self.gx[i, j]), float(self.gy[i, j])
+            if all(np.hypot(x - px, y - py) >= size for px, py, _ in places):
+                places.append((x, y, theta))
+                if len(places) == PLACES:
+                    break
+        return places
+
+
+def _overlap(these: list[Primitive], those: list[Primitive]) -> bool:
+    return any(intersects(a, b, tol=-CLEARANCE_M) for a in these for b in those)
+
+
+def _bounds(prim: Primitive) -> tuple[float, float, float, float]:
+    if isinstance(prim, Circle):
+        return prim.cx - prim.r, prim.cy - prim.r, prim.cx + prim.r, prim.cy + prim.r
+    return prim.bounds()
+
+
+def _inside(part: Primitive, gx: np.ndarray, gy: np.ndarray, table: Rect) -> np.ndarray:
+    """Where ``part``, moved by each grid offset, lies on the table."""
+    x0, y0, x1, y1 = table.bounds()
+    hx, hy = (part.r, part.r) if isinstance(part, Circle) else (part.w / 2, part.d / 2)
+    cx, cy = gx + part.cx, gy + part.cy
+    return (cx - hx >= x0) & (cx + hx <= x1) & (cy - hy >= y0) & (cy + hy <= y1)
+
+
+def _apart(
+    part: Primitive, gx: np.ndarray, gy: np.ndarray, other: Primitive, gap: float
+) -> np.ndarray:
+    """Where ``part``, moved by each grid offset, stays at least ``gap`` clear of ``other``."""
+    cx, cy = gx + part.cx, gy + part.cy
+    if isinstance(part, Circle) and isinstance(other, Circle):
+        return np.hypot(cx - other.cx, cy - other.cy) >= part.r + other.r + gap
+    if isinstance(part, Rect) and isinstance(other, Rect):
+        return (np.abs(cx - other.cx) >= (part.w + other.w) / 2 + gap) | (
+            np.abs(cy - other.cy) >= (part.d + other.d) / 2 + gap
+        )
+    circle, rect = (part, other) if isinstance(part, Circle) else (other, part)
+    ccx, ccy = (cx, cy) if circle is part else (circle.cx, circle.cy)
+    rcx, rcy = (cx, cy) if rect is part else (rect.cx, rect.cy)
+    dx = np.maximum(np.abs(ccx - rcx) - rect.w / 2, 0.0)
+    dy = np.maximum(np.abs(ccy - rcy) - rect.d / 2, 0.0)
+    return np.hypot(dx, dy) >= circle.r + gap
