@@ -39,13 +39,18 @@ CLEARANCE_M = 1e-4
 a guess that the grounder must refuse for want of room is a guess wasted."""
 GRID_M = 0.005
 """The spacing of the parking places tried: 5 mm, a fraction of an object's size."""
-STATES = 2000
-"""The states the search expands before it gives up (at ten discs, D = 0.6: 30-60 s)."""
+STATES = 20_000
+"""The states the search expands before it gives up (at ten discs, D = 0.6: about 30 s);
+the loop's time share for it (:data:`tamp_core.loop.INCUMBENT_SEARCH`) usually ends it first."""
 WEIGHT = 2.0
 """How much the bound on the moves left weighs against the moves made: above 1, a greedier
 search that finds a plan sooner and a longer one."""
 PLACES = 3
 """The parking places tried for one object, each at least its size from the others."""
+SLIDES = 8
+"""The directions in which an object is tried slid aside."""
+MOVE_M = 0.01
+"""The least move a park makes (1 cm): a place nearer where the object stands is that place."""
 
 OP_ACTIONS = ("pick", "pick-buffer", "place", "place-buffer")
 
@@ -115,6 +120,8 @@ class _Search:
         self.movable = [o.name for o in problem.objects if o.movable]
         self._footprints: dict[tuple[str, Pose], list[Primitive]] = {}
         self._masks: dict[tuple[Primitive, Primitive | None], np.ndarray] = {}
+        self._covering: dict[tuple[str, Pose, str], bool] = {}
+        self._coverage: dict[tuple[tuple[Primitive, ...], tuple[Primitive, ...]], np.ndarray] = {}
         x0, y0, x1, y1 = problem.table.region.bounds()
         xs = np.arange(x0, x1 + GRID_M / 2, GRID_M)
         ys = np.arange(y0, y1 + GRID_M / 2, GRID_M)
@@ -175,7 +182,7 @@ class _Search:
         parks = []
         for obj in sorted((o for o in covering if covering[o]), key=lambda o: -covering[o]):
             goals = [p for o, parts in goal_parts.items() if o != obj for p in parts]
-            parks += [(obj, place) for place in self._free_places(pose, obj, goals)]
+            parks += [(obj, place) for place in self._free_places(pose, obj, goals, covering[obj])]
         parks.sort(key=lambda park: -self._freed(pose, park, pending))
         yield from parks
 
@@ -194,8 +201,16 @@ class _Search:
         return self._footprints[key]
 
     def _goal_free(self, pose: dict[str, Pose], obj: str) -> bool:
-        mine = self._parts(obj, self.goals[obj])
-        return not any(_overlap(mine, self._parts(o, pose[o])) for o in pose if o != obj)
+        return not any(self._covers(o, pose[o], obj) for o in pose if o != obj)
+
+    def _covers(self, other: str, at: Pose, obj: str) -> bool:
+        """Whether ``other`` standing ``at`` covers ``obj``'s goal; kept, as every state
+        asks it again of the objects that did not move."""
+        key = (other, at, obj)
+        if key not in self._covering:
+            goal = self._parts(obj, self.goals[obj])
+            self._covering[key] = _overlap(goal, self._parts(other, at))
+        return self._covering[key]
 
     def _mask(self, part: Primitive, other: Primitive | None) -> np.ndarray:
         """Where ``part``, moved by each grid offset, keeps clear of ``other`` (None: where the
@@ -208,9 +223,27 @@ class _Search:
                 self._masks[key] = _apart(part, self.gx, self.gy, other, CLEARANCE_M)
         return self._masks[key]
 
-    def _free_places(self, pose: dict[str, Pose], obj: str, goals: list[Primitive]) -> list[Pose]:
-        """Up to :data:`PLACES` free places for ``obj``: those that cover the fewest of
-        ``goals`` first, then the nearest, each at least the object's size from the others."""
+    def _covered(self, local: tuple[Primitive, ...], goals: tuple[Primitive, ...]) -> np.ndarray:
+        """How many of ``goals`` the object of footprint ``local`` covers at each grid offset;
+        kept, since the goals still to be reached change only when an object gets home."""
+        key = (local, goals)
+        if key not in self._coverage:
+            covered = np.zeros(self.gx.shape, dtype=np.int32)
+            for part in local:
+                for prim in goals:
+                    covered += ~self._mask(part, prim)
+            self._coverage[key] = covered
+        return self._coverage[key]
+
+    def _free_places(
+        self, pose: dict[str, Pose], obj: str, goals: list[Primitive], covering: int
+    ) -> list[Pose]:
+        """Where ``obj`` may be parked: up to :data:`PLACES` free places that cover the fewest
+        of ``goals``, the nearest first, each at least the object's size from the others;
+        and the *slides*, the free place farthest in each of :data:`SLIDES` directions that
+        covers no more than the ``covering`` it covers now (in a dense arrangement, room for
+        the next park is made by sliding objects aside). None within :data:`MOVE_M` of where
+        it stands: that move would change nothing."""
         x0, y0, theta = pose[obj]
         local = self._parts(obj, (0.0, 0.0, theta))
         free = np.ones(self.gx.shape, dtype=bool)
@@ -220,22 +253,36 @@ class _Search:
                 if other != obj:
                     for prim in self._parts(other, pose[other]):
                         free &= self._mask(part, prim)
-        if not free.any():
+        at = np.flatnonzero(free)  # the free offsets, few in a dense arrangement
+        dx, dy = self.gx.flat[at] - x0, self.gy.flat[at] - y0
+        away = np.hypot(dx, dy)
+        keep = away >= MOVE_M
+        at, dx, dy, away = at[keep], dx[keep], dy[keep], away[keep]
+        if not len(at):
             return []
-        covered = np.zeros(self.gx.shape)
-        for part in local:
-            for prim in goals:
-                covered += ~self._mask(part, prim)
-        score = np.where(free, covered * 10.0 + np.hypot(self.gx - x0, self.gy - y0), np.inf)
+        covered = self._covered(tuple(local), tuple(goals)).flat[at]
         size = max(max(b[2] - b[0], b[3] - b[1]) for b in map(_bounds, local))
         places: list[Pose] = []
-        for flat in np.argsort(score, axis=None)[: int(free.sum())]:
-            i, j = np.unravel_index(int(flat), score.shape)
-            x, y = float(self.gx[i, j]), float(self.gy[i, j])
-            if all(np.hypot(x - px, y - py) >= size for px, py, _ in places):
+
+        def add(k: int, apart: float) -> bool:
+            x, y = x0 + float(dx[k]), y0 + float(dy[k])
+            if all(np.hypot(x - px, y - py) >= apart for px, py, _ in places):
                 places.append((x, y, theta))
-                if len(places) == PLACES:
-                    break
+                return True
+            return False
+
+        score = covered * 10.0 + away
+        for _ in range(PLACES):
+            k = int(np.argmin(score))
+            if not np.isfinite(score[k]):
+                break
+            add(k, 0.0)
+            score = np.where(np.hypot(dx - dx[k], dy - dy[k]) >= size, score, np.inf)
+        slidable = covered <= covering
+        if slidable.any():
+            for angle in np.linspace(0.0, 2 * np.pi, SLIDES, endpoint=False):
+                reach = np.where(slidable, np.cos(angle) * dx + np.sin(angle) * dy, -np.inf)
+                add(int(np.argmax(reach)), MOVE_M)
         return places
 
 
