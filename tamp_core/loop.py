@@ -7,6 +7,10 @@ outcome: infeasible problems, timeouts and component errors all come back as a :
 It trusts no component: each result is checked against its role's contract
 (:mod:`tamp_core.contracts`) before it is used, and a plan is called solved only once the
 independent validator accepts it.
+
+The search is shortest first. On a rearrangement where proving the shorter horizons empty
+outlasts the timeout, the loop also holds an *incumbent* (:meth:`_Run.seek_incumbent`, docs:
+concepts, Incumbents): a greedy rearrangement's plan, returned if nothing shorter is found.
 """
 
 from __future__ import annotations
@@ -300,8 +304,6 @@ class _Run:
         plan = _validated(
             self, result.grounding, refined.trajectories, grounded_by, result.reason, final=False
         )
-        if plan.status == "solved":
-            plan.stats.makespan_optimal = False
         return "", plan
 
 

@@ -4,14 +4,19 @@ the shortest-first search goes on, and what the solve returns holding it."""
 from __future__ import annotations
 
 import time
+from dataclasses import replace
+from typing import ClassVar
 
 import pytest
+from tamp_grounder_opt.grounder import AabbMipGrounder
+from tamp_sim_planar.backend import PlanarBackend
 
 import tamp_core.loop as loop
 from tamp_core.families.rearrange import RearrangeFamily, makespan_lower_bound
+from tamp_core.grounding import GroundingResult, GroundingStatus
 from tamp_core.loop import solve, solve_supervised
 from tamp_core.pipeline import PipelineSpec
-from tamp_core.roles import PlanningTimeout, TaskPlanner
+from tamp_core.roles import MotionResult, PlanningTimeout, TaskPlanner
 from tamp_core.testing import registry_of
 from tamp_core.validate import validate
 
@@ -132,6 +137,8 @@ def test_a_solve_that_times_out_returns_the_incumbent_it_holds(at_once):
     assert plan.message.startswith(
         "makespan not proven optimal: the overall timeout was reached with the task planner"
     )
+    phases = plan.stats.task_planning_s + plan.stats.grounding_s + plan.stats.iis_s
+    assert phases + plan.stats.motion_planning_s <= plan.stats.total_s  # the clock ran on
     assert validate(problem, plan) == []
 
 
@@ -148,3 +155,164 @@ def test_a_stopped_solve_returns_the_incumbent_it_holds(at_once):
     assert "the overall timeout was reached" in plan.message
     assert "'asleep'" in plan.message and "in next_skeleton()" in plan.message
     assert validate(problem, plan) == []
+
+
+class _FirstCall:
+    """Misbehaves on its first call of a solve, the incumbent's when it is sought at once,
+    and is the real component after."""
+
+    calls: ClassVar[int] = 0
+
+    def first(self) -> bool:
+        type(self).calls += 1
+        return type(self).calls == 1
+
+
+class _FirstErring(_FirstCall, AabbMipGrounder):
+    name = "first-erring"
+
+    def ground(self, skeleton, check, deadline):
+        if self.first():
+            return GroundingResult(GroundingStatus.ERROR, reason="licence expired")
+        return super().ground(skeleton, check, deadline)
+
+
+class _FirstOutOfTime(_FirstCall, AabbMipGrounder):
+    """Waits for its deadline on the first skeleton (at most 30 s), then says it timed out."""
+
+    name = "first-out-of-time"
+
+    def ground(self, skeleton, check, deadline):
+        if self.first():
+            time.sleep(max(0.0, min(deadline - time.monotonic(), 30.0)))
+            return GroundingResult(GroundingStatus.TIMEOUT, reason="the solver's limit")
+        return super().ground(skeleton, check, deadline)
+
+
+class _FirstMisplacing(_FirstCall, AabbMipGrounder):
+    """Records the first grounding's first grasp 5e-6 m off the object: within what the
+    contracts allow (1e-5 m), beyond the validator's 1e-6 m, which rejects it."""
+
+    name = "first-misplacing"
+
+    def ground(self, skeleton, check, deadline):
+        result = super().ground(skeleton, check, deadline)
+        if self.first() and result.grounding is not None:
+            steps = list(result.grounding.steps)
+            x, y, theta = steps[0].object_pose
+            steps[0] = replace(steps[0], object_pose=(x + 5e-6, y, theta))
+            grounding = replace(result.grounding, steps=tuple(steps))
+            result = replace(result, grounding=grounding)
+        return result
+
+
+class _FirstRefineFails(_FirstCall, PlanarBackend):
+    name = "first-refine-fails"
+
+    def refine(self, skeleton, grounding, deadline):
+        if self.first():
+            return MotionResult(ok=False, failed_step=1, reason="an arm in the way")
+        return super().refine(skeleton, grounding, deadline)
+
+
+class _FirstRefineRaises(_FirstCall, PlanarBackend):
+    name = "first-refine-raises"
+
+    def refine(self, skeleton, grounding, deadline):
+        if self.first():
+            raise RuntimeError("joint limits")
+        return super().refine(skeleton, grounding, deadline)
+
+
+class _FirstRefineBroken(_FirstCall, PlanarBackend):
+    name = "first-refine-broken"
+
+    def refine(self, skeleton, grounding, deadline):
+        if self.first():
+            return MotionResult(ok=False, failed_step=len(skeleton) + 5, reason="?")
+        return super().refine(skeleton, grounding, deadline)
+
+
+def _faulty(grounder: str, motion: str = "planar", timeout_s: float = 120.0):
+    """Box n = 4, D = 0.4, seed 1 (greedy 12 actions, shortest 10), the incumbent sought at
+    once, with one faulty component; the plan and the progress lines."""
+    for cls in (_FirstErring, _FirstOutOfTime, _FirstMisplacing, _FirstRefineFails):
+        cls.calls = 0
+    for cls in (_FirstRefineRaises, _FirstRefineBroken):
+        cls.calls = 0
+    registry = registry_of(
+        _FirstErring,
+        _FirstOutOfTime,
+        _FirstMisplacing,
+        _FirstRefineFails,
+        _FirstRefineRaises,
+        _FirstRefineBroken,
+        "aabb-mip",
+        "planar",
+        "smt",
+    )
+    spec = PipelineSpec.model_validate(
+        {
+            "task_planner": {"name": "smt"},
+            "grounder": {"name": grounder, "options": {"solver": "highs", "objective": "l1"}},
+            "feedback": "iis",
+            "motion": {"name": motion},
+        }
+    )
+    lines: list[str] = []
+    problem = FAMILY.generate(4, 1, "box", 0.4)
+    plan = solve(problem, spec, registry, "faulty", timeout_s, lines.append)
+    return problem, plan, lines
+
+
+def test_a_grounder_error_on_the_incumbent_ends_the_solve_naming_it(at_once):
+    _problem, plan, _lines = _faulty("first-erring")
+    assert plan.status == "error"
+    assert "'first-erring'" in plan.message and "reported an error: licence expired" in plan.message
+
+
+def test_the_incumbent_has_its_own_deadline_and_the_search_goes_on_after_it(at_once):
+    """Its grounding gets half the time left (4 s of 8): the grounder that waits for its
+    deadline gives up then, and the search still has the time to find the shortest plan."""
+    problem, plan, lines = _faulty("first-out-of-time", timeout_s=8.0)
+    assert any("incumbent (12 actions) dropped: grounding timeout" in line for line in lines)
+    assert plan.status == "solved", plan.message
+    assert plan.stats.makespan == 10 and validate(problem, plan) == []
+
+
+def test_a_motion_failure_drops_the_incumbent(at_once):
+    problem, plan, lines = _faulty("aabb-mip", "first-refine-fails")
+    assert any(
+        "incumbent (12 actions) dropped: motion failed at step 1: an arm in the way" in line
+        for line in lines
+    )
+    assert plan.status == "solved" and plan.stats.makespan == 10
+
+
+def test_a_motion_backend_that_raises_on_the_incumbent_is_named(at_once):
+    _problem, plan, _lines = _faulty("aabb-mip", "first-refine-raises")
+    assert plan.status == "error"
+    assert "'first-refine-raises'" in plan.message
+    assert "raised RuntimeError in refine(): joint limits" in plan.message
+
+
+def test_a_motion_result_that_breaks_its_contract_on_the_incumbent_is_named(at_once):
+    _problem, plan, _lines = _faulty("aabb-mip", "first-refine-broken")
+    assert plan.status == "error"
+    assert "'first-refine-broken'" in plan.message and "failed_step" in plan.message
+
+
+def test_an_incumbent_the_validator_rejects_ends_the_solve_naming_both(at_once):
+    _problem, plan, _lines = _faulty("first-misplacing")
+    assert plan.status == "error" and not plan.actions
+    assert "'first-misplacing'" in plan.message and "validator rejects" in plan.message
+    assert "'planar'" in plan.message
+
+
+def test_no_time_for_the_greedy_search_means_no_incumbent(at_once, monkeypatch, registry):
+    monkeypatch.setattr(loop, "INCUMBENT_SEARCH", 0.0)
+    problem = FAMILY.generate(4, 1, "box", 0.4)
+    lines: list[str] = []
+    plan = solve(problem, _spec(NO_HORIZON), registry, timeout_s=120, progress=lines.append)
+    assert any("incumbent: the greedy rearrangement found no plan" in line for line in lines)
+    assert plan.status == "infeasible"

@@ -86,6 +86,7 @@ LOOP_TESTS = (
     "tests/test_loop_outcomes.py",
     "tests/test_loop.py",
     "tests/test_supervise.py",
+    "tests/test_loop_incumbent.py",
     "--deselect=tests/test_loop.py::test_every_solved_plan_validates",
     "--deselect=tests/test_loop.py::test_a_plan_does_not_depend_on_earlier_solves_in_the_process",
     "--deselect=tests/test_supervise.py::"
@@ -128,6 +129,22 @@ PROFILES = {
         ("cli.py",),
         ("tests/test_cli_outcomes.py", "tests/test_cli.py", "tests/test_cli_escapes.py"),
         functions=tuple(f"tamp_core.cli.{f}__mutmut_*" for f in CLI_FUNCTIONS),
+    ),
+    # the loop's incumbent alone (docs: concepts, Incumbents), against its own tests: its
+    # functions, not the loop's that it changed (the loop profile tries those with theirs)
+    "incumbent": Profile(
+        ("loop.py",),
+        ("tests/test_loop_incumbent.py",),
+        functions=tuple(
+            f"tamp_core.loop.{f}__mutmut_*"
+            for f in (
+                "xǁ_Runǁseek_incumbent",
+                "xǁ_Runǁ_incumbent",
+                "x__unproven",
+                "x__held_plan",
+                "x__holding",
+            )
+        ),
     ),
     "files": Profile(("files.py",), ("tests/test_files.py", "tests/test_files_writes.py")),
     "contracts": Profile(("contracts.py",), ("tests/test_contracts.py",)),
