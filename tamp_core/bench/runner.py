@@ -66,8 +66,13 @@ class RunSpec:
 def run_one(spec: RunSpec) -> dict:
     """Generate the trial's problem (seed = trial) and solve it; the record of the run, with
     the family's lower bound on the makespan (None where it knows none), computed after the
-    solve so that it costs the run's clock nothing."""
-    from tamp_core.loop import solve
+    solve so that it costs the run's clock nothing.
+
+    The solve is supervised as ``tamp solve``'s is (:func:`tamp_core.loop.solve_supervised`):
+    a component that overruns the deadline is stopped 3 s past it, and the run's record is
+    the plan the solve holds then (a timeout, or its incumbent), not a run killed with
+    nothing (this process's own kill, ``grace_s`` past the timeout, is the last resort)."""
+    from tamp_core.loop import solve_supervised
     from tamp_core.pipeline import load_pipeline
     from tamp_core.plugins import load_registry
 
@@ -76,7 +81,7 @@ def run_one(spec: RunSpec) -> dict:
     family_name = check_suite(spec.suite, registry).family
     family = registry.get("family", family_name, "tamp bench", "--suite")()
     pipeline, label = load_pipeline(spec.method)
-    plan = solve(problem, pipeline, registry, label, timeout_s=spec.timeout_s)
+    plan = solve_supervised(problem, pipeline, registry, label, timeout_s=spec.timeout_s)
     return {
         **base_record(spec),
         "problem": problem.name,
