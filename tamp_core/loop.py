@@ -266,13 +266,13 @@ class _Run:
             return None
         until = time.monotonic() + INCUMBENT_GROUNDING * (self.deadline - time.monotonic())
         try:
-            failure, plan = self._incumbent(skeleton, until)
+            plan = self._incumbent(skeleton, until)
         except PlanningTimeout:  # the incumbent's deadline, not necessarily the solve's
-            failure, plan = "its deadline passed", None
+            plan = "its deadline passed"
         if time.monotonic() > self.deadline:
             raise PlanningTimeout
-        if plan is None:
-            say(f"{head} ({len(skeleton)} actions) dropped: {failure}")
+        if isinstance(plan, str):
+            say(f"{head} ({len(skeleton)} actions) dropped: {plan}")
             return None
         if plan.status != "solved":
             return plan
@@ -282,16 +282,16 @@ class _Run:
         say(f"{head}: {len(skeleton)} actions, held while shorter plans are ruled out")
         return None
 
-    def _incumbent(self, skeleton: Skeleton, until: float) -> tuple[str, Plan | None]:
-        """``skeleton`` grounded and refined by ``until``, and validated: why not, or the plan
-        (solved, or the validator's error)."""
+    def _incumbent(self, skeleton: Skeleton, until: float) -> Plan | str:
+        """``skeleton`` grounded and refined by ``until``, and validated: the plan (solved,
+        or the validator's error), or why there is none."""
         result, grounded_by = self.ground(skeleton, until)
         if result.status == GroundingStatus.ERROR:
             raise ComponentFailure(
                 self.parts.labels[grounded_by], f"reported an error: {result.reason}"
             )
         if result.status != GroundingStatus.GROUNDED:
-            return f"grounding {result.status}: {result.reason}", None
+            return f"grounding {result.status}: {result.reason}"
         assert result.grounding is not None  # check_grounding_result guarantees it
         motion = self.parts.motion
         with self.clock.phase("motion_planning"):
@@ -300,11 +300,10 @@ class _Run:
             )
         refined = self.checked("motion", contracts.check_motion_result, refined, skeleton)
         if not refined.ok:
-            return f"motion failed at step {refined.failed_step}: {refined.reason}", None
-        plan = _validated(
+            return f"motion failed at step {refined.failed_step}: {refined.reason}"
+        return _validated(
             self, result.grounding, refined.trajectories, grounded_by, result.reason, final=False
         )
-        return "", plan
 
 
 def solve(

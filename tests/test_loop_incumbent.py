@@ -7,6 +7,7 @@ import time
 from dataclasses import replace
 from typing import ClassVar
 
+import numpy
 import pytest
 from tamp_grounder_opt.grounder import AabbMipGrounder
 from tamp_sim_planar.backend import PlanarBackend
@@ -206,6 +207,45 @@ class _FirstMisplacing(_FirstCall, AabbMipGrounder):
         return result
 
 
+class _FirstRaisesAtDeadline(_FirstCall, AabbMipGrounder):
+    """Waits for its deadline on the first skeleton (at most 30 s), then raises the timeout."""
+
+    name = "first-raises-at-deadline"
+
+    def ground(self, skeleton, check, deadline):
+        if self.first():
+            time.sleep(max(0.0, min(deadline - time.monotonic(), 30.0)))
+            raise PlanningTimeout
+        return super().ground(skeleton, check, deadline)
+
+
+class _FirstUnproven(_FirstCall, AabbMipGrounder):
+    """Says of its first grounding why its objective is not proven (the grounder's reason)."""
+
+    name = "first-unproven"
+
+    def ground(self, skeleton, check, deadline):
+        result = super().ground(skeleton, check, deadline)
+        if self.first():
+            result = replace(result, reason="time limit")
+        return result
+
+
+class _FirstRecorded(_FirstCall, PlanarBackend):
+    """Records the deadline of its first refinement, and gives a trajectory for each step."""
+
+    name = "first-recorded"
+    deadlines: ClassVar[list[float]] = []
+
+    def refine(self, skeleton, grounding, deadline):
+        result = super().refine(skeleton, grounding, deadline)
+        if self.first():
+            _FirstRecorded.deadlines.append(deadline)
+            paths = tuple(numpy.array([[i, 0.5], [i, 1.5]]) for i in range(len(skeleton)))
+            result = replace(result, trajectories=paths)
+        return result
+
+
 class _FirstRefineFails(_FirstCall, PlanarBackend):
     name = "first-refine-fails"
 
@@ -233,27 +273,34 @@ class _FirstRefineBroken(_FirstCall, PlanarBackend):
         return super().refine(skeleton, grounding, deadline)
 
 
-def _faulty(grounder: str, motion: str = "planar", timeout_s: float = 120.0):
+FAULTY = (
+    _FirstErring,
+    _FirstOutOfTime,
+    _FirstRaisesAtDeadline,
+    _FirstMisplacing,
+    _FirstUnproven,
+    _FirstRecorded,
+    _FirstRefineFails,
+    _FirstRefineRaises,
+    _FirstRefineBroken,
+)
+
+
+def _faulty(
+    grounder: str,
+    motion: str = "planar",
+    timeout_s: float = 120.0,
+    planner: dict | None = None,
+):
     """Box n = 4, D = 0.4, seed 1 (greedy 12 actions, shortest 10), the incumbent sought at
     once, with one faulty component; the plan and the progress lines."""
-    for cls in (_FirstErring, _FirstOutOfTime, _FirstMisplacing, _FirstRefineFails):
+    for cls in FAULTY:
         cls.calls = 0
-    for cls in (_FirstRefineRaises, _FirstRefineBroken):
-        cls.calls = 0
-    registry = registry_of(
-        _FirstErring,
-        _FirstOutOfTime,
-        _FirstMisplacing,
-        _FirstRefineFails,
-        _FirstRefineRaises,
-        _FirstRefineBroken,
-        "aabb-mip",
-        "planar",
-        "smt",
-    )
+    _FirstRecorded.deadlines = []
+    registry = registry_of(*FAULTY, "aabb-mip", "planar", "smt")
     spec = PipelineSpec.model_validate(
         {
-            "task_planner": {"name": "smt"},
+            "task_planner": planner or {"name": "smt"},
             "grounder": {"name": grounder, "options": {"solver": "highs", "objective": "l1"}},
             "feedback": "iis",
             "motion": {"name": motion},
@@ -278,6 +325,44 @@ def test_the_incumbent_has_its_own_deadline_and_the_search_goes_on_after_it(at_o
     assert any("incumbent (12 actions) dropped: grounding timeout" in line for line in lines)
     assert plan.status == "solved", plan.message
     assert plan.stats.makespan == 10 and validate(problem, plan) == []
+
+
+def test_a_grounder_that_raises_at_the_incumbents_deadline_drops_it(at_once):
+    problem, plan, lines = _faulty("first-raises-at-deadline", timeout_s=8.0)
+    assert any("incumbent (12 actions) dropped: its deadline passed" in line for line in lines)
+    assert plan.status == "solved", plan.message
+    assert plan.stats.makespan == 10 and validate(problem, plan) == []
+
+
+def test_the_grounders_reason_stays_in_the_incumbents_message(at_once):
+    _problem, plan, _lines = _faulty("first-unproven", planner=NO_HORIZON)
+    assert plan.status == "solved", plan.message
+    assert plan.message.endswith("; time limit")
+
+
+def test_the_incumbent_is_refined_by_its_own_deadline_and_keeps_its_trajectories(at_once):
+    problem, plan, _lines = _faulty("aabb-mip", "first-recorded", 100.0, NO_HORIZON)
+    assert plan.status == "solved", plan.message
+    (deadline,) = _FirstRecorded.deadlines
+    # half the time left (about 50 s), not the solve's deadline: the solve, which the planner
+    # without a horizon ends at once, began about 100 s before that
+    assert deadline < time.monotonic() + 75.0
+    assert [a.trajectory for a in plan.actions] == [
+        [[float(i), 0.5], [float(i), 1.5]] for i in range(len(plan.actions))
+    ]
+    assert validate(problem, plan) == []
+
+
+def test_the_greedy_search_stops_at_its_share_of_the_time(at_once):
+    """Circle n = 10, D = 0.6, seed 1: the greedy search runs out of states only after about
+    30 s; given a tenth of 10 s, it gives up within its second, and the planner with no
+    horizon ends the solve."""
+    problem = FAMILY.generate(10, 1, "circle", 0.6)
+    plan = solve(
+        problem, _spec(NO_HORIZON), registry_of("circle-miqcp", "planar", "smt"), timeout_s=10.0
+    )
+    assert plan.status == "infeasible"
+    assert plan.stats.total_s < 5.0
 
 
 def test_a_motion_failure_drops_the_incumbent(at_once):

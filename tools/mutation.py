@@ -188,6 +188,14 @@ STOPPED_NAMES = (
 
 EQUIVALENT: dict[tuple[str, str], str] = {
     (
+        "xǁ_Runǁ_incumbent",
+        "return _validated(self, result.grounding, refined.trajectories, grounded_by, "
+        "result.reason, final=None)",
+    ): "final is read as a truth value: None is False",
+    ("xǁ_Runǁseek_incumbent", "if time.monotonic() >= self.deadline:"): (
+        "the monotonic clock is never read exactly at the deadline"
+    ),
+    (
         "x_check_world_step",
         "return check_step(problem, world.poses, step.object, step.kind, step.hand_pose, "
         "step.object_pose, step.step, support=world.support, on=support_in(step.location) "
