@@ -301,7 +301,8 @@ def _inside(part: Primitive, gx: np.ndarray, gy: np.ndarray, table: Rect) -> np.
     x0, y0, x1, y1 = table.bounds()
     hx, hy = (part.r, part.r) if isinstance(part, Circle) else (part.w / 2, part.d / 2)
     cx, cy = gx + part.cx, gy + part.cy
-    return (cx - hx >= x0) & (cx + hx <= x1) & (cy - hy >= y0) & (cy + hy <= y1)
+    inside: np.ndarray = (cx - hx >= x0) & (cx + hx <= x1) & (cy - hy >= y0) & (cy + hy <= y1)
+    return inside
 
 
 def _apart(
@@ -309,15 +310,19 @@ def _apart(
 ) -> np.ndarray:
     """Where ``part``, moved by each grid offset, stays at least ``gap`` clear of ``other``."""
     cx, cy = gx + part.cx, gy + part.cy
+    apart: np.ndarray
     if isinstance(part, Circle) and isinstance(other, Circle):
-        return np.hypot(cx - other.cx, cy - other.cy) >= part.r + other.r + gap
-    if isinstance(part, Rect) and isinstance(other, Rect):
-        return (np.abs(cx - other.cx) >= (part.w + other.w) / 2 + gap) | (
+        apart = np.hypot(cx - other.cx, cy - other.cy) >= part.r + other.r + gap
+    elif isinstance(part, Rect) and isinstance(other, Rect):
+        apart = (np.abs(cx - other.cx) >= (part.w + other.w) / 2 + gap) | (
             np.abs(cy - other.cy) >= (part.d + other.d) / 2 + gap
         )
-    circle, rect = (part, other) if isinstance(part, Circle) else (other, part)
-    ccx, ccy = (cx, cy) if circle is part else (circle.cx, circle.cy)
-    rcx, rcy = (cx, cy) if rect is part else (rect.cx, rect.cy)
-    dx = np.maximum(np.abs(ccx - rcx) - rect.w / 2, 0.0)
-    dy = np.maximum(np.abs(ccy - rcy) - rect.d / 2, 0.0)
-    return np.hypot(dx, dy) >= circle.r + gap
+    else:
+        circle, rect = (part, other) if isinstance(part, Circle) else (other, part)
+        assert isinstance(circle, Circle) and isinstance(rect, Rect)
+        ccx, ccy = (cx, cy) if circle is part else (circle.cx, circle.cy)
+        rcx, rcy = (cx, cy) if rect is part else (rect.cx, rect.cy)
+        dx = np.maximum(np.abs(ccx - rcx) - rect.w / 2, 0.0)
+        dy = np.maximum(np.abs(ccy - rcy) - rect.d / 2, 0.0)
+        apart = np.hypot(dx, dy) >= circle.r + gap
+    return np.asarray(apart, dtype=bool)
