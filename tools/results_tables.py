@@ -30,8 +30,10 @@ measured is taken from the latest of them, the order of ``RUNS`` (``runs-first.j
 ``runs-quiet.jsonl`` at ``e1366c5``, then ``runs-stays-d60.jsonl`` at ``7f03dc1`` and
 ``runs-final.jsonl`` and ``runs-final-d60.jsonl`` at ``385832a``, then
 ``runs-multistay.jsonl`` and ``runs-multistay-d60.jsonl`` at ``2ef5140``, with stay
-constraints of several stays). ``rearrange-fresh``: the same cells on seeds 100-109, which
-nothing was tuned on (``runs-multistay-fresh.jsonl``). With
+constraints of several stays, then ``runs-incumbent-d60.jsonl`` at ``2bf76d4`` with the
+loop's incumbent, its seed 4 run again at ``dee0315``, where each run is supervised).
+``rearrange-fresh``: the same cells on seeds 100-109, which nothing was tuned on
+(``runs-multistay-fresh.jsonl``). With
 ``--table-i`` the same records are printed in Table I's layout as well, as ``tamp bench``
 writes ``table.md`` (:func:`tamp_core.bench.table.table_markdown`).
 """
@@ -73,6 +75,7 @@ RUNS = {
         ROOT / "docs/data/rearrange/runs-final-d60.jsonl",
         ROOT / "docs/data/rearrange/runs-multistay.jsonl",
         ROOT / "docs/data/rearrange/runs-multistay-d60.jsonl",
+        ROOT / "docs/data/rearrange/runs-incumbent-d60.jsonl",
     ),
     "rearrange-fresh": (ROOT / "docs/data/rearrange/runs-multistay-fresh.jsonl",),
     "table-i": (ROOT / "docs/data/table-i/runs-0-49.jsonl",),
