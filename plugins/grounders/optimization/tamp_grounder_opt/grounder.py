@@ -334,7 +334,7 @@ class _OptimizationGrounder(Grounder[OptOptions]):
         if status == "optimal":
             objective = lone.write(gm, found)
             return self._grounding(skeleton, gm, objective, optimal=True)
-        if lone.feasible(list(gm.groups)) is False:
+        if lone.feasible(list(gm.groups), deadline) is False:
             log.debug("    lone discs: two buffers have no places apart")
             return self._explain(gm, deadline, list(gm.groups), lone)
         log.debug("    lone discs: buffers joined by a move or a collision; one solve")

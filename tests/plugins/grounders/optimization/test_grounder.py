@@ -382,3 +382,33 @@ print(before, [n for n in names if n not in sys.modules])
         [sys.executable, "-c", script], capture_output=True, text=True, timeout=300, check=True
     )
     assert out.stdout.strip().splitlines()[-1] == "[] []"
+
+
+@pytest.mark.slow
+def test_coupled_discs_are_decided_within_the_grounders_deadline():
+    """``rearrange`` circles n = 10, D = 0.6, seed 104, the greedy rearrangement's skeleton of
+    44 actions: its lone discs' coupled buffers went to SCIP with no time limit (the check
+    before the one solve took no deadline), and the grounding, given 8 s, had not returned
+    after 300. It must now end within SCIP's reaction to its limit; the child that grounds is
+    stopped, and the test failed, 3 s past the deadline."""
+    from tamp_core.families.rearrange import RearrangeFamily
+    from tamp_core.greedy import greedy_skeleton
+    from tamp_core.pipeline import assemble
+    from tamp_core.plugins import load_registry
+    from tamp_core.supervise import supervised
+
+    problem = RearrangeFamily().generate(10, 104, "circle", 0.6)
+    task = ground(problem)
+    skeleton = greedy_skeleton(problem, task, time.monotonic() + 30)
+    assert skeleton is not None and len(skeleton) == 44
+    registry = load_registry()
+    spec, _ = load_pipeline("opt-iis", registry)
+    parts = assemble(spec, registry, problem, task, "opt-iis")
+    check = parts.motion.check_step
+
+    def work(_send):
+        return parts.grounder.ground(skeleton, check, deadline).status
+
+    deadline = time.monotonic() + 8.0
+    status = supervised(work, deadline, lambda _note: None, grace_s=3.0)
+    assert status in (GroundingStatus.TIMEOUT, GroundingStatus.GROUNDED)
