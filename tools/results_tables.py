@@ -33,7 +33,8 @@ measured is taken from the latest of them, the order of ``RUNS`` (``runs-first.j
 constraints of several stays, then ``runs-incumbent-d60.jsonl`` at ``2bf76d4`` with the
 loop's incumbent, its seed 4 run again at ``dee0315``, where each run is supervised).
 ``rearrange-fresh``: the same cells on seeds 100-109, which nothing was tuned on
-(``runs-multistay-fresh.jsonl``). With
+(``runs-multistay-fresh.jsonl``; D = 0.6 from ``runs-incumbent-d60-fresh.jsonl`` at
+``dee0315``). With
 ``--table-i`` the same records are printed in Table I's layout as well, as ``tamp bench``
 writes ``table.md`` (:func:`tamp_core.bench.table.table_markdown`).
 """
@@ -77,7 +78,10 @@ RUNS = {
         ROOT / "docs/data/rearrange/runs-multistay-d60.jsonl",
         ROOT / "docs/data/rearrange/runs-incumbent-d60.jsonl",
     ),
-    "rearrange-fresh": (ROOT / "docs/data/rearrange/runs-multistay-fresh.jsonl",),
+    "rearrange-fresh": (
+        ROOT / "docs/data/rearrange/runs-multistay-fresh.jsonl",
+        ROOT / "docs/data/rearrange/runs-incumbent-d60-fresh.jsonl",
+    ),
     "table-i": (ROOT / "docs/data/table-i/runs-0-49.jsonl",),
     "table-i-fresh": (ROOT / "docs/data/table-i/runs-10000-10049.jsonl",),
 }
