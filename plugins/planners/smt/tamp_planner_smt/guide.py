@@ -26,6 +26,8 @@ took up to 28,000 moves (5 s) per skeleton.
 
 from __future__ import annotations
 
+import math
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -39,6 +41,8 @@ _Memory = tuple[frozenset[tuple[str, Literal_]], frozenset[tuple[int, frozenset[
 _NO_MEMORY: _Memory = (frozenset(), frozenset())
 
 NODES = 50_000
+CLOCK_EVERY = 256
+"""The search looks at the clock once per this many nodes (about a millisecond's worth)."""
 """Moves the search tries per call before it leaves the horizon to z3."""
 
 
@@ -77,17 +81,23 @@ class Guide:
         at the horizon skip them instead of trying again what failed before."""
 
     def propose(
-        self, graph: dict[str, set[str]], constraints: Sequence[Feedback], horizon: int
+        self,
+        graph: dict[str, set[str]],
+        constraints: Sequence[Feedback],
+        horizon: int,
+        deadline: float | None = None,
     ) -> Proposal:
         """A plan of exactly ``horizon`` steps under every constraint that holds there, not
         rejected and not proposed before; or none, exhausted when the search proved that no
-        other is left."""
+        other is left. Past ``deadline`` (a :func:`time.monotonic` time) the search stops as
+        its node budget stops it: with none, not exhausted."""
         if horizon % 2:
             return Proposal(None, exhausted=True)  # a one-hand plan ends with the hand empty
         objects = set(self.goal_action)
         graph = {o: graph.get(o, set()) & objects for o in objects}
         replay = _Replay(self.task, constraints, horizon)
         search = _Search(self, replay, graph, horizon // 2, self.dead.setdefault(horizon, {}))
+        search.until = math.inf if deadline is None else deadline
         names = search.run()
         if names is not None:
             self.proposed.add(tuple(names))
@@ -134,6 +144,8 @@ class _Search:
         self.waited = {q for qs in graph.values() for q in qs}
         self.start_atom = {o: f"at({o}, start)" for o in guide.grasps}
         self.budget = NODES
+        self.until = math.inf
+        """When the search stops, as when its budget runs out (a monotonic time)."""
         self.skipped = 0
         """Plans skipped for having been proposed or rejected before."""
         self.complete = True
@@ -164,6 +176,8 @@ class _Search:
                     if after is None:
                         continue
                     self.budget -= 1
+                    if self.budget % CLOCK_EVERY == 0 and time.monotonic() > self.until:
+                        self.budget = -1  # the callers above stop too, as at the budget's end
                     if self.budget < 0:
                         self.complete = False
                         return None

@@ -437,7 +437,7 @@ class SmtPlanner(TaskPlanner[SmtOptions]):
         h = self._horizon
         if self._guide is None or h < self._lower:
             return None
-        found = self._guide.propose(self._dependencies or {}, self._constraints, h)
+        found = self._guide.propose(self._dependencies or {}, self._constraints, h, deadline)
         if found.names is None:
             return EMPTY if found.exhausted and self._guide_trusted else None
         fixed = [self._act(name, t) for t, name in enumerate(found.names)]

@@ -124,3 +124,21 @@ def test_an_exhausted_search_is_a_proof_and_a_plan_is_found_at_the_shortest_leng
         elif h == shortest:
             assert found.names is not None and not found.exhausted
             assert _replays_to_goal(task, found.names, cons)
+
+
+def test_the_guide_stops_at_its_deadline_without_claiming_a_proof():
+    """The horizon below the plan, which the search proves empty when it has the time: given
+    a deadline already past, it stops at its first look at the clock, and says the horizon
+    is not exhausted (the planner then leaves the question to z3, which raises the
+    timeout)."""
+    problem = RearrangeFamily().generate(10, 3, "circle", density=0.5)
+    task = ground(problem)
+    hand = OneHand.of(task)
+    graph = dependency_graph(problem)
+    below = 2 * (10 + len(minimum_feedback_vertex_set(graph))) - 2
+    guide = Guide(task, hand, goal_releases(hand, action_landmarks(task)))
+    in_time = guide.propose(graph, _proofs(problem), below)
+    assert in_time.names is None and in_time.exhausted
+    fresh = Guide(task, hand, goal_releases(hand, action_landmarks(task)))
+    late = fresh.propose(graph, _proofs(problem), below, time.monotonic() - 1.0)
+    assert late.names is None and not late.exhausted
