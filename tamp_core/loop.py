@@ -202,7 +202,8 @@ class _Run:
         self, skeleton: Skeleton, deadline: float | None = None
     ) -> tuple[GroundingResult, str]:
         """The grounding result and the pipeline field of the grounder that produced it; the
-        grounder's deadline is the solve's unless ``deadline`` is given."""
+        grounder's deadline is the solve's unless ``deadline`` is given. A grounder that
+        reports an error ends the solve (:class:`ComponentFailure`)."""
         deadline = self.deadline if deadline is None else deadline
         with self.clock.phase("grounding"):
             field = "grounder"
@@ -212,7 +213,16 @@ class _Run:
                 field = "fallback_grounder"
                 result = self._ground_with(field, fallback, skeleton, deadline)
         self.clock.move(result.iis_s, "grounding", "iis")
+        if result.status == GroundingStatus.ERROR:
+            raise ComponentFailure(self.parts.labels[field], f"reported an error: {result.reason}")
         return result, field
+
+    def refine(self, skeleton: Skeleton, grounding: Grounding, deadline: float) -> MotionResult:
+        """The motion backend's refinement of ``grounding``, checked against its contract."""
+        motion = self.parts.motion
+        with self.clock.phase("motion_planning"):
+            refined = self.call("motion", "refine", motion.refine, skeleton, grounding, deadline)
+        return self.checked("motion", contracts.check_motion_result, refined, skeleton)
 
     def _ground_with(
         self, field: str, grounder: Grounder[Any], skeleton: Skeleton, deadline: float
@@ -286,19 +296,10 @@ class _Run:
         """``skeleton`` grounded and refined by ``until``, and validated: the plan (solved,
         or the validator's error), or why there is none."""
         result, grounded_by = self.ground(skeleton, until)
-        if result.status == GroundingStatus.ERROR:
-            raise ComponentFailure(
-                self.parts.labels[grounded_by], f"reported an error: {result.reason}"
-            )
         if result.status != GroundingStatus.GROUNDED:
             return f"grounding {result.status}: {result.reason}"
         assert result.grounding is not None  # check_grounding_result guarantees it
-        motion = self.parts.motion
-        with self.clock.phase("motion_planning"):
-            refined = self.call(
-                "motion", "refine", motion.refine, skeleton, result.grounding, until
-            )
-        refined = self.checked("motion", contracts.check_motion_result, refined, skeleton)
+        refined = self.refine(skeleton, result.grounding, until)
         if not refined.ok:
             return f"motion failed at step {refined.failed_step}: {refined.reason}"
         return _validated(
@@ -587,10 +588,6 @@ def _iterate(run: _Run, say: Progress) -> Plan:
         )
         if result.status == GroundingStatus.TIMEOUT:
             raise PlanningTimeout
-        if result.status == GroundingStatus.ERROR:
-            raise ComponentFailure(
-                run.parts.labels[grounded_by], f"reported an error: {result.reason}"
-            )
         if result.status != GroundingStatus.GROUNDED:
             say(f"{head}: grounding {result.status}: {result.reason}")
             proven = result.status == GroundingStatus.INFEASIBLE
@@ -599,10 +596,7 @@ def _iterate(run: _Run, say: Progress) -> Plan:
             continue
         grounding = result.grounding
         assert grounding is not None  # check_grounding_result guarantees it
-        motion = run.parts.motion
-        with run.clock.phase("motion_planning"):
-            refined = run.call("motion", "refine", motion.refine, skeleton, grounding, run.deadline)
-        refined = run.checked("motion", contracts.check_motion_result, refined, skeleton)
+        refined = run.refine(skeleton, grounding, run.deadline)
         if not refined.ok:
             if time.monotonic() > run.deadline:
                 raise PlanningTimeout

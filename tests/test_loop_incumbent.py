@@ -169,6 +169,11 @@ class _FirstCall:
         return type(self).calls == 1
 
 
+def _wait_for(deadline: float) -> None:
+    """Sleep until ``deadline``, or 30 s at most (a mutant's deadline may never come)."""
+    time.sleep(max(0.0, min(deadline - time.monotonic(), 30.0)))
+
+
 class _FirstErring(_FirstCall, AabbMipGrounder):
     name = "first-erring"
 
@@ -185,7 +190,7 @@ class _FirstOutOfTime(_FirstCall, AabbMipGrounder):
 
     def ground(self, skeleton, check, deadline):
         if self.first():
-            time.sleep(max(0.0, min(deadline - time.monotonic(), 30.0)))
+            _wait_for(deadline)
             return GroundingResult(GroundingStatus.TIMEOUT, reason="the solver's limit")
         return super().ground(skeleton, check, deadline)
 
@@ -214,7 +219,7 @@ class _FirstRaisesAtDeadline(_FirstCall, AabbMipGrounder):
 
     def ground(self, skeleton, check, deadline):
         if self.first():
-            time.sleep(max(0.0, min(deadline - time.monotonic(), 30.0)))
+            _wait_for(deadline)
             raise PlanningTimeout
         return super().ground(skeleton, check, deadline)
 

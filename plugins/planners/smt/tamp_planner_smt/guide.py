@@ -41,9 +41,9 @@ _Memory = tuple[frozenset[tuple[str, Literal_]], frozenset[tuple[int, frozenset[
 _NO_MEMORY: _Memory = (frozenset(), frozenset())
 
 NODES = 50_000
+"""Moves the search tries per call before it leaves the horizon to z3."""
 CLOCK_EVERY = 256
 """The search looks at the clock once per this many nodes (about a millisecond's worth)."""
-"""Moves the search tries per call before it leaves the horizon to z3."""
 
 
 @dataclass(frozen=True)
@@ -96,8 +96,9 @@ class Guide:
         objects = set(self.goal_action)
         graph = {o: graph.get(o, set()) & objects for o in objects}
         replay = _Replay(self.task, constraints, horizon)
-        search = _Search(self, replay, graph, horizon // 2, self.dead.setdefault(horizon, {}))
-        search.until = math.inf if deadline is None else deadline
+        dead = self.dead.setdefault(horizon, {})
+        until = math.inf if deadline is None else deadline
+        search = _Search(self, replay, graph, horizon // 2, dead, until)
         names = search.run()
         if names is not None:
             self.proposed.add(tuple(names))
@@ -138,13 +139,14 @@ class _Search:
         graph: dict[str, set[str]],
         moves: int,
         dead: dict[tuple[frozenset[str], int], list[_Memory]],
+        until: float = math.inf,
     ):
         self.guide, self.root, self.graph, self.moves, self.dead = guide, replay, graph, moves, dead
         self.buffered = minimum_feedback_vertex_set(graph)
         self.waited = {q for qs in graph.values() for q in qs}
         self.start_atom = {o: f"at({o}, start)" for o in guide.grasps}
         self.budget = NODES
-        self.until = math.inf
+        self.until = until
         """When the search stops, as when its budget runs out (a monotonic time)."""
         self.skipped = 0
         """Plans skipped for having been proposed or rejected before."""
