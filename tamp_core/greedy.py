@@ -11,9 +11,10 @@ moves made plus :data:`WEIGHT` times a bound on the moves left, so it prefers sh
 without promising one.
 
 Geometry is the validator's footprints, kept :data:`CLEARANCE_M` apart; parking places are
-looked for on a grid of :data:`GRID_M`. The skeleton is only a proposal: the grounder
-grounds it like any other (the buffer poses are its choice, not these) and the plan is
-validated, so this module decides only which object goes where, in which order.
+looked for on a grid of :data:`GRID_M`. The skeleton is a proposal: the grounder grounds it
+like any other (the buffer poses are its choice, not these) and the plan is validated. Where
+the grounder runs out of time first, the search's own poses are a grounding too
+(:meth:`Rearrangement.grounding`), feasible and validated like any, optimal in nothing.
 
 It covers rearrangements (:func:`covers`): the ``op`` domain, every movable object with a
 pose goal. The hand is ignored: where it would block something, the grounder refuses the
@@ -23,6 +24,7 @@ skeleton, and only the guess is lost.
 from __future__ import annotations
 
 import heapq
+import math
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -30,9 +32,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tamp_core.domains import GroundedTask
+from tamp_core.grounding import GroundedStep, Grounding, World
 from tamp_core.model import Problem
 from tamp_core.model.geometry import Circle, Pose, Primitive, Rect, intersects
-from tamp_core.skeleton import Skeleton
+from tamp_core.skeleton import Skeleton, SkeletonStep
 
 CLEARANCE_M = 1e-4
 """The gap kept between footprints, ten times the optimization grounders' margin (1e-5 m):
@@ -60,11 +63,13 @@ Poses = tuple[tuple[str, Pose], ...]
 
 @dataclass(frozen=True)
 class Move:
-    """One pick and place: ``obj`` from its start or from a buffer, to its goal or a buffer."""
+    """One pick and place: ``obj`` from its start or from a buffer, to its goal or a buffer,
+    the pose ``to``."""
 
     obj: str
     from_start: bool
     to_goal: bool
+    to: Pose
 
     def actions(self) -> tuple[str, str]:
         pick = "pick" if self.from_start else "pick-buffer"
@@ -84,8 +89,44 @@ def covers(problem: Problem, task: GroundedTask) -> bool:
     return all(o.name in goals for o in problem.objects if o.movable)
 
 
-def greedy_skeleton(problem: Problem, task: GroundedTask, until: float) -> Skeleton | None:
-    """A skeleton that brings every object to its goal, or None: the problem is not one
+@dataclass(frozen=True)
+class Rearrangement:
+    """A plan of moves that brings every object to its goal, and its skeleton (two steps a
+    move, the pick and the place)."""
+
+    skeleton: Skeleton
+    moves: tuple[Move, ...]
+
+    def grounding(self, problem: Problem) -> Grounding:
+        """The moves' own poses as a grounding: each object grasped where it stands with the
+        hand over it, unturned, and released at the move's pose, the hand turned by the
+        quarter turns from the object's turn to the pose's (the nearest: a disc looks the same
+        at any). The footprints stay :data:`CLEARANCE_M` apart, so with a hand that blocks
+        nothing the validator accepts it; a hand that blocks is the motion check's and the
+        validator's to refuse. Nothing was optimized: it has no objective."""
+        world = World.initial(problem)
+        steps: list[GroundedStep] = []
+        picks, places = self.skeleton.steps[::2], self.skeleton.steps[1::2]
+        for move, pick, place in zip(self.moves, picks, places, strict=True):
+            x, y, theta = world.poses[move.obj]
+            steps.append(_step(pick, (x, y, 0.0), world.poses[move.obj]))
+            world = world.apply(steps[-1])
+            turns = round((move.to[2] - theta) / (math.pi / 2))
+            hand = (move.to[0], move.to[1], turns * math.pi / 2)
+            steps.append(_step(place, hand, world.released_pose(move.obj, hand)))
+            world = world.apply(steps[-1])
+        return Grounding(tuple(steps))
+
+
+def _step(sk: SkeletonStep, hand: Pose, pose: Pose) -> GroundedStep:
+    role = sk.role
+    return GroundedStep(sk.step, sk.action.name, role.object, role.kind, role.location, hand, pose)
+
+
+def greedy_rearrangement(
+    problem: Problem, task: GroundedTask, until: float
+) -> Rearrangement | None:
+    """A rearrangement that brings every object to its goal, or None: the problem is not one
     :func:`covers`, or the search ran out of states or of time (``until``, a
     :func:`time.monotonic` time)."""
     if not covers(problem, task):
@@ -95,7 +136,7 @@ def greedy_skeleton(problem: Problem, task: GroundedTask, until: float) -> Skele
         return None
     names = [name for move in moves for name in move.actions()]
     try:
-        return Skeleton.from_actions(task, names)
+        return Rearrangement(Skeleton.from_actions(task, names), tuple(moves))
     except ValueError:  # a domain named op whose actions do not mean what ours do
         return None
 
@@ -144,7 +185,7 @@ class _Search:
             pose = dict(node.poses)
             for obj, target in self._options(pose, node.pending):
                 home = target == self.goals[obj]
-                move = Move(obj, pose[obj] == self.starts[obj], home)
+                move = Move(obj, pose[obj] == self.starts[obj], home, target)
                 after = {**pose, obj: target}
                 rest = tuple(o for o in node.pending if o != obj) if home else node.pending
                 ties += 1

@@ -28,7 +28,7 @@ from tamp_core import contracts
 from tamp_core.constraints import Feedback, StayConstraint
 from tamp_core.contracts import ComponentFailure, ContractError, one_line
 from tamp_core.domains import GroundedTask, ground
-from tamp_core.greedy import covers, greedy_skeleton
+from tamp_core.greedy import Rearrangement, covers, greedy_rearrangement
 from tamp_core.grounding import (
     GroundedStep,
     Grounding,
@@ -58,7 +58,8 @@ INCUMBENT_SEARCH = 0.1
 """The share of the time left that the greedy rearrangement may search."""
 INCUMBENT_GROUNDING = 0.5
 """The share of the time left that grounding and refining the incumbent may take: the rest
-stays with the shortest-first search."""
+stays with the shortest-first search. A grounder that runs out of it (or a sampler that gives
+up) leaves the greedy search's own poses as the grounding."""
 PLAN_FIELDS = (
     "makespan",
     "ee_displacement_m",
@@ -267,44 +268,62 @@ class _Run:
         self.incumbent_due = None
         with self.clock.phase("task_planning"):
             left = self.deadline - time.monotonic()
-            skeleton = greedy_skeleton(
+            found = greedy_rearrangement(
                 self.problem, self.task, time.monotonic() + INCUMBENT_SEARCH * left
             )
         head = f"[{self.clock.elapsed():7.1f}s] incumbent"
-        if skeleton is None:
+        if found is None:
             say(f"{head}: the greedy rearrangement found no plan")
             return None
         until = time.monotonic() + INCUMBENT_GROUNDING * (self.deadline - time.monotonic())
         try:
-            plan = self._incumbent(skeleton, until)
+            plan = self._incumbent(found, until)
         except PlanningTimeout:  # the incumbent's deadline, not necessarily the solve's
             plan = "its deadline passed"
         if time.monotonic() > self.deadline:
             raise PlanningTimeout
+        actions = len(found.skeleton)
         if isinstance(plan, str):
-            say(f"{head} ({len(skeleton)} actions) dropped: {plan}")
+            say(f"{head} ({actions} actions) dropped: {plan}")
             return None
         if plan.status != "solved":
             return plan
         self.incumbent = plan
         if self._held is not None:
             self._held(plan)
-        say(f"{head}: {len(skeleton)} actions, held while shorter plans are ruled out")
+        say(f"{head}: {actions} actions, held while shorter plans are ruled out")
         return None
 
-    def _incumbent(self, skeleton: Skeleton, until: float) -> Plan | str:
-        """``skeleton`` grounded and refined by ``until``, and validated: the plan (solved,
-        or the validator's error), or why there is none."""
+    def _incumbent(self, found: Rearrangement, until: float) -> Plan | str:
+        """``found``'s skeleton grounded and refined by ``until``, and validated: the plan
+        (solved, or the validator's error), or why there is none. A grounder that stops
+        short of a grounding without proving there is none (its time ran out, a sampler gave
+        up) leaves the greedy search's own poses (:meth:`Rearrangement.grounding`); they are
+        the core's choice, so a refusal of them drops the incumbent and blames no component."""
+        skeleton = found.skeleton
         result, grounded_by = self.ground(skeleton, until)
-        if result.status != GroundingStatus.GROUNDED:
+        own = result.status in (GroundingStatus.TIMEOUT, GroundingStatus.FAILED)
+        if own:
+            grounding = found.grounding(self.problem)
+            note = f"its poses are the greedy rearrangement's own ({_grounder_stopped(result)})"
+        elif result.status != GroundingStatus.GROUNDED:
             return f"grounding {result.status}: {result.reason}"
-        assert result.grounding is not None  # check_grounding_result guarantees it
-        refined = self.refine(skeleton, result.grounding, until)
+        else:
+            assert result.grounding is not None  # check_grounding_result guarantees it
+            grounding, note = result.grounding, result.reason
+        refined = self.refine(skeleton, grounding, until)
         if not refined.ok:
             return f"motion failed at step {refined.failed_step}: {refined.reason}"
-        return _validated(
-            self, result.grounding, refined.trajectories, grounded_by, result.reason, final=False
-        )
+        plan = _validated(self, grounding, refined.trajectories, grounded_by, note, final=False)
+        if own and plan.status != "solved":
+            return f"the validator rejects the greedy rearrangement's own poses: {plan.message}"
+        return plan
+
+
+def _grounder_stopped(result: GroundingResult) -> str:
+    """Why the grounder's grounding is not the incumbent's, for its message."""
+    what = "ran out of its time" if result.status == GroundingStatus.TIMEOUT else "gave up"
+    return f"the grounder {what}: {result.reason}" if result.reason else f"the grounder {what}"
 
 
 def solve(

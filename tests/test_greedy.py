@@ -11,9 +11,10 @@ from hypothesis import strategies as st
 
 from tamp_core.domains import ground
 from tamp_core.families.rearrange import RearrangeFamily, makespan_lower_bound
-from tamp_core.greedy import covers, greedy_skeleton
+from tamp_core.greedy import covers, greedy_rearrangement
 from tamp_core.loop import solve
 from tamp_core.pipeline import PipelineSpec
+from tamp_core.plan import solved_plan
 from tamp_core.validate import validate
 from tests.conftest import op_problem
 
@@ -22,6 +23,11 @@ FAMILY = RearrangeFamily()
 
 def _soon(seconds: float = 30.0) -> float:
     return time.monotonic() + seconds
+
+
+def greedy_skeleton(problem, task, until):
+    found = greedy_rearrangement(problem, task, until)
+    return None if found is None else found.skeleton
 
 
 def test_it_covers_rearrangements_only():
@@ -60,6 +66,26 @@ def test_a_greedy_skeleton_reaches_the_goal_and_each_object_ends_at_its_goal_onc
         last = max(i for i, n in enumerate(names) if n.endswith(f"({obj})"))
         assert names[last] == f"place({obj})"
     assert len(skeleton) >= makespan_lower_bound(problem)
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    seed=st.integers(0, 10_000),
+    size=st.integers(2, 6),
+    density=st.sampled_from([0.2, 0.3, 0.4]),
+    shape=st.sampled_from(["box", "circle"]),
+)
+def test_the_greedy_search_own_poses_are_a_plan_the_validator_accepts(seed, size, density, shape):
+    """Its poses, grounded as they are (what the loop holds when the grounder runs out of
+    time): every footprint on the table and apart, every grasp over its object, each object
+    ended at its goal."""
+    problem = FAMILY.generate(size, seed, shape, density)
+    found = greedy_rearrangement(problem, ground(problem), _soon())
+    if found is None:
+        return
+    grounding = found.grounding(problem)
+    assert grounding.objective is None and not grounding.optimal
+    assert validate(problem, solved_plan(problem.name, "greedy", grounding.steps)) == []
 
 
 def test_a_cycle_is_broken_by_a_park():

@@ -212,6 +212,28 @@ class _FirstMisplacing(_FirstCall, AabbMipGrounder):
         return result
 
 
+class _FirstGivesUp(_FirstCall, AabbMipGrounder):
+    """Gives up on the first skeleton as a sampler does, at its third step."""
+
+    name = "first-gives-up"
+
+    def ground(self, skeleton, check, deadline):
+        if self.first():
+            return GroundingResult(GroundingStatus.FAILED, failed_step=2, reason="no sample")
+        return super().ground(skeleton, check, deadline)
+
+
+class _FirstInfeasible(_FirstCall, AabbMipGrounder):
+    """Says of the first skeleton that it has no grounding (as a proof would)."""
+
+    name = "first-infeasible"
+
+    def ground(self, skeleton, check, deadline):
+        if self.first():
+            return GroundingResult(GroundingStatus.INFEASIBLE, reason="no room")
+        return super().ground(skeleton, check, deadline)
+
+
 class _FirstRaisesAtDeadline(_FirstCall, AabbMipGrounder):
     """Waits for its deadline on the first skeleton (at most 30 s), then raises the timeout."""
 
@@ -281,6 +303,8 @@ class _FirstRefineBroken(_FirstCall, PlanarBackend):
 FAULTY = (
     _FirstErring,
     _FirstOutOfTime,
+    _FirstGivesUp,
+    _FirstInfeasible,
     _FirstRaisesAtDeadline,
     _FirstMisplacing,
     _FirstUnproven,
@@ -325,11 +349,64 @@ def test_a_grounder_error_on_the_incumbent_ends_the_solve_naming_it(at_once):
 
 def test_the_incumbent_has_its_own_deadline_and_the_search_goes_on_after_it(at_once):
     """Its grounding gets half the time left (4 s of 8): the grounder that waits for its
-    deadline gives up then, and the search still has the time to find the shortest plan."""
+    deadline stops then, the greedy search's own poses are held, and the search still has
+    the time to find the shortest plan."""
     problem, plan, lines = _faulty("first-out-of-time", timeout_s=8.0)
-    assert any("incumbent (12 actions) dropped: grounding timeout" in line for line in lines)
+    assert any("incumbent: 12 actions, held" in line for line in lines)
     assert plan.status == "solved", plan.message
     assert plan.stats.makespan == 10 and validate(problem, plan) == []
+
+
+@pytest.mark.parametrize(
+    ("grounder", "why"),
+    [
+        ("first-out-of-time", "the grounder ran out of its time: the solver's limit"),
+        ("first-gives-up", "the grounder gave up: no sample"),
+    ],
+)
+def test_a_grounder_that_stops_short_leaves_the_greedy_poses(at_once, grounder, why):
+    """Out of time, or a sampler giving up, proves nothing: the incumbent is then the greedy
+    search's own poses, validated, with no objective (nothing was optimized) and the reason
+    in its message."""
+    problem, plan, _lines = _faulty(grounder, timeout_s=8.0, planner=NO_HORIZON)
+    assert plan.status == "solved", plan.message
+    assert plan.message.endswith(f"; its poses are the greedy rearrangement's own ({why})")
+    assert plan.stats.makespan == 12 and plan.stats.makespan_optimal is False
+    assert plan.stats.objective is None and plan.stats.objective_optimal is None
+    assert validate(problem, plan) == []
+
+
+def test_a_grounder_that_proves_the_greedy_skeleton_infeasible_drops_it(at_once):
+    problem, plan, lines = _faulty("first-infeasible")
+    assert any(
+        "incumbent (12 actions) dropped: grounding infeasible: no room" in line for line in lines
+    )
+    assert plan.status == "solved" and plan.stats.makespan == 10
+
+
+def test_greedy_poses_the_validator_rejects_drop_the_incumbent(at_once, monkeypatch):
+    """A fault of the core's own (its first grasp recorded 5e-6 m off the object, beyond the
+    validator's 1e-6 m): no component is to blame, so the incumbent is dropped, with the
+    validator's reason, and the search goes on."""
+    from tamp_core.greedy import Rearrangement
+
+    own = Rearrangement.grounding
+
+    def misplaced(self, problem):
+        grounding = own(self, problem)
+        first = grounding.steps[0]
+        x, y, theta = first.object_pose
+        moved = replace(first, object_pose=(x + 5e-6, y, theta))
+        return replace(grounding, steps=(moved, *grounding.steps[1:]))
+
+    monkeypatch.setattr(Rearrangement, "grounding", misplaced)
+    problem, plan, lines = _faulty("first-out-of-time", timeout_s=8.0)
+    assert any(
+        "dropped: the validator rejects the greedy rearrangement's own poses:" in line
+        for line in lines
+    )
+    assert plan.status == "solved" and plan.stats.makespan == 10
+    assert validate(problem, plan) == []
 
 
 def test_a_grounder_that_raises_at_the_incumbents_deadline_drops_it(at_once):

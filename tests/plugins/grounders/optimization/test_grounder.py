@@ -392,15 +392,16 @@ def test_coupled_discs_are_decided_within_the_grounders_deadline():
     after 300. It must now end within SCIP's reaction to its limit; the child that grounds is
     stopped, and the test failed, 3 s past the deadline."""
     from tamp_core.families.rearrange import RearrangeFamily
-    from tamp_core.greedy import greedy_skeleton
+    from tamp_core.greedy import greedy_rearrangement
     from tamp_core.pipeline import assemble
     from tamp_core.plugins import load_registry
     from tamp_core.supervise import supervised
 
     problem = RearrangeFamily().generate(10, 104, "circle", 0.6)
     task = ground(problem)
-    skeleton = greedy_skeleton(problem, task, time.monotonic() + 30)
-    assert skeleton is not None and len(skeleton) == 44
+    found = greedy_rearrangement(problem, task, time.monotonic() + 30)
+    assert found is not None and len(found.skeleton) == 44
+    skeleton = found.skeleton
     registry = load_registry()
     spec, _ = load_pipeline("opt-iis", registry)
     parts = assemble(spec, registry, problem, task, "opt-iis")
