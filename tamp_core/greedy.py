@@ -8,7 +8,8 @@ builds it the way rearrangement planners do (Gao et al., TRLB): an object whose 
 goes there; while none is, an object that blocks goals still to be reached is parked where
 it blocks the fewest. The search is best first over such moves, each state scored by the
 moves made plus :data:`WEIGHT` times a bound on the moves left, so it prefers short plans
-without promising one.
+without promising one; states that differ only by a few centimetres are one
+(:data:`CELLS`).
 
 Geometry is the validator's footprints, kept :data:`CLEARANCE_M` apart; parking places are
 looked for on a grid of :data:`GRID_M`. The skeleton is a proposal: the grounder grounds it
@@ -43,7 +44,7 @@ a guess that the grounder must refuse for want of room is a guess wasted."""
 GRID_M = 0.005
 """The spacing of the parking places tried: 5 mm, a fraction of an object's size."""
 STATES = 20_000
-"""The states the search expands before it gives up (at ten discs, D = 0.6: about 30 s);
+"""The states one search expands before it gives up (at ten discs, D = 0.6: about 30 s);
 the loop's time share for it (:data:`tamp_core.loop.INCUMBENT_SEARCH`) usually ends it first."""
 WEIGHT = 2.0
 """How much the bound on the moves left weighs against the moves made: above 1, a greedier
@@ -54,6 +55,14 @@ SLIDES = 8
 """The directions in which an object is tried slid aside."""
 MOVE_M = 0.01
 """The least move a park makes (1 cm): a place nearer where the object stands is that place."""
+CELLS = (0.3, 0.18)
+"""The searches made, coarse to fine, until one finds a plan, each with an equal share of the
+time left: two states are one where every object stands in the same cell of a grid this
+fraction of the smallest object's size. Slides and parks a few centimetres apart are the same
+situation, and a search that tells them apart spends its states on near copies: at D = 0.6,
+n = 10, exact states found plans on 13 of 20 seeds within 27 s, cells of 0.3 on 18 (longer
+ones, 30-60 actions), and the finer 0.18 on two of the other two (docs: design notes,
+greedy-incumbent)."""
 
 OP_ACTIONS = ("pick", "pick-buffer", "place", "place-buffer")
 
@@ -131,7 +140,13 @@ def greedy_rearrangement(
     :func:`time.monotonic` time)."""
     if not covers(problem, task):
         return None
-    moves = _Search(problem, until).moves()
+    size = min(_size(problem, o.name) for o in problem.objects if o.movable)
+    moves = None
+    for i, cell in enumerate(CELLS):
+        share = (until - time.monotonic()) / (len(CELLS) - i)
+        moves = _Search(problem, time.monotonic() + share, cell * size).moves()
+        if moves is not None:
+            break
     if moves is None:
         return None
     names = [name for move in moves for name in move.actions()]
@@ -154,8 +169,8 @@ class _Node:
 class _Search:
     """Best first over moves from the start poses; see the module docstring."""
 
-    def __init__(self, problem: Problem, until: float) -> None:
-        self.problem, self.until = problem, until
+    def __init__(self, problem: Problem, until: float, cell: float) -> None:
+        self.problem, self.until, self.cell = problem, until, cell
         self.starts = problem.start_poses
         self.goals = {g.object: g.pose for g in problem.goals if g.object and g.pose}
         self.movable = [o.name for o in problem.objects if o.movable]
@@ -173,15 +188,18 @@ class _Search:
         poses = tuple(self.starts.items())
         pending = tuple(o for o in self.movable if self.starts[o] != self.goals[o])
         frontier = [_Node(self._estimate(dict(poses), pending), 0, 0, poses, pending, ())]
-        seen: set[Poses] = set()
+        seen: set[tuple[tuple[int, int], ...]] = set()
         ties = 0
         while frontier and len(seen) < STATES and time.monotonic() < self.until:
             node = heapq.heappop(frontier)
             if not node.pending:
                 return list(node.path)
-            if node.poses in seen:
+            cells = tuple(
+                (round(x / self.cell), round(y / self.cell)) for _, (x, y, _) in node.poses
+            )
+            if cells in seen:
                 continue
-            seen.add(node.poses)
+            seen.add(cells)
             pose = dict(node.poses)
             for obj, target in self._options(pose, node.pending):
                 home = target == self.goals[obj]
@@ -325,6 +343,14 @@ class _Search:
                 reach = np.where(slidable, np.cos(angle) * dx + np.sin(angle) * dy, -np.inf)
                 add(int(np.argmax(reach)), MOVE_M)
         return places
+
+
+def _size(problem: Problem, obj: str) -> float:
+    """The larger side of the box around ``obj``'s footprint at its start."""
+    boxes = [_bounds(p) for p, _ in problem.by_name[obj].footprint(problem.start_pose(obj))]
+    width = max(b[2] for b in boxes) - min(b[0] for b in boxes)
+    depth = max(b[3] for b in boxes) - min(b[1] for b in boxes)
+    return max(width, depth)
 
 
 def _overlap(these: list[Primitive], those: list[Primitive]) -> bool:

@@ -436,10 +436,10 @@ def test_the_incumbent_is_refined_by_its_own_deadline_and_keeps_its_trajectories
 
 
 def test_the_greedy_search_stops_at_its_share_of_the_time(at_once):
-    """Circle n = 10, D = 0.6, seed 1: the greedy search runs out of states only after about
-    30 s; given a tenth of 10 s, it gives up within its second, and the planner with no
-    horizon ends the solve."""
-    problem = FAMILY.generate(10, 1, "circle", 0.6)
+    """Circle n = 10, D = 0.6, seed 7: the greedy search finds no plan in two minutes; given
+    a tenth of 10 s, it gives up within its second, and the planner with no horizon ends the
+    solve."""
+    problem = FAMILY.generate(10, 7, "circle", 0.6)
     plan = solve(
         problem, _spec(NO_HORIZON), registry_of("circle-miqcp", "planar", "smt"), timeout_s=10.0
     )

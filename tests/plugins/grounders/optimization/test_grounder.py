@@ -384,6 +384,19 @@ print(before, [n for n in names if n not in sys.modules])
     assert out.stdout.strip().splitlines()[-1] == "[] []"
 
 
+SEED_104_GREEDY = (
+    "pick(o1) place-buffer(o1) pick(o5) place-buffer(o5) pick(o8) place(o8) pick(o7) "
+    "place-buffer(o7) pick(o9) place-buffer(o9) pick(o0) place(o0) pick(o3) place-buffer(o3) "
+    "pick(o6) place-buffer(o6) pick(o4) place(o4) pick-buffer(o7) place-buffer(o7) "
+    "pick-buffer(o9) place(o9) pick-buffer(o3) place(o3) pick-buffer(o5) place-buffer(o5) "
+    "pick-buffer(o1) place-buffer(o1) pick-buffer(o6) place-buffer(o6) pick-buffer(o7) "
+    "place(o7) pick-buffer(o1) place-buffer(o1) pick-buffer(o6) place(o6) pick-buffer(o1) "
+    "place(o1) pick(o2) place-buffer(o2) pick-buffer(o5) place(o5) pick-buffer(o2) place(o2)"
+)
+"""The greedy rearrangement's skeleton of ``rearrange`` circles n = 10, D = 0.6, seed 104, as
+it was when the bug below was found (its search has changed since)."""
+
+
 @pytest.mark.slow
 def test_coupled_discs_are_decided_within_the_grounders_deadline():
     """``rearrange`` circles n = 10, D = 0.6, seed 104, the greedy rearrangement's skeleton of
@@ -392,16 +405,14 @@ def test_coupled_discs_are_decided_within_the_grounders_deadline():
     after 300. It must now end within SCIP's reaction to its limit; the child that grounds is
     stopped, and the test failed, 3 s past the deadline."""
     from tamp_core.families.rearrange import RearrangeFamily
-    from tamp_core.greedy import greedy_rearrangement
     from tamp_core.pipeline import assemble
     from tamp_core.plugins import load_registry
+    from tamp_core.skeleton import Skeleton
     from tamp_core.supervise import supervised
 
     problem = RearrangeFamily().generate(10, 104, "circle", 0.6)
     task = ground(problem)
-    found = greedy_rearrangement(problem, task, time.monotonic() + 30)
-    assert found is not None and len(found.skeleton) == 44
-    skeleton = found.skeleton
+    skeleton = Skeleton.from_actions(task, SEED_104_GREEDY.split())
     registry = load_registry()
     spec, _ = load_pipeline("opt-iis", registry)
     parts = assemble(spec, registry, problem, task, "opt-iis")
