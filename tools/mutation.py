@@ -132,18 +132,24 @@ PROFILES = {
     ),
     # the loop's incumbent alone (docs: concepts, Incumbents), against its own tests: its
     # functions, not the loop's that it changed (the loop profile tries those with theirs)
+    # and the greedy search's own poses, the grounding held when the grounder stops short
     "incumbent": Profile(
-        ("loop.py",),
-        ("tests/test_loop_incumbent.py",),
+        ("loop.py", "greedy.py"),
+        ("tests/test_loop_incumbent.py", "tests/test_greedy.py"),
         functions=tuple(
             f"tamp_core.loop.{f}__mutmut_*"
             for f in (
                 "xǁ_Runǁseek_incumbent",
                 "xǁ_Runǁ_incumbent",
+                "x__grounder_stopped",
                 "x__unproven",
                 "x__held_plan",
                 "x__holding",
             )
+        )
+        + tuple(
+            f"tamp_core.greedy.{f}__mutmut_*"
+            for f in ("xǁRearrangementǁgrounding", "x__step", "x_greedy_rearrangement")
         ),
     ),
     "files": Profile(("files.py",), ("tests/test_files.py", "tests/test_files_writes.py")),
@@ -189,8 +195,7 @@ STOPPED_NAMES = (
 EQUIVALENT: dict[tuple[str, str], str] = {
     (
         "xǁ_Runǁ_incumbent",
-        "return _validated(self, result.grounding, refined.trajectories, grounded_by, "
-        "result.reason, final=None)",
+        "plan = _validated(self, grounding, refined.trajectories, grounded_by, note, final=None)",
     ): "final is read as a truth value: None is False",
     ("xǁ_Runǁseek_incumbent", "if time.monotonic() >= self.deadline:"): (
         "the monotonic clock is never read exactly at the deadline"

@@ -60,6 +60,28 @@ def test_python_output_during_a_solve_still_reaches_its_stream(capfd):
     assert out == "from python\n" and err == "to stderr\n"
 
 
+def test_the_direct_scip_solves_write_nowhere(capfd, monkeypatch):
+    """``points_apart`` solves with PySCIPOpt directly, outside Pyomo: what its solver writes
+    from C on descriptor 1 (SoPlex's "Cannot set feasibility tolerance to small value 1e-12
+    without GMP", past SCIP's hidden output, in rearrange D = 0.6 searches) is discarded,
+    the way ``solver_output_discarded`` does for Pyomo's solves, and the answer is SCIP's."""
+    import pyscipopt
+    from tamp_grounder_opt.backends import Point, points_apart
+
+    class Noisy(pyscipopt.Model):
+        def optimize(self):
+            os.write(1, b"Cannot set feasibility tolerance to small value 1e-12 without GMP\n")
+            super().optimize()
+
+    monkeypatch.setattr(pyscipopt, "Model", Noisy)
+    capfd.readouterr()
+    box = (0.0, 1.0, 0.0, 1.0)
+    assert points_apart({0: Point(box), 1: Point(box)}, [(0, 1, 0.5)], None) is True
+    assert points_apart({0: Point(box), 1: Point(box)}, [(0, 1, 2.0)], None) is False
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
+
+
 @pytest.mark.slow
 def test_a_scip_solve_that_logs_a_lot_ends_at_its_timeout(tmp_path: Path):
     """Issue 23, 2: cylinders at density 0.5 (``circle-miqcp`` on SCIP). One of this instance's

@@ -4,7 +4,9 @@ stand apart. Imports nothing of the grounder.
 The search asks it whether a few coupled buffers of round objects can all be placed at once
 (:mod:`tamp_grounder_opt.search.points`): a dozen rows over a few variables, where the whole
 grounding model through Pyomo costs a solve of every variable (0.3 s a question in IIS
-searches).
+searches). Its solves write nowhere, as Pyomo's do (:func:`.solve.solver_output_discarded`):
+``hideOutput`` silences SCIP, but SoPlex printed "Cannot set feasibility tolerance to small
+value 1e-12 without GMP" on stdout in dense disc searches (rearrange D = 0.6).
 """
 
 from __future__ import annotations
@@ -42,6 +44,8 @@ def points_apart(
     monotonic) or did not decide."""
     import pyscipopt  # only circle programs with coupled buffers ask this
 
+    from tamp_grounder_opt.backends.solve import solver_output_discarded
+
     model = pyscipopt.Model()
     model.hideOutput()
     for option, value in APART_OPTIONS.items():
@@ -62,5 +66,6 @@ def points_apart(
     for a, b, r in apart:
         (ax, ay), (bx, by) = at[a], at[b]
         model.addCons((ax - bx) ** 2 + (ay - by) ** 2 >= r**2)
-    model.optimize()
+    with solver_output_discarded():  # SoPlex warns on stdout past SCIP's hidden output
+        model.optimize()
     return {"optimal": True, "infeasible": False}.get(model.getStatus())
