@@ -135,7 +135,20 @@ PROFILES = {
     # and the greedy search's own poses, the grounding held when the grounder stops short
     "incumbent": Profile(
         ("loop.py", "greedy.py"),
-        ("tests/test_loop_incumbent.py", "tests/test_greedy.py"),
+        (
+            "tests/test_loop_incumbent.py",
+            # the greedy's tests that need no solver (its grounding through opt is the loop's)
+            *(
+                f"tests/test_greedy.py::test_{name}"
+                for name in (
+                    "it_covers_rearrangements_only",
+                    "a_greedy_skeleton_reaches_the_goal_and_each_object_ends_at_its_goal_once",
+                    "the_greedy_search_own_poses_are_a_plan_the_validator_accepts",
+                    "a_cycle_is_broken_by_a_park",
+                    "no_time_means_no_skeleton",
+                )
+            ),
+        ),
         functions=tuple(
             f"tamp_core.loop.{f}__mutmut_*"
             for f in (
