@@ -140,7 +140,7 @@ def greedy_rearrangement(
     :func:`time.monotonic` time)."""
     if not covers(problem, task):
         return None
-    size = min(_size(problem, o.name) for o in problem.objects if o.movable)
+    size = min((_size(problem, o.name) for o in problem.objects if o.movable), default=1.0)
     moves = None
     for i, cell in enumerate(CELLS):
         share = (until - time.monotonic()) / (len(CELLS) - i)
