@@ -110,7 +110,8 @@ def _pct(shares: dict[str, float], col: str) -> str:
 def optimality(solved: list[dict]) -> str:
     """How many solved runs have an objective proven optimal, of those with an objective, and
     the widest relative gap to a proven bound among the others ("-": no objectives, the
-    samplers)."""
+    samplers); and how many solved runs have none beside them (an incumbent grounded at the
+    greedy search's own poses), so that the count is not read against the successes."""
     with_objective = [r for r in solved if r.get("objective") is not None]
     if not with_objective:
         return "-"
@@ -124,6 +125,9 @@ def optimality(solved: list[dict]) -> str:
             cell += f", gap ≤ {max(known):.1%}"
         else:
             cell += ", gap unknown"
+    without = len(solved) - len(with_objective)
+    if without:
+        cell += f", {without} without an objective"
     return cell
 
 

@@ -65,6 +65,7 @@ def test_the_optimal_column_counts_proofs_and_the_widest_gap():
     assert optimality([proven, run(2.0, False, 1.9), run(1.0, False, 0.98)]) == "1/3, gap ≤ 5.0%"
     assert optimality([proven, run(2.0, False, None)]) == "1/2, gap unknown"
     assert optimality([{"objective": None}]) == "-"
+    assert optimality([proven, {"objective": None}, {}]) == "1/1, 2 without an objective"
 
 
 def test_summary_csv_keeps_a_cell_with_a_comma_whole():
