@@ -140,13 +140,7 @@ def greedy_rearrangement(
     :func:`time.monotonic` time)."""
     if not covers(problem, task):
         return None
-    size = min((_size(problem, o.name) for o in problem.objects if o.movable), default=1.0)
-    moves = None
-    for i, cell in enumerate(CELLS):
-        share = (until - time.monotonic()) / (len(CELLS) - i)
-        moves = _Search(problem, time.monotonic() + share, cell * size).moves()
-        if moves is not None:
-            break
+    moves = _coarse_to_fine(problem, until)
     if moves is None:
         return None
     names = [name for move in moves for name in move.actions()]
@@ -154,6 +148,18 @@ def greedy_rearrangement(
         return Rearrangement(Skeleton.from_actions(task, names), tuple(moves))
     except ValueError:  # a domain named op whose actions do not mean what ours do
         return None
+
+
+def _coarse_to_fine(problem: Problem, until: float) -> list[Move] | None:
+    """The moves of the first of the searches of :data:`CELLS` that finds a plan, each given
+    an equal share of the time left; None if none does."""
+    size = min((_size(problem, o.name) for o in problem.objects if o.movable), default=1.0)
+    for i, cell in enumerate(CELLS):
+        share = (until - time.monotonic()) / (len(CELLS) - i)
+        moves = _Search(problem, time.monotonic() + share, cell * size).moves()
+        if moves is not None:
+            return moves
+    return None
 
 
 @dataclass(order=True)

@@ -3,16 +3,19 @@ goal and grounds into a plan the validator accepts."""
 
 from __future__ import annotations
 
+import math
 import time
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from tamp_core import greedy
 from tamp_core.domains import ground
 from tamp_core.families.rearrange import RearrangeFamily, makespan_lower_bound
 from tamp_core.greedy import covers, greedy_rearrangement
 from tamp_core.loop import solve
+from tamp_core.model.problem import problem_from_dict, problem_to_dict
 from tamp_core.pipeline import PipelineSpec
 from tamp_core.plan import solved_plan
 from tamp_core.validate import validate
@@ -86,6 +89,53 @@ def test_the_greedy_search_own_poses_are_a_plan_the_validator_accepts(seed, size
     grounding = found.grounding(problem)
     assert grounding.objective is None and not grounding.optimal
     assert validate(problem, solved_plan(problem.name, "greedy", grounding.steps)) == []
+
+
+def test_the_greedy_poses_turn_an_object_by_the_quarter_turns_to_its_goal():
+    """A mug (a box with a round handle, the same under no turn but a whole one) that starts
+    a quarter turn from its goal: the release turns the hand back by that quarter turn, and
+    the plan ends with the handle where the goal has it."""
+    data = problem_to_dict(FAMILY.generate(1, 0, "box", 0.2))
+    parts = [
+        {"type": "box", "size": [0.1, 0.1], "height": 0.05},
+        {"type": "circle", "center": [0.08, 0.0], "radius": 0.03, "height": 0.05},
+    ]
+    data["objects"][0].update(
+        shape={"type": "compound", "parts": parts}, start=[-0.25, -0.25, math.pi / 2]
+    )
+    data["goals"][0]["pose"] = [0.25, 0.25, 0.0]
+    problem = problem_from_dict(data)
+    found = greedy_rearrangement(problem, ground(problem), _soon())
+    assert found is not None and found.skeleton.names == ("pick(o0)", "place(o0)")
+    grasp, release = found.grounding(problem).steps
+    assert grasp.hand_pose == (-0.25, -0.25, 0.0)
+    assert release.hand_pose == pytest.approx((0.25, 0.25, -math.pi / 2))
+    assert release.object_pose == pytest.approx((0.25, 0.25, 0.0))
+    assert validate(problem, solved_plan(problem.name, "greedy", (grasp, release))) == []
+
+
+def test_the_searches_go_coarse_to_fine_each_with_its_share_of_the_time(monkeypatch):
+    """Circle n = 10, D = 0.6, seed 7, where neither search finds a plan: the coarse one has
+    half the time, the finer one the rest, on cells of the fractions ``CELLS`` of the disc's
+    diameter."""
+    calls: list[tuple[float, float]] = []
+
+    class Recorded(greedy._Search):
+        def __init__(self, problem, until, cell):
+            calls.append((until, cell))
+            super().__init__(problem, until, cell)
+
+    monkeypatch.setattr(greedy, "_Search", Recorded)
+    problem = FAMILY.generate(10, 7, "circle", 0.6)
+    started = time.monotonic()
+    assert greedy_rearrangement(problem, ground(problem), started + 2.0) is None
+    ended = time.monotonic()
+    (first, coarse), (second, fine) = calls
+    diameter = 2 * problem.objects[0].shape.radius
+    assert (coarse, fine) == pytest.approx([c * diameter for c in greedy.CELLS])
+    assert first == pytest.approx(started + 1.0, abs=0.05)
+    assert second == pytest.approx(started + 2.0, abs=0.05)
+    assert ended < started + 2.5
 
 
 def test_a_cycle_is_broken_by_a_park():

@@ -51,7 +51,10 @@ def test_a_planner_with_no_skeleton_left_returns_the_incumbent_unproven(registry
     plan = solve(problem, _spec(NO_HORIZON), registry, timeout_s=120)
     assert plan.status == "solved", plan.message
     assert plan.stats.makespan_optimal is False
-    assert plan.message.startswith("makespan not proven optimal: the task planner has no skeleton")
+    assert plan.message == (
+        "makespan not proven optimal: the task planner has no skeleton left with the task "
+        "planner at horizon 0; this plan is the greedy rearrangement's"
+    )
     assert plan.stats.makespan == len(plan.actions) > makespan_lower_bound(problem)
     assert plan.stats.objective_optimal is True
     assert validate(problem, plan) == []
@@ -212,6 +215,17 @@ class _FirstMisplacing(_FirstCall, AabbMipGrounder):
         return result
 
 
+class _FirstOutOfTimeSilently(_FirstCall, AabbMipGrounder):
+    """Says at once, on the first skeleton, that it timed out, and not why."""
+
+    name = "first-out-of-time-silently"
+
+    def ground(self, skeleton, check, deadline):
+        if self.first():
+            return GroundingResult(GroundingStatus.TIMEOUT)
+        return super().ground(skeleton, check, deadline)
+
+
 class _FirstGivesUp(_FirstCall, AabbMipGrounder):
     """Gives up on the first skeleton as a sampler does, at its third step."""
 
@@ -303,6 +317,7 @@ class _FirstRefineBroken(_FirstCall, PlanarBackend):
 FAULTY = (
     _FirstErring,
     _FirstOutOfTime,
+    _FirstOutOfTimeSilently,
     _FirstGivesUp,
     _FirstInfeasible,
     _FirstRaisesAtDeadline,
@@ -361,6 +376,7 @@ def test_the_incumbent_has_its_own_deadline_and_the_search_goes_on_after_it(at_o
     ("grounder", "why"),
     [
         ("first-out-of-time", "the grounder ran out of its time: the solver's limit"),
+        ("first-out-of-time-silently", "the grounder ran out of its time"),
         ("first-gives-up", "the grounder gave up: no sample"),
     ],
 )
@@ -370,7 +386,11 @@ def test_a_grounder_that_stops_short_leaves_the_greedy_poses(at_once, grounder, 
     in its message."""
     problem, plan, _lines = _faulty(grounder, timeout_s=8.0, planner=NO_HORIZON)
     assert plan.status == "solved", plan.message
-    assert plan.message.endswith(f"; its poses are the greedy rearrangement's own ({why})")
+    assert plan.message == (
+        "makespan not proven optimal: the task planner has no skeleton left with the task "
+        f"planner at horizon 0; this plan is the greedy rearrangement's; its poses are the "
+        f"greedy rearrangement's own ({why})"
+    )
     assert plan.stats.makespan == 12 and plan.stats.makespan_optimal is False
     assert plan.stats.objective is None and plan.stats.objective_optimal is None
     assert validate(problem, plan) == []

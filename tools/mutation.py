@@ -162,7 +162,12 @@ PROFILES = {
         )
         + tuple(
             f"tamp_core.greedy.{f}__mutmut_*"
-            for f in ("xǁRearrangementǁgrounding", "x__step", "x_greedy_rearrangement")
+            for f in (
+                "xǁRearrangementǁgrounding",
+                "x__step",
+                "x_greedy_rearrangement",
+                "x__coarse_to_fine",
+            )
         ),
     ),
     "files": Profile(("files.py",), ("tests/test_files.py", "tests/test_files_writes.py")),
@@ -205,7 +210,19 @@ STOPPED_NAMES = (
     "solve_supervised names the plan's problem and pipeline after every path, this one too"
 )
 
+ONE_LENGTH = (
+    "a rearrangement's skeleton is made of its moves' actions, two a move: the moves, the "
+    "picks and the places always have one length"
+)
+
 EQUIVALENT: dict[tuple[str, str], str] = {
+    **{
+        (
+            "xǁRearrangementǁgrounding",
+            f"for move, pick, place in zip(self.moves, picks, places{strict}):",
+        ): ONE_LENGTH
+        for strict in ("", ", strict=None", ", strict=False")
+    },
     (
         "xǁ_Runǁ_incumbent",
         "plan = _validated(self, grounding, refined.trajectories, grounded_by, note, final=None)",
