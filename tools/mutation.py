@@ -144,6 +144,8 @@ PROFILES = {
                     "it_covers_rearrangements_only",
                     "a_greedy_skeleton_reaches_the_goal_and_each_object_ends_at_its_goal_once",
                     "the_greedy_search_own_poses_are_a_plan_the_validator_accepts",
+                    "the_greedy_poses_turn_an_object_by_the_quarter_turns_to_its_goal",
+                    "the_searches_go_coarse_to_fine_each_with_its_share_of_the_time",
                     "a_cycle_is_broken_by_a_park",
                     "no_time_means_no_skeleton",
                 )
