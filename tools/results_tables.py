@@ -31,10 +31,12 @@ measured is taken from the latest of them, the order of ``RUNS`` (``runs-first.j
 ``runs-final.jsonl`` and ``runs-final-d60.jsonl`` at ``385832a``, then
 ``runs-multistay.jsonl`` and ``runs-multistay-d60.jsonl`` at ``2ef5140``, with stay
 constraints of several stays, then ``runs-incumbent-d60.jsonl`` at ``2bf76d4`` with the
-loop's incumbent, its seed 4 run again at ``dee0315``, where each run is supervised).
+loop's incumbent, its seed 4 run again at ``dee0315``, where each run is supervised, then
+``runs-own-d60.jsonl`` at ``a165ea2``, the incumbent at the greedy search's own poses where
+the grounder runs out of time, and the greedy's states told apart by cells).
 ``rearrange-fresh``: the same cells on seeds 100-109, which nothing was tuned on
 (``runs-multistay-fresh.jsonl``; D = 0.6 from ``runs-incumbent-d60-fresh.jsonl`` at
-``dee0315``). With
+``dee0315``, then ``runs-own-d60-fresh.jsonl`` at ``a165ea2``). With
 ``--table-i`` the same records are printed in Table I's layout as well, as ``tamp bench``
 writes ``table.md`` (:func:`tamp_core.bench.table.table_markdown`).
 """
@@ -77,10 +79,12 @@ RUNS = {
         ROOT / "docs/data/rearrange/runs-multistay.jsonl",
         ROOT / "docs/data/rearrange/runs-multistay-d60.jsonl",
         ROOT / "docs/data/rearrange/runs-incumbent-d60.jsonl",
+        ROOT / "docs/data/rearrange/runs-own-d60.jsonl",
     ),
     "rearrange-fresh": (
         ROOT / "docs/data/rearrange/runs-multistay-fresh.jsonl",
         ROOT / "docs/data/rearrange/runs-incumbent-d60-fresh.jsonl",
+        ROOT / "docs/data/rearrange/runs-own-d60-fresh.jsonl",
     ),
     "table-i": (ROOT / "docs/data/table-i/runs-0-49.jsonl",),
     "table-i-fresh": (ROOT / "docs/data/table-i/runs-10000-10049.jsonl",),
