@@ -22,6 +22,14 @@ from tamp_core.validate import validate
 from tests.conftest import op_problem
 
 FAMILY = RearrangeFamily()
+INSTANCES = st.builds(
+    FAMILY.generate,
+    size=st.integers(2, 6),
+    seed=st.integers(0, 10_000),
+    shape=st.sampled_from(["box", "circle"]),
+    density=st.sampled_from([0.2, 0.3, 0.4]),
+)
+"""Small rearrangements of either shape, up to the density where the greedy finds them all."""
 
 
 def _soon(seconds: float = 30.0) -> float:
@@ -44,19 +52,11 @@ def test_it_covers_rearrangements_only():
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(
-    seed=st.integers(0, 10_000),
-    size=st.integers(2, 6),
-    density=st.sampled_from([0.2, 0.3, 0.4]),
-    shape=st.sampled_from(["box", "circle"]),
-)
-def test_a_greedy_skeleton_reaches_the_goal_and_each_object_ends_at_its_goal_once(
-    seed, size, density, shape
-):
+@given(problem=INSTANCES)
+def test_a_greedy_skeleton_reaches_the_goal_and_each_object_ends_at_its_goal_once(problem):
     """Replayed from the start (``Skeleton.from_actions`` checks every precondition and the
     goal): each object that must move is placed at its goal exactly once, as its last move,
     and the skeleton is no shorter than the family's lower bound."""
-    problem = FAMILY.generate(size, seed, shape, density)
     skeleton = greedy_skeleton(problem, ground(problem), _soon())
     if skeleton is None:
         return  # the search may give up; what it proposes is what is held to account
@@ -72,17 +72,11 @@ def test_a_greedy_skeleton_reaches_the_goal_and_each_object_ends_at_its_goal_onc
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(
-    seed=st.integers(0, 10_000),
-    size=st.integers(2, 6),
-    density=st.sampled_from([0.2, 0.3, 0.4]),
-    shape=st.sampled_from(["box", "circle"]),
-)
-def test_the_greedy_search_own_poses_are_a_plan_the_validator_accepts(seed, size, density, shape):
+@given(problem=INSTANCES)
+def test_the_greedy_search_own_poses_are_a_plan_the_validator_accepts(problem):
     """Its poses, grounded as they are (what the loop holds when the grounder runs out of
     time): every footprint on the table and apart, every grasp over its object, each object
     ended at its goal."""
-    problem = FAMILY.generate(size, seed, shape, density)
     found = greedy_rearrangement(problem, ground(problem), _soon())
     if found is None:
         return
