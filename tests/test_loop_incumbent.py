@@ -177,13 +177,41 @@ def _wait_for(deadline: float) -> None:
     time.sleep(max(0.0, min(deadline - time.monotonic(), 30.0)))
 
 
-class _FirstErring(_FirstCall, AabbMipGrounder):
-    name = "first-erring"
+class _FirstReturns(_FirstCall, AabbMipGrounder):
+    """Returns ``result`` at once on the first skeleton, and grounds the others."""
+
+    result: ClassVar[GroundingResult]
 
     def ground(self, skeleton, check, deadline):
         if self.first():
-            return GroundingResult(GroundingStatus.ERROR, reason="licence expired")
+            return self.result
         return super().ground(skeleton, check, deadline)
+
+
+class _FirstErring(_FirstReturns):
+    name = "first-erring"
+    result = GroundingResult(GroundingStatus.ERROR, reason="licence expired")
+
+
+class _FirstOutOfTimeSilently(_FirstReturns):
+    """Says that it timed out, and not why."""
+
+    name = "first-out-of-time-silently"
+    result = GroundingResult(GroundingStatus.TIMEOUT)
+
+
+class _FirstGivesUp(_FirstReturns):
+    """Gives up as a sampler does, at the third step."""
+
+    name = "first-gives-up"
+    result = GroundingResult(GroundingStatus.FAILED, failed_step=2, reason="no sample")
+
+
+class _FirstInfeasible(_FirstReturns):
+    """Says that the skeleton has no grounding (as a proof would)."""
+
+    name = "first-infeasible"
+    result = GroundingResult(GroundingStatus.INFEASIBLE, reason="no room")
 
 
 class _FirstOutOfTime(_FirstCall, AabbMipGrounder):
@@ -213,39 +241,6 @@ class _FirstMisplacing(_FirstCall, AabbMipGrounder):
             grounding = replace(result.grounding, steps=tuple(steps))
             result = replace(result, grounding=grounding)
         return result
-
-
-class _FirstOutOfTimeSilently(_FirstCall, AabbMipGrounder):
-    """Says at once, on the first skeleton, that it timed out, and not why."""
-
-    name = "first-out-of-time-silently"
-
-    def ground(self, skeleton, check, deadline):
-        if self.first():
-            return GroundingResult(GroundingStatus.TIMEOUT)
-        return super().ground(skeleton, check, deadline)
-
-
-class _FirstGivesUp(_FirstCall, AabbMipGrounder):
-    """Gives up on the first skeleton as a sampler does, at its third step."""
-
-    name = "first-gives-up"
-
-    def ground(self, skeleton, check, deadline):
-        if self.first():
-            return GroundingResult(GroundingStatus.FAILED, failed_step=2, reason="no sample")
-        return super().ground(skeleton, check, deadline)
-
-
-class _FirstInfeasible(_FirstCall, AabbMipGrounder):
-    """Says of the first skeleton that it has no grounding (as a proof would)."""
-
-    name = "first-infeasible"
-
-    def ground(self, skeleton, check, deadline):
-        if self.first():
-            return GroundingResult(GroundingStatus.INFEASIBLE, reason="no room")
-        return super().ground(skeleton, check, deadline)
 
 
 class _FirstRaisesAtDeadline(_FirstCall, AabbMipGrounder):
