@@ -200,19 +200,20 @@ class _Run:
         return self.checked("motion", contracts.check_step_failure, failure)
 
     def ground(
-        self, skeleton: Skeleton, deadline: float | None = None
+        self, skeleton: Skeleton, deadline: float | None = None, start: Grounding | None = None
     ) -> tuple[GroundingResult, str]:
         """The grounding result and the pipeline field of the grounder that produced it; the
-        grounder's deadline is the solve's unless ``deadline`` is given. A grounder that
-        reports an error ends the solve (:class:`ComponentFailure`)."""
+        grounder's deadline is the solve's unless ``deadline`` is given, and it searches from
+        ``start`` if there is one (:meth:`Grounder.ground_from`). A grounder that reports an
+        error ends the solve (:class:`ComponentFailure`)."""
         deadline = self.deadline if deadline is None else deadline
         with self.clock.phase("grounding"):
             field = "grounder"
-            result = self._ground_with(field, self.parts.grounder, skeleton, deadline)
+            result = self._ground_with(field, self.parts.grounder, skeleton, deadline, start)
             fallback = self.parts.fallback_grounder
             if result.status == GroundingStatus.INFEASIBLE and fallback is not None:
                 field = "fallback_grounder"
-                result = self._ground_with(field, fallback, skeleton, deadline)
+                result = self._ground_with(field, fallback, skeleton, deadline, start)
         self.clock.move(result.iis_s, "grounding", "iis")
         if result.status == GroundingStatus.ERROR:
             raise ComponentFailure(self.parts.labels[field], f"reported an error: {result.reason}")
@@ -226,9 +227,27 @@ class _Run:
         return self.checked("motion", contracts.check_motion_result, refined, skeleton)
 
     def _ground_with(
-        self, field: str, grounder: Grounder[Any], skeleton: Skeleton, deadline: float
+        self,
+        field: str,
+        grounder: Grounder[Any],
+        skeleton: Skeleton,
+        deadline: float,
+        start: Grounding | None = None,
     ) -> GroundingResult:
-        result = self.call(field, "ground", grounder.ground, skeleton, self.timed_check, deadline)
+        if start is None:
+            result = self.call(
+                field, "ground", grounder.ground, skeleton, self.timed_check, deadline
+            )
+        else:
+            result = self.call(
+                field,
+                "ground_from",
+                grounder.ground_from,
+                skeleton,
+                start,
+                self.timed_check,
+                deadline,
+            )
         return self.checked(field, contracts.check_grounding_result, result, skeleton, self.problem)
 
     def feedback(
@@ -301,10 +320,11 @@ class _Run:
         up) leaves the greedy search's own poses (:meth:`Rearrangement.grounding`); they are
         the core's choice, so a refusal of them drops the incumbent and blames no component."""
         skeleton = found.skeleton
-        result, grounded_by = self.ground(skeleton, until)
+        start = found.grounding(self.problem)
+        result, grounded_by = self.ground(skeleton, until, start)
         own = result.status in (GroundingStatus.TIMEOUT, GroundingStatus.FAILED)
         if own:
-            grounding = found.grounding(self.problem)
+            grounding = start
             note = f"its poses are the greedy rearrangement's own ({_grounder_stopped(result)})"
         elif result.status != GroundingStatus.GROUNDED:
             return f"grounding {result.status}: {result.reason}"

@@ -150,6 +150,16 @@ class Grounder(Component[OptionsT]):
     def ground(self, skeleton: Skeleton, check: StepCheck, deadline: float) -> GroundingResult:
         """Ground ``skeleton``. Samplers may test each choice with ``check``; optimisers prove."""
 
+    def ground_from(
+        self, skeleton: Skeleton, start: Grounding, check: StepCheck, deadline: float
+    ) -> GroundingResult:
+        """Ground ``skeleton`` knowing ``start``, a grounding of it that the core found (the
+        greedy rearrangement's own poses, for the loop's incumbent: docs, concepts,
+        Incumbents). An optimiser may search from it, so that it returns a grounding at least
+        as good where it would otherwise run out of time with none; ``start`` is the core's
+        guess, not checked, and proves nothing. By default it is ignored."""
+        return self.ground(skeleton, check, deadline)
+
 
 @dataclass(frozen=True)
 class MotionResult:

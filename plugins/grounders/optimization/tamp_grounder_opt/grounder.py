@@ -261,6 +261,8 @@ class _OptimizationGrounder(Grounder[OptOptions]):
         """The lazy groups a solution of the skeleton being grounded violated
         (:meth:`solve_lazily`)."""
         self.export = ProgramExport(options.export_programs) if options.export_programs else None
+        self.start: Grounding | None = None
+        """The core's grounding of the skeleton being grounded (:meth:`ground_from`), if any."""
         _import_the_search()
         self.unavailable = self._solvers_missing()
         """Why a solver the options name cannot run (None: each can), reported by every
@@ -309,6 +311,21 @@ class _OptimizationGrounder(Grounder[OptOptions]):
             return self._stopped(screening.stopped)
         return self._explain(whole, deadline, list(screening.infeasible))
 
+    def ground_from(
+        self, skeleton: Skeleton, start: Grounding, check: StepCheck, deadline: float
+    ) -> GroundingResult:
+        """:meth:`ground`, with ``start`` (the greedy rearrangement's own poses) as the circle
+        model's start where the lone discs' search leaves one solve of the whole program
+        (:meth:`_points`): on rearrange D = 0.6, n = 10, SCIP found no solution of that
+        program in 133 s (seed 2, 46 actions), and the feasibility check before it took as
+        long by itself. A start is a certificate of feasibility, so that check is skipped,
+        and SCIP improves on the start instead of searching for a first solution."""
+        self.start = start
+        try:
+            return self.ground(skeleton, check, deadline)
+        finally:
+            self.start = None
+
     def _points(
         self, skeleton: Skeleton, gm: GroundingModel, deadline: float
     ) -> GroundingResult | None:
@@ -334,6 +351,8 @@ class _OptimizationGrounder(Grounder[OptOptions]):
         if status == "optimal":
             objective = lone.write(gm, found)
             return self._grounding(skeleton, gm, objective, optimal=True)
+        if self.start is not None and _start_at(gm, self.start):
+            return self._from_start(skeleton, gm, lone, self.start, deadline)
         if lone.feasible(list(gm.groups), deadline) is False:
             log.debug("    lone discs: two buffers have no places apart")
             return self._explain(gm, deadline, list(gm.groups), lone)
@@ -346,6 +365,44 @@ class _OptimizationGrounder(Grounder[OptOptions]):
         optimal = outcome.status == "optimal"
         bound = None if optimal else outcome.bound
         return self._grounding(skeleton, gm, outcome.objective, optimal, bound)
+
+    def _from_start(
+        self,
+        skeleton: Skeleton,
+        gm: GroundingModel,
+        lone: LonePoints,
+        start: Grounding,
+        deadline: float,
+    ) -> GroundingResult:
+        """The whole program of joined lone discs solved from ``start`` (:meth:`ground_from`),
+        improved first by the discs' descent (:meth:`.search.points.LonePoints.descend`):
+        SCIP's heuristics did not better the greedy's poses in 38 s (rearrange D = 0.6, seed
+        2: gap 108 %), where the descent takes milliseconds. The bound is the better of
+        SCIP's and the lone programs' own (:meth:`~.search.points.LonePoints.least_cost`).
+        Where SCIP finds nothing, not even the start, the descent's centres stand if they
+        keep every rule; else the grounder has run out of time, and the core keeps its
+        own."""
+        from tamp_grounder_opt.backends.outcome import proven
+
+        at = {s.step: s.hand_pose[:2] for s in start.steps}
+        centres = lone.descend([at[p.step] for p in lone.programs], deadline)
+        cost = _centres_at(gm, lone, centres)
+        log.debug(f"    lone discs: a start, {cost:.6g} after the descent; one solve from it")
+        outcome = self.solve_once(gm, deadline, kind="table", start=True)
+        if outcome.status == "error":
+            return self._stopped(outcome)
+        if outcome.status == "infeasible":
+            return self._explain(gm, deadline, list(gm.groups), lone)
+        least = lone.least_cost()
+        objective = outcome.objective
+        if objective is None:  # no solution: the descent's centres, as they were
+            objective = _centres_at(gm, lone, centres)
+        bound = max(b for b in (outcome.bound, least, 0.0) if b is not None)
+        optimal = outcome.status == "optimal" or proven(objective, bound)
+        result = self._grounding(skeleton, gm, objective, optimal, None if optimal else bound)
+        if result.status == GroundingStatus.ERROR and outcome.objective is None:
+            return GroundingResult(GroundingStatus.TIMEOUT, reason=outcome.reason)
+        return result
 
     def _polish(self, gm: GroundingModel, deadline: float) -> None:
         """Solve once more with every binary fixed where the solution has it: a solver's
@@ -441,8 +498,9 @@ class _OptimizationGrounder(Grounder[OptOptions]):
         vars_only: bool = False,
     ) -> Outcome:
         """One solve of ``gm`` as its groups are set, by a solver kept for this model (a
-        persistent interface then updates, instead of rebuilding, between solves), from the
-        grounding of ``gm.start`` with ``start``; ``vars_only`` when nothing but variables
+        persistent interface then updates, instead of rebuilding, between solves), with
+        ``start`` from the values of its variables (those of ``gm.start``'s grounding, carried
+        over, if it has one); ``vars_only`` when nothing but variables
         changed since that solver's last solve of ``gm`` (:func:`.backends.run`). With
         ``export_programs``, the program is written first, named by ``kind``
         (:mod:`.tools.export`)."""
@@ -452,7 +510,7 @@ class _OptimizationGrounder(Grounder[OptOptions]):
         name = self._backend(gm.solver_name or self.options.solver)
         if gm.solver is None:
             gm.solver = self.solver_for(gm, name)
-        if start:
+        if start and gm.start is not None:
             carry_over(gm.start, gm)
         began = time.monotonic()
         if self.export is not None:
@@ -728,3 +786,49 @@ def _couplings_last(groups: list[Group], lone: LonePoints, search: str) -> list[
     alone = [g for g in groups if g not in coupled]
     pairs = [g for g in groups if g in coupled]
     return pairs + alone if search == "deletion" else alone + pairs
+
+
+def _start_at(gm: GroundingModel, start: Grounding) -> bool:
+    """Give ``gm``'s hand variables the values of ``start``: positions, and each turn the
+    model has (θ = b·π/2, b in {0, 1}). Every other continuous variable loses its value (a
+    relaxation's, from an earlier solve), so that the solver completes the start instead of
+    rejecting stale values. False (and nothing set) if ``start`` is not of this skeleton."""
+    import pyomo.environ as pyo
+
+    if sorted(s.step for s in start.steps) != sorted(gm.hand):
+        return False
+    for var in gm.model.component_data_objects(pyo.Var, descend_into=True):
+        if not var.is_integer() and not var.fixed:
+            var.set_value(None, skip_validation=True)
+    for step in start.steps:
+        x, y, b = gm.hand[step.step]
+        hx, hy, theta = step.hand_pose
+        for var, value in ((x, hx), (y, hy)):
+            if not isinstance(var, int | float) and not var.fixed:
+                var.set_value(value, skip_validation=True)
+        turn = round(theta / (math.pi / 2)) % 4
+        if not isinstance(b, int) and not b.fixed and turn in (0, 1):
+            b.set_value(turn, skip_validation=True)
+    _costs_at(gm)
+    return True
+
+
+def _centres_at(gm: GroundingModel, lone: LonePoints, centres: list[tuple[float, float]]) -> float:
+    """Set the buffers' centres and the moves' costs to ``centres``; their whole cost."""
+    lone.write(gm, centres)
+    _costs_at(gm)
+    return lone.cost({p.step: c for p, c in zip(lone.programs, centres, strict=True)})
+
+
+def _costs_at(gm: GroundingModel) -> None:
+    """Each move's cost variables at the values the hand's positions give them: the squared
+    move's epigraph ``t``, or the L1 move's two parts ``u`` (:meth:`ModelBuilder._objective`)."""
+    m = gm.model
+    for i, move in enumerate(gm.moves):
+        (x0, y0, _), (x1, y1) = gm.hand_pose(move.step - 1), gm.hand_pose(move.step)[:2]
+        dx, dy = x1 - x0, y1 - y0
+        if hasattr(m, "t"):
+            m.t[i].set_value(dx * dx + dy * dy, skip_validation=True)
+        else:
+            m.u[i, 0].set_value(abs(dx), skip_validation=True)
+            m.u[i, 1].set_value(abs(dy), skip_validation=True)

@@ -233,6 +233,8 @@ def run(
         return solver.solve(model, time_limit, gap)
     if name == "outer":
         return solver.solve(model, time_limit, gap, start)
+    if start and name == "scip":
+        _start_every_value(solver, model)
     try:
         with solver_output_discarded():
             res = solver.solve(
@@ -264,6 +266,39 @@ def run(
             return Outcome("feasible", res.incumbent_objective, res.objective_bound, "time limit")
         return Outcome("timeout", reason="time limit reached inside the solver")
     return Outcome("error", reason=f"{name}: termination {tc.name}")
+
+
+def _start_every_value(solver, model) -> None:
+    """Make ``solver`` (Pyomo's SCIP interface) start from every variable's value, continuous
+    ones too, where Pyomo's start gives SCIP the integers only: a circle program's buffers are
+    continuous, and its binaries alone are no solution. A whole solution (a partial one was
+    rejected with its mutable parameters unset, though they were given), the parameters and
+    the objective's own variable included; SCIP keeps it only if it is feasible."""
+
+    def start() -> None:
+        scip = solver._solver_model
+        sol = scip.createSol()
+        for pyomo_var, scip_var in solver._pyomo_var_to_solver_var_map.items():
+            if _within_bounds(pyomo_var):
+                sol[scip_var] = pyomo_var.value
+        for param, scip_var in solver._pyomo_param_to_solver_param_map.items():
+            sol[scip_var] = param.value  # a mutable parameter is a fixed variable in SCIP
+        if solver._obj_var is not None:
+            with suppress(ValueError, TypeError):  # a variable without a value: no start
+                sol[solver._obj_var] = pyo.value(model.objective)
+        scip.addSol(sol)
+
+    solver._mipstart = start  # called by solve() once the model is up to date
+
+
+def _within_bounds(var) -> bool:
+    """Whether ``var`` has a value within its bounds (a binary that the bounds fix at 1 may
+    hold the 0 it was initialised with: SCIP would reject the whole start)."""
+    value = var.value
+    if value is None:
+        return False
+    lb, ub = var.bounds
+    return (lb is None or value >= lb) and (ub is None or value <= ub)
 
 
 def scip_iis(solver) -> list:

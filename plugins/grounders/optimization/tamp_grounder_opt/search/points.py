@@ -33,8 +33,9 @@ regions.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pyomo.environ as pyo
@@ -46,6 +47,10 @@ from tamp_grounder_opt.formulation.model import MARGIN_M, GroundingModel, Group
 EPS = 1e-9
 """Slack on feasibility of a candidate: far below the program's own clearance (``MARGIN_M``,
 1e-5 m), which the discs' ``reach`` already holds."""
+DESCENT_ROUNDS = 50
+"""At most this many rounds of :meth:`LonePoints.descend` (each moves every buffer once)."""
+DESCENT_GAIN = 1e-9
+"""A round of the descent that lowers the cost by less than this fraction ends it."""
 RULES = {"object-overlap", "table-region", "goal"}
 """The groups a lone buffer has: its region, and the objects it must clear."""
 
@@ -241,7 +246,7 @@ def lone_points(problem: Problem, gm: GroundingModel, objective: str) -> LonePoi
     joining = _anchors(gm, programs)
     if joining is None or any(t not in programs for c in couplings for t in c.steps):
         return None
-    return LonePoints([programs[t] for t in sorted(programs)], couplings, joining)
+    return LonePoints([programs[t] for t in sorted(programs)], couplings, tuple(joining))
 
 
 @dataclass(frozen=True)
@@ -260,9 +265,72 @@ class LonePoints:
 
     programs: list[PointProgram]
     couplings: list[Coupling]
-    joining_moves: int = 0
-    """Moves from one buffer to another: their cost joins two programs, so only the
-    solver can say what is optimal (each program alone still says what is infeasible)."""
+    joins: tuple[tuple[int, int, float], ...] = ()
+    """Moves from one buffer to another (the two buffers' steps, the move's weight): their
+    cost joins two programs, so only the solver can say what is optimal (each program alone
+    still says what is infeasible)."""
+
+    @property
+    def joining_moves(self) -> int:
+        return len(self.joins)
+
+    def least_cost(self) -> float | None:
+        """A lower bound on the whole program's optimum: the sum of each program's optimum
+        alone, the couplings and the joining moves left out (a relaxation); None when a
+        program is infeasible."""
+        total = 0.0
+        for program in self.programs:
+            centre = program.solve()
+            if centre is None:
+                return None
+            total += program.cost(centre)
+        return total
+
+    def descend(
+        self, centres: Sequence[tuple[float, float]], deadline: float, rounds: int = DESCENT_ROUNDS
+    ) -> list[tuple[float, float]]:
+        """Better centres from feasible ``centres`` (one per program): each buffer in turn
+        moved to its exact optimum with the others where they stand (their centres become
+        discs it must clear and anchors of the moves that join them), until a round gains
+        less than :data:`DESCENT_GAIN` or ``deadline`` passes. No step is dearer than where
+        the buffer stood, which stays feasible, so the cost never rises: a local optimum
+        (block coordinate descent), not a proof."""
+        at = {p.step: c for p, c in zip(self.programs, centres, strict=True)}
+        for _ in range(rounds):
+            before = self.cost(at)
+            for program in self.programs:
+                moved = self._alone(program, at).solve()
+                if moved is not None:
+                    at[program.step] = moved
+                if time.monotonic() >= deadline:
+                    return [at[p.step] for p in self.programs]
+            if before - self.cost(at) <= DESCENT_GAIN * max(1.0, before):
+                break
+        return [at[p.step] for p in self.programs]
+
+    def _alone(self, program: PointProgram, at: dict[int, tuple[float, float]]) -> PointProgram:
+        """``program`` with the other buffers fixed where ``at`` has them."""
+        t = program.step
+        discs = list(program.discs)
+        for c in self.couplings:
+            if t in c.steps:
+                other = at[c.steps[1] if c.steps[0] == t else c.steps[0]]
+                discs.append(Disc(c.group, other[0], other[1], c.reach))
+        anchors = list(program.anchors)
+        for a, b, weight in self.joins:
+            if t in (a, b) and a != b:
+                other = at[b if a == t else a]
+                anchors.append((other[0], other[1], weight))
+        return replace(program, discs=discs, anchors=anchors)
+
+    def cost(self, at: dict[int, tuple[float, float]]) -> float:
+        """The whole program's cost of the centres ``at``: each program's own moves and the
+        moves that join two buffers."""
+        own = sum(p.cost(at[p.step]) for p in self.programs)
+        joined = sum(
+            w * ((at[a][0] - at[b][0]) ** 2 + (at[a][1] - at[b][1]) ** 2) for a, b, w in self.joins
+        )
+        return own + joined
 
     def solve(self) -> tuple[str, list[tuple[float, float]] | PointProgram]:
         """``("optimal", centres)``; ``("infeasible", program)`` for a buffer that has no
@@ -477,18 +545,23 @@ def _disc(gm: GroundingModel, group: Group, t: int) -> Disc | None:
     return Disc(group, float(fx), float(fy), a.local.r + b.local.r + MARGIN_M)
 
 
-def _anchors(gm: GroundingModel, programs: dict[int, PointProgram]) -> int | None:
-    """Give each program the fixed ends of its moves; the number of moves that join two
-    buffers (left to the solver), or None when a move's buffer has no program."""
-    joining = 0
+def _anchors(
+    gm: GroundingModel, programs: dict[int, PointProgram]
+) -> list[tuple[int, int, float]] | None:
+    """Give each program the fixed ends of its moves; the moves that join two buffers (left
+    to the solver: their buffers' steps and weight), or None when a move's buffer has no
+    program."""
+    joining = []
     for i, move in enumerate(gm.moves):
         if any(t not in programs for t in move.buffers):
             return None
+        weight = float(pyo.value(gm.model.weight[i]))
         if len(move.buffers) != 1:
-            joining += 1
+            a, b = gm.hand_at[move.step - 1], gm.hand_at[move.step]
+            assert a is not None and b is not None  # two buffers: both ends are one
+            joining.append((a, b, weight))
             continue
         (t,) = move.buffers
-        weight = float(pyo.value(gm.model.weight[i]))
         ends = [gm.hand_at[move.step - 1], gm.hand_at[move.step]]
         if ends[0] == ends[1]:
             continue  # from the buffer to itself: no cost
