@@ -178,9 +178,15 @@ def _wait_for(deadline: float) -> None:
 
 
 class _FirstReturns(_FirstCall, AabbMipGrounder):
-    """Returns ``result`` at once on the first skeleton, and grounds the others."""
+    """Returns ``result`` at once on the first skeleton, and grounds the others; records each
+    start the loop gives it (:meth:`ground_from`)."""
 
     result: ClassVar[GroundingResult]
+    starts: ClassVar[list] = []
+
+    def ground_from(self, skeleton, start, check, deadline):
+        _FirstReturns.starts.append(start)
+        return super().ground_from(skeleton, start, check, deadline)
 
     def ground(self, skeleton, check, deadline):
         if self.first():
@@ -379,8 +385,15 @@ def test_a_grounder_that_stops_short_leaves_the_greedy_poses(at_once, grounder, 
     """Out of time, or a sampler giving up, proves nothing: the incumbent is then the greedy
     search's own poses, validated, with no objective (nothing was optimized) and the reason
     in its message."""
+    _FirstReturns.starts = []
     problem, plan, _lines = _faulty(grounder, timeout_s=8.0, planner=NO_HORIZON)
     assert plan.status == "solved", plan.message
+    if grounder != "first-out-of-time":  # one of _FirstReturns: the start is what it was given
+        [start] = _FirstReturns.starts
+        assert start.objective is None
+        assert [(s.hand_pose, s.object_pose) for s in start.steps] == [
+            (a.hand_pose, a.object_pose) for a in plan.actions
+        ]
     assert plan.message == (
         "makespan not proven optimal: the task planner has no skeleton left with the task "
         f"planner at horizon 0; this plan is the greedy rearrangement's; its poses are the "

@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from tamp_core import (
     Grounder,
+    Grounding,
     GroundingResult,
     GroundingStatus,
     InputError,
@@ -50,6 +51,16 @@ class LatticeGrounder(Grounder[LatticeOptions]):
 def test_the_role_argument_becomes_the_options_model():
     assert LatticeGrounder.Options is LatticeOptions
     assert Grounder.Options is NoOptions  # the bare role keeps its default
+
+
+def test_a_grounder_that_does_not_search_from_a_start_grounds_as_without_one():
+    """``ground_from``'s default is ``ground``: a plugin written before it keeps working, and
+    the core's start changes nothing for it."""
+    problem = op_problem(3, 0)
+    grounder = LatticeGrounder(problem, ground(problem), LatticeOptions(), 0)
+    skeleton = Skeleton.from_actions(grounder.task, ["pick(target)", "place(target)"])
+    start = Grounding(steps=())
+    assert grounder.ground_from(skeleton, start, None, 0.0) == grounder.ground(skeleton, None, 0.0)
 
 
 def test_a_pipelines_options_arrive_as_that_model():

@@ -33,7 +33,8 @@ measured is taken from the latest of them, the order of ``RUNS`` (``runs-first.j
 constraints of several stays, then ``runs-incumbent-d60.jsonl`` at ``2bf76d4`` with the
 loop's incumbent, its seed 4 run again at ``dee0315``, where each run is supervised, then
 ``runs-own-d60.jsonl`` at ``a165ea2``, the incumbent at the greedy search's own poses where
-the grounder runs out of time, and the greedy's states told apart by cells).
+the grounder runs out of time, and the greedy's states told apart by cells; D = 0.3,
+n = 50, the stretch, from ``runs-n50.jsonl`` at ``bfcfefe``).
 ``rearrange-fresh``: the same cells on seeds 100-109, which nothing was tuned on
 (``runs-multistay-fresh.jsonl``; D = 0.6 from ``runs-incumbent-d60-fresh.jsonl`` at
 ``dee0315``, then ``runs-own-d60-fresh.jsonl`` at ``a165ea2``). With
@@ -80,6 +81,7 @@ RUNS = {
         ROOT / "docs/data/rearrange/runs-multistay-d60.jsonl",
         ROOT / "docs/data/rearrange/runs-incumbent-d60.jsonl",
         ROOT / "docs/data/rearrange/runs-own-d60.jsonl",
+        ROOT / "docs/data/rearrange/runs-n50.jsonl",
     ),
     "rearrange-fresh": (
         ROOT / "docs/data/rearrange/runs-multistay-fresh.jsonl",

@@ -21,6 +21,8 @@ check of tamp-core's own rules (what the ``planar`` backend checks), and asserts
 
 from __future__ import annotations
 
+import os
+import sys
 import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
@@ -280,11 +282,35 @@ def _find(installed: Registry, name: str, roles: Iterable[str]) -> Entry:
 
 
 def _distribution_of(cls: type) -> str:
+    top = cls.__module__.split(".")[0]
+    names = _top_level_distributions().get(top)
+    return names[0] if names else "local"
+
+
+_DISTRIBUTIONS: dict[tuple, Mapping[str, list[str]]] = {}
+"""``packages_distributions()`` per state of ``sys.path`` (see below)."""
+
+
+def _top_level_distributions() -> Mapping[str, list[str]]:
+    """importlib's ``packages_distributions()``, computed once per state of ``sys.path``: it
+    reads the file list of every installed distribution (1.4 s with this project's
+    environment), and ``registry_of`` asked it once per class, 16 s for one registry of 12
+    components in the loop's tests. An installation changes the modification time of the
+    directory it writes into, so a plugin installed since is seen."""
     from importlib.metadata import packages_distributions
 
-    top = cls.__module__.split(".")[0]
-    names = packages_distributions().get(top)
-    return names[0] if names else "local"
+    key = tuple((entry, _modified(entry)) for entry in sys.path)
+    if key not in _DISTRIBUTIONS:
+        _DISTRIBUTIONS.clear()
+        _DISTRIBUTIONS[key] = packages_distributions()
+    return _DISTRIBUTIONS[key]
+
+
+def _modified(entry: str) -> float | None:
+    try:
+        return os.stat(entry or ".").st_mtime
+    except OSError:
+        return None
 
 
 def _version(dist: str) -> str:

@@ -306,3 +306,107 @@ def test_the_iis_search_keeps_a_coupling_only_when_no_buffer_fails_alone():
     assert quickxplain(_couplings_last(groups, lone, "quickxplain"), feasible) == [table, start]
     ordered = _couplings_last(groups, lone, "deletion")
     assert sorted(deletion_filter(ordered, feasible), key=groups.index) == [table, start]
+
+
+def _greedy_start(n: int, density: float, seed: int):
+    """A rearrange instance's greedy skeleton, its own poses (a feasible start), and the
+    lone discs of its whole program; None where the greedy search finds nothing in 5 s or
+    the buffers are not joined (then nothing needs a start)."""
+    from tamp_core.greedy import greedy_rearrangement
+
+    problem = RearrangeFamily().generate(n, seed, "circle", density)
+    found = greedy_rearrangement(problem, ground(problem), time.monotonic() + 5)
+    if found is None:
+        return None
+    grounder = _grounder(problem, points=True)
+    gm = grounder.builder.build(found.skeleton, first_conflict=True)
+    lone = lone_points(problem, gm, "squared")
+    if lone is None or lone.solve()[0] != "joined":
+        return None
+    return problem, grounder, found, gm, lone
+
+
+def _feasible(lone, centres) -> bool:
+    """Every buffer within its region and clear of its discs, and every coupling kept."""
+    at = {p.step: c for p, c in zip(lone.programs, centres, strict=True)}
+    for program in lone.programs:
+        (x, y), (x0, x1, y0, y1) = at[program.step], program.inner
+        if not (x0 - 1e-9 <= x <= x1 + 1e-9 and y0 - 1e-9 <= y <= y1 + 1e-9):
+            return False
+        if any(np.hypot(x - d.x, y - d.y) < d.reach - 1e-9 for d in program.discs):
+            return False
+    return all(
+        np.hypot(at[a][0] - at[b][0], at[a][1] - at[b][1]) >= c.reach - 1e-9
+        for c in lone.couplings
+        for a, b in [c.steps]
+    )
+
+
+@settings(max_examples=8, deadline=None, derandomize=True)
+@given(st.sampled_from([5, 6, 8]), st.integers(0, 10_000))
+def test_the_descent_from_a_feasible_start_stays_feasible_and_never_costs_more(n, seed):
+    """From the greedy search's own poses (D = 0.5): feasible centres at most as dear, and the
+    lone programs' relaxation below both."""
+    from hypothesis import assume
+
+    case = _greedy_start(n, 0.5, seed)
+    assume(case is not None)
+    _problem, _grounder_, found, _gm, lone = case
+    at = {s.step: s.hand_pose[:2] for s in found.grounding(_problem).steps}
+    start = [at[p.step] for p in lone.programs]
+    assert _feasible(lone, start)
+    descended = lone.descend(start, time.monotonic() + FAR)
+    assert _feasible(lone, descended)
+    cost = lone.cost(dict(zip([p.step for p in lone.programs], descended, strict=True)))
+    before = lone.cost(dict(zip([p.step for p in lone.programs], start, strict=True)))
+    assert cost <= before + 1e-12
+    least = lone.least_cost()
+    assert least is not None and least <= cost + 1e-12
+
+
+def test_a_start_that_only_a_descent_betters_is_bettered():
+    """Two buffers that must stand apart, each started far from its target: one round moves
+    each to its best place beside the other, dearer than alone, cheaper than the start."""
+    from tamp_grounder_opt.formulation.model import Group
+    from tamp_grounder_opt.search.points import Coupling, LonePoints
+
+    region = Group(1, "place-buffer(a)", "a", None, "table-region")
+    a = PointProgram(1, (-1, 1, -1, 1), region, (-1, 1, -1, 1), anchors=[(0.0, 0.0, 1.0)])
+    b = replace(a, step=2, region=replace(region, step=2), anchors=[(0.1, 0.0, 1.0)])
+    apart = Group(2, "place-buffer(b)", "b", "a", "object-overlap")
+    lone = LonePoints([a, b], [Coupling(apart, (1, 2), 0.5)])
+    start = [(-0.9, 0.0), (0.9, 0.0)]
+    descended = lone.descend(start, time.monotonic() + FAR)
+    (ax, ay), (bx, by) = descended
+    assert np.hypot(ax - bx, ay - by) >= 0.5 - 1e-9
+    cost = lone.cost({1: descended[0], 2: descended[1]})
+    assert lone.least_cost() == pytest.approx(0.0)
+    assert 0.0 < cost < lone.cost({1: start[0], 2: start[1]})
+
+
+def test_a_grounding_from_the_greedy_poses_is_no_dearer_and_validates(monkeypatch):
+    """Rearrange n = 5, D = 0.5, seed 0 (a 20-action greedy skeleton, 7 couplings and 3 moves
+    joining buffers): ``ground_from`` the greedy's own poses returns a grounding with an
+    objective no higher than theirs and a bound below it, and the plan validates. The start
+    is the certificate of feasibility: the geometric check is not asked."""
+    from tamp_grounder_opt.formulation.model import path_cost
+    from tamp_grounder_opt.search.points import LonePoints
+
+    def asked(*_args, **_kwargs):
+        raise AssertionError("a start needs no feasibility check")
+
+    monkeypatch.setattr(LonePoints, "feasible", asked)
+
+    from tamp_core.plan import solved_plan
+
+    case = _greedy_start(5, 0.5, 0)
+    assert case is not None
+    problem, grounder, found, _gm, _lone = case
+    start = found.grounding(problem)
+    result = grounder.ground_from(found.skeleton, start, None, time.monotonic() + 10)
+    assert result.status == GroundingStatus.GROUNDED, result.reason
+    grounding = result.grounding
+    own = path_cost([s.hand_pose for s in start.steps], "squared")
+    assert grounding.objective <= own + 1e-9
+    assert grounding.optimal or grounding.bound <= grounding.objective
+    assert validate(problem, solved_plan(problem.name, "opt", grounding.steps)) == []
