@@ -13,13 +13,15 @@ import pluggy
 PROJECT = "tamp_core"
 """The pluggy project name and the entry-point group plugins are found in."""
 
-PLUGIN_API_VERSION = "1.1"
+PLUGIN_API_VERSION = "1.2"
 """The plugin API this tamp-core provides, ``MAJOR.MINOR``: the role interfaces, the result
 types, this hook and the testing kit. A minor version only adds; a major version may change.
 
 - 1.0: the roles, result types, hook and testing kit.
 - 1.1: the roles are generic in their options model (``class G(Grounder[GOptions])`` sets
-  ``Options`` and types ``self.options``); a plugin that subclasses them so declares "1.1"."""
+  ``Options`` and types ``self.options``); a plugin that subclasses them so declares "1.1".
+- 1.2: ``Grounder.ground_from(skeleton, start, check, deadline)``, with a default (``ground``):
+  the loop's incumbent is grounded from a start the core found."""
 
 hookspec = pluggy.HookspecMarker(PROJECT)
 hookimpl = pluggy.HookimplMarker(PROJECT)

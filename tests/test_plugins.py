@@ -403,7 +403,7 @@ def test_tamp_plugins_verbose_shows_roles_options_and_defaults(capsys):
     code, out, _ = _tamp(capsys, "plugins", "--verbose")
     assert code == 0
     block = out.split("grounder      sampling", 1)[1].split("\nmotion", 1)[0]
-    assert "class tamp_grounder_sampling.sampler.SamplingGrounder; plugin API 1.1" in block
+    assert "class tamp_grounder_sampling.sampler.SamplingGrounder; plugin API 1.2" in block
     assert "  mode: Literal['smp1', 'smp2'] = 'smp2'" in block
     assert "  buffer_samples: int = 50  (buffer poses drawn per placement" in block
     assert "options: none" in out.split("motion        planar", 1)[1]

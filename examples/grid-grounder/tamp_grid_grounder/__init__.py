@@ -2,7 +2,7 @@
 
 from tamp_core import hookimpl
 
-TAMP_PLUGIN_API = "1.1"
+TAMP_PLUGIN_API = "1.2"
 """The tamp-core plugin API this plugin is written against (1.1: roles generic in their
 options, ``Grounder[GridOptions]``); checked when it loads."""
 

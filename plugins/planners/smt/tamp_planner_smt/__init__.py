@@ -2,7 +2,7 @@
 
 from tamp_core.hookspecs import hookimpl
 
-TAMP_PLUGIN_API = "1.1"
+TAMP_PLUGIN_API = "1.2"
 """The tamp-core plugin API this plugin is written against (checked when it loads); 1.1 for
 the roles generic in their options model."""
 
