@@ -382,7 +382,7 @@ class _OptimizationGrounder(Grounder[OptOptions]):
         Where SCIP finds nothing, not even the start, the descent's centres stand if they
         keep every rule; else the grounder has run out of time, and the core keeps its
         own."""
-        from tamp_grounder_opt.backends.outcome import proven
+        from tamp_grounder_opt.backends import proven
 
         at = {s.step: s.hand_pose[:2] for s in start.steps}
         centres = lone.descend([at[p.step] for p in lone.programs], deadline)

@@ -36,7 +36,7 @@ tools may import its modules directly.
 
 from tamp_grounder_opt.backends.highs import HIGHS_SEARCH, least_cover, quiet_highs, solve_rows
 from tamp_grounder_opt.backends.lattice import PACKING_MIN, Box, Side
-from tamp_grounder_opt.backends.outcome import PROOF_GAP, Outcome, Status
+from tamp_grounder_opt.backends.outcome import PROOF_GAP, Outcome, Status, proven
 from tamp_grounder_opt.backends.program import mark_valid
 from tamp_grounder_opt.backends.scip import Point, points_apart
 from tamp_grounder_opt.backends.solve import make_solver, run, scip_iis
@@ -54,6 +54,7 @@ __all__ = [
     "make_solver",
     "mark_valid",
     "points_apart",
+    "proven",
     "quiet_highs",
     "run",
     "scip_iis",
