@@ -410,3 +410,22 @@ def test_a_grounding_from_the_greedy_poses_is_no_dearer_and_validates(monkeypatc
     assert grounding.objective <= own + 1e-9
     assert grounding.optimal or grounding.bound <= grounding.objective
     assert validate(problem, solved_plan(problem.name, "opt", grounding.steps)) == []
+
+
+def test_a_move_that_joins_two_buffers_pulls_each_toward_the_other():
+    """Buffers at steps 1 and 2, each with one fixed end (at 0 and at 1 on the x axis), and a
+    move from one to the other: the whole cost ``a² + (1 − b)² + (a − b)²`` is least at
+    a = 1/3, b = 2/3 (1/3), which the descent reaches; alone, each would sit on its anchor
+    (the relaxation's 0)."""
+    from tamp_grounder_opt.formulation.model import Group
+    from tamp_grounder_opt.search.points import LonePoints
+
+    region = Group(1, "place-buffer(a)", "a", None, "table-region")
+    a = PointProgram(1, (-2, 2, -2, 2), region, (-2, 2, -2, 2), anchors=[(0.0, 0.0, 1.0)])
+    b = replace(a, step=2, region=replace(region, step=2), anchors=[(1.0, 0.0, 1.0)])
+    lone = LonePoints([a, b], [], joins=((1, 2, 1.0),))
+    (ax, ay), (bx, by) = lone.descend([(-1.0, 0.5), (1.5, -0.5)], time.monotonic() + FAR)
+    assert (ax, ay, bx, by) == pytest.approx((1 / 3, 0.0, 2 / 3, 0.0), abs=1e-5)
+    assert lone.cost({1: (ax, ay), 2: (bx, by)}) == pytest.approx(1 / 3, abs=1e-9)
+    assert lone.cost({1: (0.0, 0.0), 2: (1.0, 0.0)}) == pytest.approx(1.0)  # the join's move
+    assert lone.least_cost() == pytest.approx(0.0)

@@ -162,3 +162,40 @@ def test_a_solve_after_fixing_sees_the_fixed_binary(name: str, vars_only: bool):
     m.b.unfix()
     again = run(solver, name, m, 60.0, vars_only=vars_only)
     assert again.status == "optimal" and again.objective == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize("started", [True, False])
+def test_scip_starts_from_every_variables_value(started: bool):
+    """A disc's centre (continuous) kept 0.5 from a fixed one, its squared move from (0, 0) in
+    an epigraph ``t``, a mutable weight (a fixed variable in SCIP) and a binary its bounds fix
+    at 1 that holds 0, a variable above its bounds and one with no value. With SCIP stopped at its first solution, that solution is the start
+    given (every variable's value, ``t`` and the weight included, each value moved into its
+    bounds), which Pyomo's own start (the integers only) could not give; without the start,
+    SCIP's first is another point."""
+    import pyomo.environ as pyo
+    from tamp_grounder_opt.backends.solve import _start_every_value, make_solver
+
+    m = pyo.ConcreteModel()
+    m.x, m.y = pyo.Var(bounds=(-1, 1)), pyo.Var(bounds=(-1, 1))
+    m.t = pyo.Var(domain=pyo.NonNegativeReals)
+    m.w = pyo.Param(mutable=True, initialize=1.0)
+    m.apart = pyo.Constraint(expr=(m.x - 0.1) ** 2 + m.y**2 >= 0.25)
+    m.square = pyo.Constraint(expr=m.t >= m.x**2 + m.y**2)
+    m.z = pyo.Var(domain=pyo.Binary, bounds=(1, 1), initialize=0)  # fixed by its bounds
+    m.v = pyo.Var(bounds=(0, 0.5), initialize=0.9)  # above its bounds
+    m.u = pyo.Var(bounds=(0.25, 1))  # no value
+    m.objective = pyo.Objective(expr=m.w * m.t + m.z + m.v + m.u)
+    m.x.set_value(0.9), m.y.set_value(0.9), m.t.set_value(1.62)
+    solver = make_solver("scip")
+    if started:
+        _start_every_value(solver, m)
+    options = {**_options("scip", 0.0, None), "limits/solutions": 1}
+    with solver_output_discarded():
+        res = solver.solve(
+            m,
+            load_solutions=False,
+            raise_exception_on_nonoptimal_result=False,
+            solver_options=options,
+            warmstart_discrete_vars=started,
+        )
+    assert (res.incumbent_objective == pytest.approx(3.37, abs=1e-9)) is started

@@ -273,14 +273,16 @@ def _start_every_value(solver, model) -> None:
     ones too, where Pyomo's start gives SCIP the integers only: a circle program's buffers are
     continuous, and its binaries alone are no solution. A whole solution (a partial one was
     rejected with its mutable parameters unset, though they were given), the parameters and
-    the objective's own variable included; SCIP keeps it only if it is feasible."""
+    the objective's own variable included, each value first moved into its variable's bounds
+    (:func:`_within_bounds`, the model's value too, so that the objective agrees); SCIP keeps
+    it only if it is feasible."""
 
     def start() -> None:
         scip = solver._solver_model
         sol = scip.createSol()
         for pyomo_var, scip_var in solver._pyomo_var_to_solver_var_map.items():
-            if _within_bounds(pyomo_var):
-                sol[scip_var] = pyomo_var.value
+            pyomo_var.set_value(_within_bounds(pyomo_var), skip_validation=True)
+            sol[scip_var] = pyomo_var.value
         for param, scip_var in solver._pyomo_param_to_solver_param_map.items():
             sol[scip_var] = param.value  # a mutable parameter is a fixed variable in SCIP
         if solver._obj_var is not None:
@@ -291,14 +293,15 @@ def _start_every_value(solver, model) -> None:
     solver._mipstart = start  # called by solve() once the model is up to date
 
 
-def _within_bounds(var) -> bool:
-    """Whether ``var`` has a value within its bounds (a binary that the bounds fix at 1 may
-    hold the 0 it was initialised with: SCIP would reject the whole start)."""
-    value = var.value
-    if value is None:
-        return False
+def _within_bounds(var) -> float:
+    """``var``'s value (0 without one: what a whole solution gives a variable left unset)
+    moved into its bounds: a binary that its bounds fix at 1 may hold the 0 it was
+    initialised with, and SCIP would reject the whole start."""
+    value = 0.0 if var.value is None else float(var.value)
     lb, ub = var.bounds
-    return (lb is None or value >= lb) and (ub is None or value <= ub)
+    if lb is not None:
+        value = max(value, lb)
+    return value if ub is None else min(value, ub)
 
 
 def scip_iis(solver) -> list:
