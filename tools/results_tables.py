@@ -37,7 +37,8 @@ the grounder runs out of time, and the greedy's states told apart by cells; D = 
 n = 50, the stretch, from ``runs-n50.jsonl`` at ``bfcfefe``).
 ``rearrange-fresh``: the same cells on seeds 100-109, which nothing was tuned on
 (``runs-multistay-fresh.jsonl``; D = 0.6 from ``runs-incumbent-d60-fresh.jsonl`` at
-``dee0315``, then ``runs-own-d60-fresh.jsonl`` at ``a165ea2``). With
+``dee0315``, then ``runs-own-d60-fresh.jsonl`` at ``a165ea2``, then
+``runs-start-d60-fresh.jsonl`` at ``9fab376``, the greedy's poses as the grounder's start). With
 ``--table-i`` the same records are printed in Table I's layout as well, as ``tamp bench``
 writes ``table.md`` (:func:`tamp_core.bench.table.table_markdown`).
 """
@@ -87,6 +88,7 @@ RUNS = {
         ROOT / "docs/data/rearrange/runs-multistay-fresh.jsonl",
         ROOT / "docs/data/rearrange/runs-incumbent-d60-fresh.jsonl",
         ROOT / "docs/data/rearrange/runs-own-d60-fresh.jsonl",
+        ROOT / "docs/data/rearrange/runs-start-d60-fresh.jsonl",
     ),
     "table-i": (ROOT / "docs/data/table-i/runs-0-49.jsonl",),
     "table-i-fresh": (ROOT / "docs/data/table-i/runs-10000-10049.jsonl",),
