@@ -27,8 +27,10 @@ from __future__ import annotations
 import heapq
 import math
 import time
+from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from itertools import chain
 
 import numpy as np
 
@@ -182,7 +184,7 @@ class _Search:
         self.movable = [o.name for o in problem.objects if o.movable]
         self._footprints: dict[tuple[str, Pose], list[Primitive]] = {}
         self._masks: dict[tuple[Primitive, Primitive | None], np.ndarray] = {}
-        self._covering: dict[tuple[str, Pose, str], bool] = {}
+        self._covering: dict[tuple[str, Pose], frozenset[str]] = {}
         self._coverage: dict[tuple[tuple[Primitive, ...], tuple[Primitive, ...]], np.ndarray] = {}
         x0, y0, x1, y1 = problem.table.region.bounds()
         xs = np.arange(x0, x1 + GRID_M / 2, GRID_M)
@@ -225,14 +227,16 @@ class _Search:
     def _estimate(self, pose: dict[str, Pose], pending: tuple[str, ...]) -> int:
         """Moves still needed at least: one per pending object, and one more for each whose
         goal is covered now (it, or what covers it, must move first)."""
-        return len(pending) + sum(not self._goal_free(pose, o) for o in pending)
+        blocked = self._blocked(pose)
+        return len(pending) + sum(blocked[o] > 0 for o in pending)
 
     def _options(
         self, pose: dict[str, Pose], pending: tuple[str, ...]
     ) -> Iterator[tuple[str, Pose]]:
         """Objects whose goal is free, parked ones first (each one home frees a place); then
         parks of the objects that cover pending goals, the parks that free most goals first."""
-        homes = [o for o in pending if self._goal_free(pose, o)]
+        blocked = self._blocked(pose)
+        homes = [o for o in pending if not blocked[o]]
         homes.sort(key=lambda o: pose[o] == self.starts[o])
         yield from ((o, self.goals[o]) for o in homes)
         goal_parts = {o: self._parts(o, self.goals[o]) for o in pending}
@@ -248,16 +252,22 @@ class _Search:
         for obj in sorted((o for o in covering if covering[o]), key=lambda o: -covering[o]):
             goals = [p for o, parts in goal_parts.items() if o != obj for p in parts]
             parks += [(obj, place) for place in self._free_places(pose, obj, goals, covering[obj])]
-        parks.sort(key=lambda park: -self._freed(pose, park, pending))
+        parks.sort(key=lambda park: -self._freed(pose, park, pending, blocked))
         yield from parks
 
     def _freed(
-        self, pose: dict[str, Pose], park: tuple[str, Pose], pending: tuple[str, ...]
+        self,
+        pose: dict[str, Pose],
+        park: tuple[str, Pose],
+        pending: tuple[str, ...],
+        blocked: Counter[str],
     ) -> int:
-        """How many pending goals are free once ``park`` is made: a look one move ahead."""
+        """How many pending goals are free once ``park`` is made: a look one move ahead, from
+        ``blocked`` (:meth:`_blocked` of ``pose``) less what the parked object covers where
+        it stands, plus what it covers where it goes."""
         obj, place = park
-        after = {**pose, obj: place}
-        return sum(self._goal_free(after, o) for o in pending if o != obj)
+        leaves, comes = self._covers(obj, pose[obj]), self._covers(obj, place)
+        return sum(blocked[o] - (o in leaves) + (o in comes) == 0 for o in pending if o != obj)
 
     def _parts(self, obj: str, pose: Pose) -> list[Primitive]:
         key = (obj, pose)
@@ -265,16 +275,21 @@ class _Search:
             self._footprints[key] = [p for p, _ in self.problem.by_name[obj].footprint(pose)]
         return self._footprints[key]
 
-    def _goal_free(self, pose: dict[str, Pose], obj: str) -> bool:
-        return not any(self._covers(o, pose[o], obj) for o in pose if o != obj)
+    def _blocked(self, pose: dict[str, Pose]) -> Counter[str]:
+        """How many objects cover each object's goal in ``pose`` (none: its goal is free). A
+        count per state, once, where each question of a goal asked every object again: most
+        of the search's time at D = 0.6."""
+        return Counter(chain.from_iterable(self._covers(o, at) for o, at in pose.items()))
 
-    def _covers(self, other: str, at: Pose, obj: str) -> bool:
-        """Whether ``other`` standing ``at`` covers ``obj``'s goal; kept, as every state
-        asks it again of the objects that did not move."""
-        key = (other, at, obj)
+    def _covers(self, other: str, at: Pose) -> frozenset[str]:
+        """The objects whose goals ``other`` standing ``at`` covers (its own aside); kept, as
+        every state asks it again of the objects that did not move."""
+        key = (other, at)
         if key not in self._covering:
-            goal = self._parts(obj, self.goals[obj])
-            self._covering[key] = _overlap(goal, self._parts(other, at))
+            mine = self._parts(other, at)
+            self._covering[key] = frozenset(
+                o for o, g in self.goals.items() if o != other and _overlap(self._parts(o, g), mine)
+            )
         return self._covering[key]
 
     def _mask(self, part: Primitive, other: Primitive | None) -> np.ndarray:

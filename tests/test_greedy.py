@@ -167,3 +167,42 @@ def test_a_greedy_skeleton_grounds_into_a_valid_plan(registry, shape, seed, monk
     assert plan.status == "solved", plan.message
     assert validate(problem, plan) == []
     assert plan.stats.makespan == len(greedy_skeleton(problem, ground(problem), _soon()))
+
+
+def _footprint(problem, obj, pose):
+    return [prim for prim, _ in problem.by_name[obj].footprint(pose)]
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    problem=st.builds(
+        FAMILY.generate,
+        size=st.integers(3, 8),
+        seed=st.integers(0, 10_000),
+        shape=st.sampled_from(["box", "circle"]),
+        density=st.sampled_from([0.4, 0.5]),
+    )
+)
+def test_the_look_ahead_counts_the_goals_a_park_frees_as_geometry_does(problem):
+    """From the start, each park the search would try: the goals it frees by the per-state
+    counts (:meth:`_Search._freed`) are those that no object's footprint covers once it is
+    made, the footprints' overlaps asked afresh."""
+    search = greedy._Search(problem, _soon(), 0.01)
+    pose = dict(problem.start_poses)
+    pending = tuple(o for o in search.movable if pose[o] != search.goals[o])
+    blocked = search._blocked(pose)
+    parks = [(o, p) for o, p in search._options(pose, pending) if p != search.goals[o]]
+    for obj, place in parks:
+        after = {**pose, obj: place}
+        free = sum(
+            not any(
+                greedy._overlap(
+                    _footprint(problem, o, search.goals[o]), _footprint(problem, other, at)
+                )
+                for other, at in after.items()
+                if other != o
+            )
+            for o in pending
+            if o != obj
+        )
+        assert search._freed(pose, (obj, place), pending, blocked) == free
