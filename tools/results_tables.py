@@ -34,7 +34,8 @@ constraints of several stays, then ``runs-incumbent-d60.jsonl`` at ``2bf76d4`` w
 loop's incumbent, its seed 4 run again at ``dee0315``, where each run is supervised, then
 ``runs-own-d60.jsonl`` at ``a165ea2``, the incumbent at the greedy search's own poses where
 the grounder runs out of time, and the greedy's states told apart by cells; D = 0.3,
-n = 50, the stretch, from ``runs-n50.jsonl`` at ``bfcfefe``).
+n = 50, the stretch, from ``runs-n50.jsonl`` at ``bfcfefe``; then ``runs-start-d60.jsonl``
+at ``3a093cd``, the greedy's poses as the grounder's start).
 ``rearrange-fresh``: the same cells on seeds 100-109, which nothing was tuned on
 (``runs-multistay-fresh.jsonl``; D = 0.6 from ``runs-incumbent-d60-fresh.jsonl`` at
 ``dee0315``, then ``runs-own-d60-fresh.jsonl`` at ``a165ea2``, then
@@ -83,6 +84,7 @@ RUNS = {
         ROOT / "docs/data/rearrange/runs-incumbent-d60.jsonl",
         ROOT / "docs/data/rearrange/runs-own-d60.jsonl",
         ROOT / "docs/data/rearrange/runs-n50.jsonl",
+        ROOT / "docs/data/rearrange/runs-start-d60.jsonl",
     ),
     "rearrange-fresh": (
         ROOT / "docs/data/rearrange/runs-multistay-fresh.jsonl",

@@ -287,7 +287,7 @@ def _distribution_of(cls: type) -> str:
     return names[0] if names else "local"
 
 
-_DISTRIBUTIONS: dict[tuple, Mapping[str, list[str]]] = {}
+_DISTRIBUTIONS: dict[tuple[tuple[str, float | None], ...], Mapping[str, list[str]]] = {}
 """``packages_distributions()`` per state of ``sys.path`` (see below)."""
 
 
