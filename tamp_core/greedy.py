@@ -240,14 +240,11 @@ class _Search:
         homes.sort(key=lambda o: pose[o] == self.starts[o])
         yield from ((o, self.goals[o]) for o in homes)
         goal_parts = {o: self._parts(o, self.goals[o]) for o in pending}
-        covering: dict[str, int] = {}
-        for obj in self.movable:
-            if obj not in pending and obj in self.goals:
-                continue  # at its goal, for good
-            mine = self._parts(obj, pose[obj])
-            covering[obj] = sum(
-                _overlap(mine, parts) for o, parts in goal_parts.items() if o != obj
-            )
+        covering = {
+            obj: len(self._covers(obj, pose[obj]).intersection(pending))
+            for obj in self.movable
+            if obj in pending or obj not in self.goals  # one at its goal stays, for good
+        }
         parks = []
         for obj in sorted((o for o in covering if covering[o]), key=lambda o: -covering[o]):
             goals = [p for o, parts in goal_parts.items() if o != obj for p in parts]
