@@ -789,10 +789,11 @@ def _couplings_last(groups: list[Group], lone: LonePoints, search: str) -> list[
 
 
 def _start_at(gm: GroundingModel, start: Grounding) -> bool:
-    """Give ``gm``'s hand variables the values of ``start``: positions, and each turn the
-    model has (θ = b·π/2, b in {0, 1}). Every other continuous variable loses its value (a
-    relaxation's, from an earlier solve), so that the solver completes the start instead of
-    rejecting stale values. False (and nothing set) if ``start`` is not of this skeleton."""
+    """Ready ``gm`` for a solve from ``start``: each turn the model has takes the start's
+    (θ = b·π/2, b in {0, 1}), and every other continuous variable loses its value (a
+    relaxation's, from an earlier solve), so that no stale value spoils the start; the
+    positions and the moves' costs are set by :func:`_centres_at`. False (and nothing set) if
+    ``start`` is not of this skeleton."""
     import pyomo.environ as pyo
 
     if sorted(s.step for s in start.steps) != sorted(gm.hand):
@@ -801,15 +802,10 @@ def _start_at(gm: GroundingModel, start: Grounding) -> bool:
         if not var.is_integer() and not var.fixed:
             var.set_value(None, skip_validation=True)
     for step in start.steps:
-        x, y, b = gm.hand[step.step]
-        hx, hy, theta = step.hand_pose
-        for var, value in ((x, hx), (y, hy)):
-            if not isinstance(var, int | float) and not var.fixed:
-                var.set_value(value, skip_validation=True)
-        turn = round(theta / (math.pi / 2)) % 4
+        b = gm.hand[step.step][2]
+        turn = round(step.hand_pose[2] / (math.pi / 2)) % 4
         if not isinstance(b, int) and not b.fixed and turn in (0, 1):
             b.set_value(turn, skip_validation=True)
-    _costs_at(gm)
     return True
 
 
