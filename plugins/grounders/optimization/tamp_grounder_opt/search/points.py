@@ -278,13 +278,10 @@ class LonePoints:
         """A lower bound on the whole program's optimum: the sum of each program's optimum
         alone, the couplings and the joining moves left out (a relaxation); None when a
         program is infeasible."""
-        total = 0.0
-        for program in self.programs:
-            centre = program.solve()
-            if centre is None:
-                return None
-            total += program.cost(centre)
-        return total
+        optima = self._optima()
+        if isinstance(optima, PointProgram):
+            return None
+        return sum(p.cost(c) for p, c in zip(self.programs, optima, strict=True))
 
     def descend(
         self, centres: Sequence[tuple[float, float]], deadline: float, rounds: int = DESCENT_ROUNDS
@@ -332,15 +329,22 @@ class LonePoints:
         )
         return own + joined
 
-    def solve(self) -> tuple[str, list[tuple[float, float]] | PointProgram]:
-        """``("optimal", centres)``; ``("infeasible", program)`` for a buffer that has no
-        place; or ``("joined", [])`` when the optima break a coupling (the solver decides)."""
-        solved = []
+    def _optima(self) -> list[tuple[float, float]] | PointProgram:
+        """Each program's optimum alone, or the first program that has none."""
+        optima = []
         for program in self.programs:
             centre = program.solve()
             if centre is None:
-                return "infeasible", program
-            solved.append(centre)
+                return program
+            optima.append(centre)
+        return optima
+
+    def solve(self) -> tuple[str, list[tuple[float, float]] | PointProgram]:
+        """``("optimal", centres)``; ``("infeasible", program)`` for a buffer that has no
+        place; or ``("joined", [])`` when the optima break a coupling (the solver decides)."""
+        solved = self._optima()
+        if isinstance(solved, PointProgram):
+            return "infeasible", solved
         if self.joining_moves:
             return "joined", []
         at = {p.step: c for p, c in zip(self.programs, solved, strict=True)}
