@@ -7,9 +7,10 @@ module gives the loop a plan to hold meanwhile, its *incumbent* (:mod:`tamp_core
 builds it the way rearrangement planners do (Gao et al., TRLB): an object whose goal is free
 goes there; while none is, an object that blocks goals still to be reached is parked where
 it blocks the fewest. The search is best first over such moves, each state scored by the
-moves made plus :data:`WEIGHT` times a bound on the moves left, so it prefers short plans
-without promising one; states that differ only by a few centimetres are one
-(:data:`CELLS`).
+moves made plus a weight times a bound on the moves left, so it prefers short plans
+without promising one; states that differ only by a few centimetres are one. Which dense
+instance a search solves is chaotic in its weight and its cells, so several are made in
+turn (:data:`SEARCHES`).
 
 Geometry is the validator's footprints, kept :data:`CLEARANCE_M` apart; parking places are
 looked for on a grid of :data:`GRID_M`. The skeleton is a proposal: the grounder grounds it
@@ -37,7 +38,7 @@ import numpy as np
 from tamp_core.domains import GroundedTask
 from tamp_core.grounding import GroundedStep, Grounding, World
 from tamp_core.model import Problem
-from tamp_core.model.geometry import Circle, Pose, Primitive, Rect, intersects
+from tamp_core.model.geometry import Circle, Pose, Primitive, Rect, footprint_bounds, intersects
 from tamp_core.skeleton import Skeleton, SkeletonStep
 
 CLEARANCE_M = 1e-4
@@ -46,27 +47,33 @@ a guess that the grounder must refuse for want of room is a guess wasted."""
 GRID_M = 0.005
 """The spacing of the parking places tried: 5 mm, a fraction of an object's size."""
 STATES = 20_000
-"""The states one search expands before it gives up (at ten discs, D = 0.6: about 30 s);
+"""The states one search expands before it gives up (at ten discs, D = 0.6: about 15 s);
 the loop's time share for it (:data:`tamp_core.loop.INCUMBENT_SEARCH`) usually ends it first."""
-WEIGHT = 2.0
-"""How much the bound on the moves left weighs against the moves made: above 1, a greedier
-search that finds a plan sooner and a longer one."""
 PLACES = 3
 """The parking places tried for one object, each at least its size from the others."""
 SLIDES = 8
 """The directions in which an object is tried slid aside."""
 MOVE_M = 0.01
 """The least move a park makes (1 cm): a place nearer where the object stands is that place."""
-CELLS = (0.3, 0.18)
-"""The searches made, coarse to fine, until one finds a plan, each with an equal share of the
-time left: two states are one where every object stands in the same cell of a grid this
-fraction of the smallest object's size. Slides and parks a few centimetres apart are the same
-situation, and a search that tells them apart spends its states on near copies: at D = 0.6,
-n = 10, exact states found plans on 13 of 20 seeds within 27 s, cells of 0.3 on 18 (longer
-ones, 30-60 actions), and the finer 0.18 on two of the other two (docs: design notes,
-greedy-incumbent)."""
+SEARCHES = ((0.3, 2.0), (0.12, 2.0), (0.3, 5.0), (0.18, 3.0))
+"""The searches made in turn, each with an equal share of the time left, until one finds a
+plan: its *cell* and its *weight*.
+
+Two states are one where every object stands in the same cell of a grid, the cell this
+fraction of the smallest object's size: slides and parks a few centimetres apart are the same
+situation, and a search that tells them apart spends its states on near copies. The weight is
+how much the bound on the moves left weighs against the moves made: above 1, a greedier
+search that finds a plan sooner and a longer one. Which dense instances a search solves is
+chaotic in both (at D = 0.6, n = 10, seed 7 falls to weight 5 in 4 s and to no search of
+weight 2 in 30 s; seed 108 to cells of 0.12 in 8 s, to none of 0.18 or 0.3), so the
+portfolio, chosen on seeds 0-9 and 100-109, found plans on all 20 within 54 s, and on 18
+of the fresh seeds 200-219, where the two searches of cells 0.3 and 0.18 of weight 2 found
+17 and 15 within 27 s (docs: design notes, greedy-incumbent)."""
 
 OP_ACTIONS = ("pick", "pick-buffer", "place", "place-buffer")
+
+_ANGLES = np.linspace(0.0, 2 * np.pi, SLIDES, endpoint=False)
+_COSINES, _SINES = np.cos(_ANGLES), np.sin(_ANGLES)
 
 Poses = tuple[tuple[str, Pose], ...]
 """A state of the search: every object's pose, in the problem's order."""
@@ -142,7 +149,7 @@ def greedy_rearrangement(
     :func:`time.monotonic` time)."""
     if not covers(problem, task):
         return None
-    moves = _coarse_to_fine(problem, until)
+    moves = _portfolio(problem, until)
     if moves is None:
         return None
     names = [name for move in moves for name in move.actions()]
@@ -152,13 +159,14 @@ def greedy_rearrangement(
         return None
 
 
-def _coarse_to_fine(problem: Problem, until: float) -> list[Move] | None:
-    """The moves of the first of the searches of :data:`CELLS` that finds a plan, each given
-    an equal share of the time left; None if none does."""
+def _portfolio(problem: Problem, until: float) -> list[Move] | None:
+    """The moves of the first of the searches of :data:`SEARCHES` that finds a plan, each
+    given an equal share of the time left (one that ends early leaves its share to the
+    rest); None if none does."""
     size = min((_size(problem, o.name) for o in problem.objects if o.movable), default=1.0)
-    for i, cell in enumerate(CELLS):
-        share = (until - time.monotonic()) / (len(CELLS) - i)
-        moves = _Search(problem, time.monotonic() + share, cell * size).moves()
+    for i, (cell, weight) in enumerate(SEARCHES):
+        share = (until - time.monotonic()) / (len(SEARCHES) - i)
+        moves = _Search(problem, time.monotonic() + share, cell * size, weight).moves()
         if moves is not None:
             return moves
     return None
@@ -177,19 +185,35 @@ class _Node:
 class _Search:
     """Best first over moves from the start poses; see the module docstring."""
 
-    def __init__(self, problem: Problem, until: float, cell: float) -> None:
-        self.problem, self.until, self.cell = problem, until, cell
+    def __init__(self, problem: Problem, until: float, cell: float, weight: float) -> None:
+        self.problem, self.until, self.cell, self.weight = problem, until, cell, weight
         self.starts = problem.start_poses
         self.goals = {g.object: g.pose for g in problem.goals if g.object and g.pose}
         self.movable = [o.name for o in problem.objects if o.movable]
         self._footprints: dict[tuple[str, Pose], list[Primitive]] = {}
         self._masks: dict[tuple[Primitive, Primitive | None], np.ndarray] = {}
+        self._blocks: dict[tuple[Primitive, Primitive], np.ndarray] = {}
         self._covering: dict[tuple[str, Pose], frozenset[str]] = {}
         self._coverage: dict[tuple[tuple[Primitive, ...], tuple[Primitive, ...]], np.ndarray] = {}
         x0, y0, x1, y1 = problem.table.region.bounds()
+        inset = self._inset() - 1e-9
         xs = np.arange(x0, x1 + GRID_M / 2, GRID_M)
         ys = np.arange(y0, y1 + GRID_M / 2, GRID_M)
+        xs = xs[(xs - x0 >= inset) & (x1 - xs >= inset)]
+        ys = ys[(ys - y0 >= inset) & (y1 - ys >= inset)]
         self.gx, self.gy = np.meshgrid(xs, ys, indexing="ij")
+
+    def _inset(self) -> float:
+        """How far inside the table's edge every object's origin stays wherever it stands on
+        the table: the least distance from an object's origin out to an edge of the box around
+        its footprint (zero where the origin lies outside it). The grid leaves out that rim,
+        where nothing fits: at D = 0.6 about half of it."""
+        margins = []
+        for obj in self.movable:
+            for theta in {self.starts[obj][2], self.goals[obj][2]}:
+                b = footprint_bounds(self.problem.by_name[obj].footprint((0.0, 0.0, theta)))
+                margins.append(min(-b[0], -b[1], b[2], b[3]))
+        return max(0.0, min(margins, default=0.0))
 
     def moves(self) -> list[Move] | None:
         """The moves of the first plan found; None when the states or the time ran out."""
@@ -209,13 +233,15 @@ class _Search:
                 continue
             seen.add(cells)
             pose = dict(node.poses)
-            for obj, target in self._options(pose, node.pending):
+            blocked = self._blocked(pose)
+            for obj, target in self._options(pose, node.pending, blocked):
                 home = target == self.goals[obj]
                 move = Move(obj, pose[obj] == self.starts[obj], home, target)
                 after = {**pose, obj: target}
                 rest = tuple(o for o in node.pending if o != obj) if home else node.pending
                 ties += 1
-                score = node.made + 1 + WEIGHT * self._estimate(after, rest)
+                left = self._left(blocked, (obj, pose[obj], target), rest)
+                score = node.made + 1 + self.weight * left
                 heapq.heappush(
                     frontier,
                     _Node(
@@ -230,12 +256,21 @@ class _Search:
         blocked = self._blocked(pose)
         return len(pending) + sum(blocked[o] > 0 for o in pending)
 
+    def _left(
+        self, blocked: Counter[str], move: tuple[str, Pose, Pose], pending: tuple[str, ...]
+    ) -> int:
+        """:meth:`_estimate` of the state after ``move`` (the object, where it stands, where it
+        goes), from ``blocked`` before it: only what the moved object covers changes."""
+        obj, was, to = move
+        leaves, comes = self._covers(obj, was), self._covers(obj, to)
+        return len(pending) + sum(blocked[o] - (o in leaves) + (o in comes) > 0 for o in pending)
+
     def _options(
-        self, pose: dict[str, Pose], pending: tuple[str, ...]
+        self, pose: dict[str, Pose], pending: tuple[str, ...], blocked: Counter[str]
     ) -> Iterator[tuple[str, Pose]]:
         """Objects whose goal is free, parked ones first (each one home frees a place); then
-        parks of the objects that cover pending goals, the parks that free most goals first."""
-        blocked = self._blocked(pose)
+        parks of the objects that cover pending goals, the parks that free most goals first.
+        ``blocked`` is :meth:`_blocked` of ``pose``."""
         homes = [o for o in pending if not blocked[o]]
         homes.sort(key=lambda o: pose[o] == self.starts[o])
         yield from ((o, self.goals[o]) for o in homes)
@@ -246,9 +281,11 @@ class _Search:
             if obj in pending or obj not in self.goals  # one at its goal stays, for good
         }
         parks = []
+        counts: dict[Primitive, np.ndarray] = {}
         for obj in sorted((o for o in covering if covering[o]), key=lambda o: -covering[o]):
             goals = [p for o, parts in goal_parts.items() if o != obj for p in parts]
-            parks += [(obj, place) for place in self._free_places(pose, obj, goals, covering[obj])]
+            places = self._free_places(pose, obj, goals, covering[obj], counts)
+            parks += [(obj, place) for place in places]
         parks.sort(key=lambda park: -self._freed(pose, park, pending, blocked))
         yield from parks
 
@@ -313,24 +350,24 @@ class _Search:
         return self._coverage[key]
 
     def _free_places(
-        self, pose: dict[str, Pose], obj: str, goals: list[Primitive], covering: int
+        self,
+        pose: dict[str, Pose],
+        obj: str,
+        goals: list[Primitive],
+        covering: int,
+        counts: dict[Primitive, np.ndarray],
     ) -> list[Pose]:
         """Where ``obj`` may be parked: up to :data:`PLACES` free places that cover the fewest
         of ``goals``, the nearest first, each at least the object's size from the others;
         and the *slides*, the free place farthest in each of :data:`SLIDES` directions that
         covers no more than the ``covering`` it covers now (in a dense arrangement, room for
         the next park is made by sliding objects aside). None within :data:`MOVE_M` of where
-        it stands: that move would change nothing."""
+        it stands: that move would change nothing. ``counts`` is :meth:`_free`'s, for
+        ``pose``."""
         x0, y0, theta = pose[obj]
         local = self._parts(obj, (0.0, 0.0, theta))
-        free = np.ones(self.gx.shape, dtype=bool)
-        for part in local:
-            free &= self._mask(part, None)
-            for other in pose:
-                if other != obj:
-                    for prim in self._parts(other, pose[other]):
-                        free &= self._mask(part, prim)
-        at = np.flatnonzero(free)  # the free offsets, few in a dense arrangement
+        # the free offsets, few in a dense arrangement
+        at = np.flatnonzero(self._free(pose, obj, local, counts))
         dx, dy = self.gx.flat[at] - x0, self.gy.flat[at] - y0
         away = np.hypot(dx, dy)
         keep = away >= MOVE_M
@@ -341,12 +378,10 @@ class _Search:
         size = max(max(b[2] - b[0], b[3] - b[1]) for b in map(_bounds, local))
         places: list[Pose] = []
 
-        def add(k: int, apart: float) -> bool:
+        def add(k: int, apart: float) -> None:
             x, y = x0 + float(dx[k]), y0 + float(dy[k])
-            if all(np.hypot(x - px, y - py) >= apart for px, py, _ in places):
+            if all(math.hypot(x - px, y - py) >= apart for px, py, _ in places):
                 places.append((x, y, theta))
-                return True
-            return False
 
         score = covered * 10.0 + away
         for _ in range(PLACES):
@@ -357,10 +392,41 @@ class _Search:
             score = np.where(np.hypot(dx - dx[k], dy - dy[k]) >= size, score, np.inf)
         slidable = covered <= covering
         if slidable.any():
-            for angle in np.linspace(0.0, 2 * np.pi, SLIDES, endpoint=False):
-                reach = np.where(slidable, np.cos(angle) * dx + np.sin(angle) * dy, -np.inf)
-                add(int(np.argmax(reach)), MOVE_M)
+            reach = np.outer(_COSINES, dx) + np.outer(_SINES, dy)
+            for k in np.argmax(np.where(slidable, reach, -np.inf), axis=1):
+                add(int(k), MOVE_M)
         return places
+
+    def _free(
+        self,
+        pose: dict[str, Pose],
+        obj: str,
+        local: list[Primitive],
+        counts: dict[Primitive, np.ndarray],
+    ) -> np.ndarray:
+        """The grid offsets where ``obj``, of footprint ``local``, lies on the table and clear
+        of every other object in ``pose``. ``counts`` keeps, per part, by how many of all the
+        objects' primitives each offset is blocked, so that each object asks only its own
+        back out: a sum per state where each object asked all the others again."""
+        free = np.ones(self.gx.shape, dtype=bool)
+        for part in local:
+            if part not in counts:
+                count = np.zeros(self.gx.shape, dtype=np.int16)
+                for other, at in pose.items():
+                    for prim in self._parts(other, at):
+                        count += self._block(part, prim)
+                counts[part] = count
+            own = sum(self._block(part, prim) for prim in self._parts(obj, pose[obj]))
+            free &= self._mask(part, None) & (counts[part] == own)
+        return free
+
+    def _block(self, part: Primitive, other: Primitive) -> np.ndarray:
+        """Where ``part``, moved by each grid offset, comes within the gap of ``other``: 1, else
+        0 (:meth:`_mask`, negated and kept for :meth:`_free`'s sums)."""
+        key = (part, other)
+        if key not in self._blocks:
+            self._blocks[key] = (~self._mask(part, other)).astype(np.int16)
+        return self._blocks[key]
 
 
 def _size(problem: Problem, obj: str) -> float:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import time
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -108,27 +109,27 @@ def test_the_greedy_poses_turn_an_object_by_the_quarter_turns_to_its_goal():
     assert validate(problem, solved_plan(problem.name, "greedy", (grasp, release))) == []
 
 
-def test_the_searches_go_coarse_to_fine_each_with_its_share_of_the_time(monkeypatch):
-    """Circle n = 10, D = 0.6, seed 7, where neither search finds a plan: the coarse one has
-    half the time, the finer one the rest, on cells of the fractions ``CELLS`` of the disc's
-    diameter."""
-    calls: list[tuple[float, float]] = []
+def test_the_searches_take_turns_each_with_its_share_of_the_time(monkeypatch):
+    """Circle n = 10, D = 0.6, seed 7, where no search finds a plan in half a second: each
+    of :data:`greedy.SEARCHES` in turn has a quarter of the time, with its weight and on
+    cells of its fraction of the disc's diameter."""
+    calls: list[tuple[float, float, float]] = []
 
     class Recorded(greedy._Search):
-        def __init__(self, problem, until, cell):
-            calls.append((until, cell))
-            super().__init__(problem, until, cell)
+        def __init__(self, problem, until, cell, weight):
+            calls.append((until, cell, weight))
+            super().__init__(problem, until, cell, weight)
 
     monkeypatch.setattr(greedy, "_Search", Recorded)
     problem = FAMILY.generate(10, 7, "circle", 0.6)
     started = time.monotonic()
     assert greedy_rearrangement(problem, ground(problem), started + 2.0) is None
     ended = time.monotonic()
-    (first, coarse), (second, fine) = calls
     diameter = 2 * problem.objects[0].shape.radius
-    assert (coarse, fine) == pytest.approx([c * diameter for c in greedy.CELLS])
-    assert first == pytest.approx(started + 1.0, abs=0.05)
-    assert second == pytest.approx(started + 2.0, abs=0.05)
+    assert [c for _, c, _ in calls] == pytest.approx([c * diameter for c, _ in greedy.SEARCHES])
+    assert [w for _, _, w in calls] == [w for _, w in greedy.SEARCHES]
+    shares = [until - started for until, _, _ in calls]
+    assert shares == pytest.approx([0.5, 1.0, 1.5, 2.0], abs=0.05)
     assert ended < started + 2.5
 
 
@@ -187,11 +188,11 @@ def test_the_look_ahead_counts_the_goals_a_park_frees_as_geometry_does(problem):
     """From the start, each park the search would try: the goals it frees by the per-state
     counts (:meth:`_Search._freed`) are those that no object's footprint covers once it is
     made, the footprints' overlaps asked afresh."""
-    search = greedy._Search(problem, _soon(), 0.01)
+    search = greedy._Search(problem, _soon(), 0.01, 2.0)
     pose = dict(problem.start_poses)
     pending = tuple(o for o in search.movable if pose[o] != search.goals[o])
     blocked = search._blocked(pose)
-    parks = [(o, p) for o, p in search._options(pose, pending) if p != search.goals[o]]
+    parks = [(o, p) for o, p in search._options(pose, pending, blocked) if p != search.goals[o]]
     for obj, place in parks:
         after = {**pose, obj: place}
         free = sum(
@@ -206,3 +207,76 @@ def test_the_look_ahead_counts_the_goals_a_park_frees_as_geometry_does(problem):
             if o != obj
         )
         assert search._freed(pose, (obj, place), pending, blocked) == free
+
+
+SHAPED = st.one_of(
+    st.builds(
+        FAMILY.generate,
+        size=st.integers(3, 8),
+        seed=st.integers(0, 10_000),
+        shape=st.just(shape),
+        density=st.sampled_from(densities),
+    )
+    for shape, densities in [("circle", [0.4, 0.5, 0.6]), ("box", [0.3, 0.4])]
+)
+"""Rearrangements of either shape, as dense as the family arranges them."""
+
+
+def _full_grid(problem):
+    x0, y0, x1, y1 = problem.table.region.bounds()
+    xs = np.arange(x0, x1 + greedy.GRID_M / 2, greedy.GRID_M)
+    ys = np.arange(y0, y1 + greedy.GRID_M / 2, greedy.GRID_M)
+    return np.meshgrid(xs, ys, indexing="ij")
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(problem=SHAPED, moved=st.integers(0, 7))
+def test_the_free_offsets_are_those_clear_of_every_other_footprint(problem, moved):
+    """In the start state and after a park, the offsets where each object may go by the
+    per-state counts (:meth:`_Search._free`) are those where the table holds it and every
+    other footprint is clear of it, asked of each footprint afresh on the whole table's grid
+    (so the grid's rim left out holds no such offset)."""
+    search = greedy._Search(problem, _soon(), 0.01, 2.0)
+    pose = dict(problem.start_poses)
+    pending = tuple(o for o in search.movable if pose[o] != search.goals[o])
+    parks = [
+        (o, p)
+        for o, p in search._options(pose, pending, search._blocked(pose))
+        if p != search.goals[o]
+    ]
+    if parks:
+        obj, place = parks[moved % len(parks)]
+        pose = {**pose, obj: place}
+    gx, gy = _full_grid(problem)
+    counts: dict = {}
+    for obj in search.movable:
+        local = _footprint(problem, obj, (0.0, 0.0, pose[obj][2]))
+        free = np.ones(gx.shape, dtype=bool)
+        for part in local:
+            free &= greedy._inside(part, gx, gy, problem.table.region)
+            for other, at in pose.items():
+                if other != obj:
+                    for prim in _footprint(problem, other, at):
+                        free &= greedy._apart(part, gx, gy, prim, greedy.CLEARANCE_M)
+        found = search._free(pose, obj, local, counts)
+        assert np.array_equal(
+            sorted(zip(gx[free].round(9), gy[free].round(9), strict=True)),
+            sorted(zip(search.gx[found].round(9), search.gy[found].round(9), strict=True)),
+        )
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(problem=SHAPED)
+def test_the_moves_left_after_a_move_are_those_of_the_state_it_makes(problem):
+    """For each move the search would try from the start, :meth:`_Search._left` (from the
+    counts before it) equals :meth:`_Search._estimate` of the state after it."""
+    search = greedy._Search(problem, _soon(), 0.01, 2.0)
+    pose = dict(problem.start_poses)
+    pending = tuple(o for o in search.movable if pose[o] != search.goals[o])
+    blocked = search._blocked(pose)
+    for obj, target in search._options(pose, pending, blocked):
+        rest = tuple(o for o in pending if o != obj) if target == search.goals[obj] else pending
+        after = {**pose, obj: target}
+        assert search._left(blocked, (obj, pose[obj], target), rest) == search._estimate(
+            after, rest
+        )
