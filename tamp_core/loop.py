@@ -54,8 +54,10 @@ Progress = Callable[[str], None]
 INCUMBENT_AFTER = 0.1
 """The share of the time to the deadline after which a loop with no plan seeks an incumbent
 (docs: concepts, Incumbents): most solves end well before, and pay nothing for it."""
-INCUMBENT_SEARCH = 0.1
-"""The share of the time left that the greedy rearrangement may search."""
+INCUMBENT_SEARCH = 0.2
+"""The share of the time left that the greedy rearrangement may search: at 300 s, 54 s for
+its four searches (:data:`tamp_core.greedy.SEARCHES`). It ends at its first plan, at once
+on most instances; only where it finds none does it take its share from the proofs."""
 INCUMBENT_GROUNDING = 0.5
 """The share of the time left that grounding and refining the incumbent may take: the rest
 stays with the shortest-first search. A grounder that runs out of it (or a sampler that gives
