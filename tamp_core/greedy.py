@@ -163,7 +163,7 @@ def _portfolio(problem: Problem, until: float) -> list[Move] | None:
     """The moves of the first of the searches of :data:`SEARCHES` that finds a plan, each
     given an equal share of the time left (one that ends early leaves its share to the
     rest); None if none does."""
-    size = min((_size(problem, o.name) for o in problem.objects if o.movable), default=1.0)
+    size = min(_size(problem, o.name) for o in problem.objects if o.movable)
     for i, (cell, weight) in enumerate(SEARCHES):
         share = (until - time.monotonic()) / (len(SEARCHES) - i)
         moves = _Search(problem, time.monotonic() + share, cell * size, weight).moves()
@@ -196,24 +196,27 @@ class _Search:
         self._covering: dict[tuple[str, Pose], frozenset[str]] = {}
         self._coverage: dict[tuple[tuple[Primitive, ...], tuple[Primitive, ...]], np.ndarray] = {}
         x0, y0, x1, y1 = problem.table.region.bounds()
-        inset = self._inset() - 1e-9
+        left, below, right, above = (m - 1e-9 for m in self._insets())
         xs = np.arange(x0, x1 + GRID_M / 2, GRID_M)
         ys = np.arange(y0, y1 + GRID_M / 2, GRID_M)
-        xs = xs[(xs - x0 >= inset) & (x1 - xs >= inset)]
-        ys = ys[(ys - y0 >= inset) & (y1 - ys >= inset)]
+        xs = xs[(xs - x0 >= left) & (x1 - xs >= right)]
+        ys = ys[(ys - y0 >= below) & (y1 - ys >= above)]
         self.gx, self.gy = np.meshgrid(xs, ys, indexing="ij")
 
-    def _inset(self) -> float:
-        """How far inside the table's edge every object's origin stays wherever it stands on
-        the table: the least distance from an object's origin out to an edge of the box around
-        its footprint (zero where the origin lies outside it). The grid leaves out that rim,
-        where nothing fits: at D = 0.6 about half of it."""
-        margins = []
-        for obj in self.movable:
-            for theta in {self.starts[obj][2], self.goals[obj][2]}:
-                b = footprint_bounds(self.problem.by_name[obj].footprint((0.0, 0.0, theta)))
-                margins.append(min(-b[0], -b[1], b[2], b[3]))
-        return max(0.0, min(margins, default=0.0))
+    def _insets(self) -> tuple[float, float, float, float]:
+        """How far inside the table's left, lower, right and upper edges every object's
+        origin stays wherever it stands on the table: per side, the least distance from an
+        object's origin out to that side of the box around its footprint (zero where the
+        origin lies beyond it). The grid leaves out that rim, where nothing fits: at D = 0.6
+        about half of it."""
+        boxes = [
+            footprint_bounds(self.problem.by_name[obj].footprint((0.0, 0.0, theta)))
+            for obj in self.movable
+            for theta in {self.starts[obj][2], self.goals[obj][2]}
+        ]
+        left, below = (max(0.0, min(-b[k] for b in boxes)) for k in (0, 1))
+        right, above = (max(0.0, min(b[k] for b in boxes)) for k in (2, 3))
+        return left, below, right, above
 
     def moves(self) -> list[Move] | None:
         """The moves of the first plan found; None when the states or the time ran out."""

@@ -111,26 +111,28 @@ def test_the_greedy_poses_turn_an_object_by_the_quarter_turns_to_its_goal():
 
 def test_the_searches_take_turns_each_with_its_share_of_the_time(monkeypatch):
     """Circle n = 10, D = 0.6, seed 7, where no search finds a plan in half a second: each
-    of :data:`greedy.SEARCHES` in turn has a quarter of the time, with its weight and on
-    cells of its fraction of the disc's diameter."""
-    calls: list[tuple[float, float, float]] = []
+    of :data:`greedy.SEARCHES` in turn, with its weight and on cells of its fraction of the
+    disc's diameter, runs to its deadline, an equal share of the time left when it starts;
+    the last one's is the greedy's."""
+    calls: list[tuple[float, float, float, float]] = []
 
     class Recorded(greedy._Search):
         def __init__(self, problem, until, cell, weight):
-            calls.append((until, cell, weight))
+            calls.append((time.monotonic(), until, cell, weight))
             super().__init__(problem, until, cell, weight)
 
     monkeypatch.setattr(greedy, "_Search", Recorded)
     problem = FAMILY.generate(10, 7, "circle", 0.6)
-    started = time.monotonic()
-    assert greedy_rearrangement(problem, ground(problem), started + 2.0) is None
-    ended = time.monotonic()
+    deadline = time.monotonic() + 2.0
+    assert greedy_rearrangement(problem, ground(problem), deadline) is None
     diameter = 2 * problem.objects[0].shape.radius
-    assert [c for _, c, _ in calls] == pytest.approx([c * diameter for c, _ in greedy.SEARCHES])
-    assert [w for _, _, w in calls] == [w for _, w in greedy.SEARCHES]
-    shares = [until - started for until, _, _ in calls]
-    assert shares == pytest.approx([0.5, 1.0, 1.5, 2.0], abs=0.05)
-    assert ended < started + 2.5
+    assert [c for _, _, c, _ in calls] == pytest.approx([c * diameter for c, _ in greedy.SEARCHES])
+    assert [w for _, _, _, w in calls] == [w for _, w in greedy.SEARCHES]
+    for i, (began, until, _, _) in enumerate(calls):
+        assert until == pytest.approx(began + (deadline - began) / (len(calls) - i), abs=1e-3)
+    for (_, until, _, _), (began, _, _, _) in zip(calls, calls[1:], strict=False):
+        assert began >= until  # each search ran to its own deadline
+    assert calls[-1][1] == pytest.approx(deadline, abs=1e-3)
 
 
 def test_a_cycle_is_broken_by_a_park():
@@ -280,3 +282,25 @@ def test_the_moves_left_after_a_move_are_those_of_the_state_it_makes(problem):
         assert search._left(blocked, (obj, pose[obj], target), rest) == search._estimate(
             after, rest
         )
+
+
+@pytest.mark.parametrize("offset", [(0.0125, 0.0), (-0.0125, 0.0), (0.0, 0.0125), (0.0, -0.0125)])
+def test_the_grid_leaves_out_only_the_rim_where_no_object_fits(offset):
+    """An object whose footprint lies off its origin, towards each side in turn: the grid of
+    parking offsets holds every offset of the whole table's grid where the table holds the
+    object, and some such offset on each of its four edges (the rim it leaves out is where
+    the object cannot stand, and all of it)."""
+    data = problem_to_dict(FAMILY.generate(1, 0, "box", 0.2))
+    parts = [{"type": "box", "center": list(offset), "size": [0.093, 0.093], "height": 0.05}]
+    data["objects"][0].update(shape={"type": "compound", "parts": parts}, start=[-0.25, -0.25, 0.0])
+    data["goals"][0]["pose"] = [0.25, 0.25, 0.0]
+    problem = problem_from_dict(data)
+    search = greedy._Search(problem, _soon(), 0.01, 2.0)
+    (part,) = _footprint(problem, "o0", (0.0, 0.0, 0.0))
+    gx, gy = _full_grid(problem)
+    fits = greedy._inside(part, gx, gy, problem.table.region)
+    kept = search._mask(part, None)
+    assert sorted(zip(gx[fits].round(9), gy[fits].round(9), strict=True)) == sorted(
+        zip(search.gx[kept].round(9), search.gy[kept].round(9), strict=True)
+    )
+    assert kept[0, :].any() and kept[-1, :].any() and kept[:, 0].any() and kept[:, -1].any()

@@ -171,7 +171,7 @@ PROFILES = {
                 "x__step",
                 "x_greedy_rearrangement",
                 "x__portfolio",
-                "xǁ_Searchǁ_inset",
+                "xǁ_Searchǁ_insets",
                 "xǁ_Searchǁ_left",
                 "xǁ_Searchǁ_free",
                 "xǁ_Searchǁ_block",
