@@ -414,11 +414,8 @@ class _Search:
         free = np.ones(self.gx.shape, dtype=bool)
         for part in local:
             if part not in counts:
-                count = np.zeros(self.gx.shape, dtype=np.int16)
-                for other, at in pose.items():
-                    for prim in self._parts(other, at):
-                        count += self._block(part, prim)
-                counts[part] = count
+                prims = (prim for other, at in pose.items() for prim in self._parts(other, at))
+                counts[part] = sum(self._block(part, prim) for prim in prims)
             own = sum(self._block(part, prim) for prim in self._parts(obj, pose[obj]))
             free &= self._mask(part, None) & (counts[part] == own)
         return free

@@ -231,13 +231,29 @@ def _full_grid(problem):
     return np.meshgrid(xs, ys, indexing="ij")
 
 
+def _halved(problem):
+    """``problem`` with each square made of two boxes side by side, the same footprint in
+    two parts (discs as they are)."""
+    data = problem_to_dict(problem)
+    for obj in data["objects"]:
+        if obj["shape"]["type"] == "box":
+            w, d, h = obj["shape"]["size"]
+            parts = [
+                {"type": "box", "center": [dx, 0.0], "size": [w / 2, d], "height": h}
+                for dx in (-w / 4, w / 4)
+            ]
+            obj["shape"] = {"type": "compound", "parts": parts}
+    return problem_from_dict(data)
+
+
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(problem=SHAPED, moved=st.integers(0, 7))
-def test_the_free_offsets_are_those_clear_of_every_other_footprint(problem, moved):
+@given(problem=SHAPED, moved=st.integers(0, 7), halved=st.booleans())
+def test_the_free_offsets_are_those_clear_of_every_other_footprint(problem, moved, halved):
     """In the start state and after a park, the offsets where each object may go by the
     per-state counts (:meth:`_Search._free`) are those where the table holds it and every
     other footprint is clear of it, asked of each footprint afresh on the whole table's grid
-    (so the grid's rim left out holds no such offset)."""
+    (so the grid's rim left out holds no such offset); squares whole and in two parts."""
+    problem = _halved(problem) if halved else problem
     search = greedy._Search(problem, _soon(), 0.01, 2.0)
     pose = dict(problem.start_poses)
     pending = tuple(o for o in search.movable if pose[o] != search.goals[o])
