@@ -149,6 +149,7 @@ PROFILES = {
                     "a_cycle_is_broken_by_a_park",
                     "the_free_offsets_are_those_clear_of_every_other_footprint",
                     "the_moves_left_after_a_move_are_those_of_the_state_it_makes",
+                    "the_grid_leaves_out_only_the_rim_where_no_object_fits",
                     "no_time_means_no_skeleton",
                 )
             ),
