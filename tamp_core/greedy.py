@@ -415,7 +415,7 @@ class _Search:
         for part in local:
             if part not in counts:
                 prims = (prim for other, at in pose.items() for prim in self._parts(other, at))
-                counts[part] = sum(self._block(part, prim) for prim in prims)
+                counts[part] = np.add.reduce([self._block(part, prim) for prim in prims])
             own = sum(self._block(part, prim) for prim in self._parts(obj, pose[obj]))
             free &= self._mask(part, None) & (counts[part] == own)
         return free
