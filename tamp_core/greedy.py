@@ -47,7 +47,7 @@ a guess that the grounder must refuse for want of room is a guess wasted."""
 GRID_M = 0.005
 """The spacing of the parking places tried: 5 mm, a fraction of an object's size."""
 STATES = 20_000
-"""The states one search expands before it gives up (at ten discs, D = 0.6: about 15 s);
+"""The states one search expands before it gives up (at ten discs, D = 0.6: about 35 s);
 the loop's time share for it (:data:`tamp_core.loop.INCUMBENT_SEARCH`) usually ends it first."""
 PLACES = 3
 """The parking places tried for one object, each at least its size from the others."""
