@@ -35,11 +35,13 @@ loop's incumbent, its seed 4 run again at ``dee0315``, where each run is supervi
 ``runs-own-d60.jsonl`` at ``a165ea2``, the incumbent at the greedy search's own poses where
 the grounder runs out of time, and the greedy's states told apart by cells; D = 0.3,
 n = 50, the stretch, from ``runs-n50.jsonl`` at ``bfcfefe``; then ``runs-start-d60.jsonl``
-at ``3a093cd``, the greedy's poses as the grounder's start).
+at ``3a093cd``, the greedy's poses as the grounder's start; then
+``runs-portfolio-d60.jsonl`` at ``64fda27``, the greedy twice as fast, with four searches).
 ``rearrange-fresh``: the same cells on seeds 100-109, which nothing was tuned on
 (``runs-multistay-fresh.jsonl``; D = 0.6 from ``runs-incumbent-d60-fresh.jsonl`` at
 ``dee0315``, then ``runs-own-d60-fresh.jsonl`` at ``a165ea2``, then
-``runs-start-d60-fresh.jsonl`` at ``9fab376``, the greedy's poses as the grounder's start). With
+``runs-start-d60-fresh.jsonl`` at ``9fab376``, the greedy's poses as the grounder's start,
+then ``runs-portfolio-d60-fresh.jsonl`` at ``64fda27``). With
 ``--table-i`` the same records are printed in Table I's layout as well, as ``tamp bench``
 writes ``table.md`` (:func:`tamp_core.bench.table.table_markdown`).
 """
@@ -85,12 +87,14 @@ RUNS = {
         ROOT / "docs/data/rearrange/runs-own-d60.jsonl",
         ROOT / "docs/data/rearrange/runs-n50.jsonl",
         ROOT / "docs/data/rearrange/runs-start-d60.jsonl",
+        ROOT / "docs/data/rearrange/runs-portfolio-d60.jsonl",
     ),
     "rearrange-fresh": (
         ROOT / "docs/data/rearrange/runs-multistay-fresh.jsonl",
         ROOT / "docs/data/rearrange/runs-incumbent-d60-fresh.jsonl",
         ROOT / "docs/data/rearrange/runs-own-d60-fresh.jsonl",
         ROOT / "docs/data/rearrange/runs-start-d60-fresh.jsonl",
+        ROOT / "docs/data/rearrange/runs-portfolio-d60-fresh.jsonl",
     ),
     "table-i": (ROOT / "docs/data/table-i/runs-0-49.jsonl",),
     "table-i-fresh": (ROOT / "docs/data/table-i/runs-10000-10049.jsonl",),
