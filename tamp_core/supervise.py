@@ -23,7 +23,7 @@ import sys
 import time
 from collections.abc import Callable
 from multiprocessing.connection import Connection
-from typing import TypeVar, cast
+from typing import Generic, TypeVar, cast
 
 T = TypeVar("T")
 Send = Callable[[object], None]
@@ -72,6 +72,55 @@ def supervised(
             return cast(T, _await(conn, pid, deadline + grace_s, on_note))  # work's result
         finally:
             _reap(pid)
+
+
+class Forked(Generic[T]):
+    """``work()`` started in a forked child that dies with this process, for a parent that
+    goes on working meanwhile: it asks :meth:`ready` when it can (a descriptor to poll, so
+    a solver's callback may ask between nodes) and takes :meth:`answer`, or :meth:`stop` s
+    the child when it no longer needs one. Where ``fork`` does not exist, nothing starts
+    and no answer comes."""
+
+    def __init__(self, work: Callable[[], T]) -> None:
+        self._conn: Connection | None = None
+        self._pid = 0
+        if not hasattr(os, "fork"):
+            return
+        read_fd, write_fd = os.pipe()
+        for stream in (sys.stdout, sys.stderr):
+            stream.flush()
+        parent = os.getpid()
+        pid = os.fork()
+        if pid == 0:  # pragma: no cover - the child; its answer is what the tests see
+            os.close(read_fd)
+            _die_with_parent(parent)
+            _child(lambda _send: work(), Connection(write_fd, readable=False))
+        os.close(write_fd)
+        self._conn, self._pid = Connection(read_fd, writable=False), pid
+
+    def ready(self) -> bool:
+        """Whether the child has answered or ended (then :meth:`answer` does not block)."""
+        return self._conn is not None and self._conn.poll(0)
+
+    def answer(self) -> T | None:
+        """The work's result; None if it raised, or the child ended without one. Waits for
+        the child if it has not answered yet."""
+        if self._conn is None:
+            return None
+        try:
+            kind, payload = self._conn.recv()
+        except (EOFError, OSError):
+            return None
+        finally:
+            self.stop()
+        return cast(T, payload) if kind == "done" else None
+
+    def stop(self) -> None:
+        """End the child, answered or not, and collect it (no zombie is left behind)."""
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
+            _reap(self._pid)
 
 
 def _child(work: Callable[[Send], T], conn: Connection) -> None:

@@ -198,3 +198,41 @@ def test_a_solver_that_ran_in_the_parent_still_runs_in_the_child():
 
     assert solve() == -4.0  # the pool now exists in this process
     assert supervise.supervised(lambda _send: solve(), time.monotonic() + 60, print) == -4.0
+
+
+# ---------------------------------------------------------------- Forked: a child beside work
+
+
+def _no_children_left() -> bool:
+    try:
+        os.waitpid(-1, os.WNOHANG)
+    except ChildProcessError:
+        return True
+    return False
+
+
+def test_a_forked_child_answers_while_the_parent_works():
+    child = supervise.Forked(lambda: os.getpid())
+    deadline = time.monotonic() + 30
+    while not child.ready() and time.monotonic() < deadline:
+        time.sleep(0.01)  # the parent's own work
+    answer = child.answer()
+    assert isinstance(answer, int) and answer != os.getpid()
+    assert _no_children_left()
+
+
+def test_a_forked_child_that_raises_or_dies_answers_nothing():
+    def dies() -> None:
+        os.kill(os.getpid(), signal.SIGKILL)
+
+    assert supervise.Forked(lambda: 1 / 0).answer() is None
+    assert supervise.Forked(dies).answer() is None
+    assert _no_children_left()
+
+
+def test_a_forked_child_not_needed_is_stopped_and_collected():
+    child = supervise.Forked(lambda: time.sleep(3600))
+    assert not child.ready()
+    child.stop()
+    assert _no_children_left()
+    assert not child.ready() and child.answer() is None

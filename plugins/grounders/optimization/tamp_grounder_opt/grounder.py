@@ -137,6 +137,16 @@ class OptOptions(BaseModel):
         default=False,
     )
 
+    race: bool = _option(
+        "backends",
+        "research",
+        "circle-miqcp on SCIP, with two cores or more: each program without a node limit is "
+        "solved twice at once, SCIP as shipped here and without its sub-MIP heuristics in a "
+        "forked child, and the first proof wins (backends/race.py; opt-in until measured on two "
+        "free cores); false: one SCIP solve",
+        default=False,
+    )
+
     # ---- the search: how a skeleton's program is settled (research knobs)
     confine: bool = _option(
         "search",
@@ -465,6 +475,14 @@ class _OptimizationGrounder(Grounder[OptOptions]):
             return "outer" if self.options.iis != "scip" else name
         return name
 
+    def _races(self, name: str) -> bool:
+        """Whether a SCIP solve of the circle model races two settings (option ``race``)."""
+        if name != "scip" or self.shape != "circle" or not self.options.race:
+            return False
+        from tamp_grounder_opt.backends import available_cores
+
+        return available_cores() >= 2
+
     def decides(self) -> bool:
         """Whether hard guesses go to CP-SAT (option ``decide``): it needs the AABB model,
         the L1 objective and OR-Tools."""
@@ -524,6 +542,7 @@ class _OptimizationGrounder(Grounder[OptOptions]):
                 nodes=nodes,
                 start=start,
                 vars_only=vars_only,
+                race=self._races(name),
             )
         if log.isEnabledFor(logging.DEBUG):
             log.debug(_solved(kind, name, gm, outcome, time.monotonic() - began, nodes, start))

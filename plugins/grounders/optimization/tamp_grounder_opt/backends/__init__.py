@@ -18,6 +18,8 @@ package only, and this is all of it:
   :class:`Side`\\ s, at least :data:`PACKING_MIN` of them) and ``stall`` (stop once its
   solutions stop improving);
 - :func:`scip_iis`: the constraints of SCIP's own IIS of an infeasible model;
+- :func:`available_cores`: whether :func:`run`'s ``race`` (two SCIP settings at once,
+  :mod:`.race`) has the two cores it needs;
 - :data:`HIGHS_SEARCH`, :func:`quiet_highs`: HiGHS as the grounder runs it;
   :func:`solve_rows` and :func:`least_cover`, programs handed to HiGHS as arrays (the
   relaxations over buffers, and the bound from their cuts);
@@ -25,7 +27,8 @@ package only, and this is all of it:
   apart (coupled buffers of round objects).
 
 Its modules: :mod:`.solve` (the Pyomo back ends, and the dispatch), :mod:`.cpsat` and
-:mod:`.lattice` (CP-SAT on a lattice, and when that is exact), :mod:`.program` (a linear
+:mod:`.lattice` (CP-SAT on a lattice, and when that is exact), :mod:`.race` (two SCIP
+settings at once, the first proof taken), :mod:`.program` (a linear
 program as arrays, from a model or from an MPS file), :mod:`.highs` (HiGHS's settings, and
 programs as arrays), :mod:`.scip` (points apart), :mod:`.outer` (the circle model on HiGHS,
 by a lazy outer approximation), :mod:`.outcome`.
@@ -38,6 +41,7 @@ from tamp_grounder_opt.backends.highs import HIGHS_SEARCH, least_cover, quiet_hi
 from tamp_grounder_opt.backends.lattice import PACKING_MIN, Box, Side
 from tamp_grounder_opt.backends.outcome import PROOF_GAP, Outcome, Status, proven
 from tamp_grounder_opt.backends.program import mark_valid
+from tamp_grounder_opt.backends.race import available_cores
 from tamp_grounder_opt.backends.scip import Point, points_apart
 from tamp_grounder_opt.backends.solve import make_solver, run, scip_iis
 
@@ -50,6 +54,7 @@ __all__ = [
     "Point",
     "Side",
     "Status",
+    "available_cores",
     "least_cover",
     "make_solver",
     "mark_valid",

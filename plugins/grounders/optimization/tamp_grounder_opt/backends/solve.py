@@ -210,6 +210,7 @@ def run(
     nodes: int | None = None,
     start: bool = False,
     vars_only: bool = False,
+    race: bool = False,
 ) -> Outcome:
     """Solve ``model`` within ``time_limit`` seconds, to a relative ``gap`` (0: proven
     optimal); load the solution when there is one. Only gap 0 can report ``optimal``.
@@ -221,7 +222,9 @@ def run(
     variables changed (bounds, fixing), so HiGHS's persistent interface checks those alone
     (:data:`VARS_ONLY`) instead of scanning every constraint for changes; the others check
     everything, as SCIP's interface has no such settings (it refused them: the polish of
-    every circle grounding failed, and its values stood unpolished)."""
+    every circle grounding failed, and its values stood unpolished). ``race``: a SCIP solve
+    without a node limit runs twice at once, with two settings, and the first proof wins
+    (:mod:`.race`)."""
     if time_limit <= 0:
         return Outcome("timeout", reason="no time left")
     if _unconstrained(model):
@@ -235,6 +238,20 @@ def run(
         return solver.solve(model, time_limit, gap, start)
     if start and name == "scip":
         _start_every_value(solver, model)
+    options = _options(name, gap, nodes)
+
+    def solve(extra: Mapping[str, object]) -> Outcome:
+        return _solved(solver, name, model, time_limit, gap, {**options, **extra}, start, vars_only)
+
+    if race and name == "scip" and nodes is None:
+        from tamp_grounder_opt.backends.race import raced
+
+        return raced(solve, solver, model)
+    return solve({})
+
+
+def _solved(solver, name, model, time_limit, gap, options, start, vars_only) -> Outcome:
+    """One solve through Pyomo's interface, its solution loaded, and what came of it."""
     try:
         with solver_output_discarded():
             res = solver.solve(
@@ -242,7 +259,7 @@ def run(
                 time_limit=time_limit,
                 load_solutions=False,
                 raise_exception_on_nonoptimal_result=False,
-                solver_options=_options(name, gap, nodes),
+                solver_options=options,
                 warmstart_discrete_vars=start,
                 tee=False,
                 **({"auto_updates": dict(VARS_ONLY)} if vars_only and name == "highs" else {}),
