@@ -109,7 +109,8 @@ def test_a_child_without_a_proof_leaves_the_parents_outcome():
 def test_a_child_solves_though_another_process_holds_pyomos_capture_lock():
     """The lock a killed loser left taken: Pyomo's capture lock is a semaphore shared across
     fork once multiprocessing is imported, so a child that died holding it blocked every
-    later solve (200 s, then "Deadlock starting capture_output")."""
+    later solve (200 s, then "Deadlock starting capture_output"). Every forked child now
+    has its own (``solve.own_capture_lock``, registered at fork), a supervised one too."""
     import multiprocessing  # noqa: F401 - what makes Pyomo's lock a shared semaphore
 
     shared = dependencies.capture_output_lock
@@ -117,7 +118,6 @@ def test_a_child_solves_though_another_process_holds_pyomos_capture_lock():
     try:
 
         def work():
-            race._own_capture_lock()
             return run(make_solver("scip"), "scip", _program(*BRANCHING), 60).status
 
         child = Forked(work)

@@ -1,16 +1,19 @@
 """Two SCIP settings race on two cores for one circle program, and the first proof wins.
 
-How long SCIP takes on a circle program depends more on its settings than on the program:
-the same guess programs of circle OP-6 seed 0 take 27.4 s as shipped and 9.9 s with its
-large-neighbourhood heuristics off (:data:`ALTERNATIVE`), while OP-6 seed 100 solves in
-123 s as shipped and is not proven in 300 s without them (design notes, "Circles: two
-settings raced"). Neither wins throughout, so both run: SCIP as the grounder set it in this
-process, the alternative in a forked child (:class:`tamp_core.supervise.Forked`), each on
-its own copy of the model. This process asks between SCIP's nodes whether the child has
-answered (an event handler) and, once the child holds a proof, interrupts its own search and
-takes the child's values. Exact either way: an answer is a finished SCIP proof (optimal or
-infeasible), and only a proof ends the other side early; a child that runs out of time or
-fails answers nothing, and this process's own outcome stands.
+How long SCIP takes on a circle program depends on its settings as much as on the program.
+The programs of circle OP-6 solves (seeds 2, 102, 104), exported and solved one by one,
+took 44-51 % less CPU in all with SCIP's sub-MIP heuristics off (:data:`ALTERNATIVE`), and
+no program took longer; seed 100's took 56 % more, two of its programs 1.5x and over 4x
+longer (the last: 29.9 s as shipped, not proven in 120 s without them; design notes,
+"Circles: two settings raced"). Neither wins throughout,
+so both run: SCIP as the grounder set it in this process, the alternative in a forked child
+(:class:`tamp_core.supervise.Forked`), each on its own copy of the model (and its own
+capture lock, :func:`.solve.own_capture_lock`). This process asks between SCIP's nodes
+whether the child has answered (an event handler) and, once the child holds a proof,
+interrupts its own search and takes the child's values. Exact either way: an answer is a
+finished SCIP proof (optimal or infeasible), and only a proof ends the other side early; a
+child that runs out of time or fails answers nothing, and this process's own outcome stands.
+On one core the two share it, and a race costs up to twice the faster side: opt-in.
 """
 
 from __future__ import annotations
@@ -66,7 +69,6 @@ def raced(solve: Callable[[Mapping[str, int]], Outcome], solver, model) -> Outco
 
     def alternative() -> Answer | None:
         watch.child = None  # the child's copy of the watcher has nobody to watch
-        _own_capture_lock()
         outcome = solve(ALTERNATIVE)
         if outcome.status not in PROOFS:
             return None
@@ -86,21 +88,6 @@ def raced(solve: Callable[[Mapping[str, int]], Outcome], solver, model) -> Outco
         if value is not None:
             var.set_value(value, skip_validation=True)
     return theirs
-
-
-def _own_capture_lock() -> None:
-    """Give this (forked) process a lock of its own for Pyomo's output capture.
-
-    Once :mod:`multiprocessing` is imported, Pyomo makes the lock that every
-    ``capture_output`` takes a ``multiprocessing.Lock``: a semaphore that a forked child
-    shares with its parent. A child killed while it held it (the race's loser is killed
-    whenever the other side answers first) left it taken for good, and the parent's next
-    solve waited 200 s for it and failed ("Deadlock starting capture_output")."""
-    import threading
-
-    from pyomo.common import dependencies
-
-    dependencies.capture_output_lock = threading.Lock()
 
 
 def _watcher(solver):

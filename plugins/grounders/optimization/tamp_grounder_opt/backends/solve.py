@@ -181,6 +181,27 @@ def solver_output_discarded() -> Iterator[None]:
         os.close(null)
 
 
+def own_capture_lock() -> None:
+    """Give this process a lock of its own for Pyomo's output capture; run in every forked
+    child (``os.register_at_fork``, below).
+
+    Once :mod:`multiprocessing` is imported, the lock that every Pyomo ``capture_output``
+    takes is a ``multiprocessing.Lock``: a semaphore that a forked child shares with its
+    parent. A child killed while it held it (a racer that lost, :mod:`.race`; a supervised
+    solve stopped at its deadline) left it taken for good: the parent's next solve waited
+    200 s for it and failed ("Deadlock starting capture_output"). Each process captures
+    only its own descriptors, so its own lock is all it needs."""
+    import threading
+
+    from pyomo.common import dependencies
+
+    dependencies.capture_output_lock = threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=own_capture_lock)
+
+
 def _on_saved(stream, saved: dict[int, int]):
     """A text stream on the saved copy of the descriptor ``stream`` writes to, when that is
     1 or 2 (else None: ``stream`` does not write through them)."""
