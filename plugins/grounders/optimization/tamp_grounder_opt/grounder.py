@@ -142,8 +142,8 @@ class OptOptions(BaseModel):
         "research",
         "circle-miqcp on SCIP, with two cores or more: each program without a node limit is "
         "solved twice at once, SCIP as shipped here and without its sub-MIP heuristics in a "
-        "forked child, and the first proof wins (backends/race.py; opt-in until measured on two "
-        "free cores); false: one SCIP solve",
+        "forked child, and the first proof wins (backends/race.py; off: on whole OP-6 solves "
+        "it was not faster, docs/design-notes.md); false: one SCIP solve",
         default=False,
     )
 

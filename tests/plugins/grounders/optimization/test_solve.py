@@ -199,3 +199,15 @@ def test_scip_starts_from_every_variables_value(started: bool):
             warmstart_discrete_vars=started,
         )
     assert (res.incumbent_objective == pytest.approx(3.37, abs=1e-9)) is started
+
+
+def test_a_node_limit_says_it_was_a_node_limit():
+    """A try ended by its node limit is reported as that (a -vv line said "time limit")."""
+    from tamp_grounder_opt.backends.solve import make_solver, run
+
+    from tests.plugins.grounders.optimization.test_outer import _program
+    from tests.plugins.grounders.optimization.test_race import BRANCHING
+
+    outcome = run(make_solver("scip"), "scip", _program(*BRANCHING), 60, nodes=1)
+    assert outcome.status in ("feasible", "timeout")
+    assert "node limit" in outcome.reason and "time" not in outcome.reason

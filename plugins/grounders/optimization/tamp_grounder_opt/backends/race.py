@@ -13,7 +13,9 @@ whether the child has answered (an event handler) and, once the child holds a pr
 interrupts its own search and takes the child's values. Exact either way: an answer is a
 finished SCIP proof (optimal or infeasible), and only a proof ends the other side early; a
 child that runs out of time or fails answers nothing, and this process's own outcome stands.
-On one core the two share it, and a race costs up to twice the faster side: opt-in.
+Off by default (option ``race``): on whole OP-6 solves it was faster on five seeds of ten
+and slower on three, since the winner's grounding, often another point of the same cost,
+sends the search down another path (design notes).
 """
 
 from __future__ import annotations

@@ -300,9 +300,11 @@ def _solved(solver, name, model, time_limit, gap, options, start, vars_only) -> 
         optimal = gap == 0.0 and proven(inc, bound)
         return Outcome("optimal" if optimal else "feasible", inc, bound)
     if tc in (TerminationCondition.maxTimeLimit, TerminationCondition.iterationLimit):
+        # a node limit ends a try as a time limit does (its status), but says which it was
+        limit = "time limit" if tc == TerminationCondition.maxTimeLimit else "node limit"
         if has_solution:
-            return Outcome("feasible", res.incumbent_objective, res.objective_bound, "time limit")
-        return Outcome("timeout", reason="time limit reached inside the solver")
+            return Outcome("feasible", res.incumbent_objective, res.objective_bound, limit)
+        return Outcome("timeout", reason=f"{limit} reached inside the solver")
     return Outcome("error", reason=f"{name}: termination {tc.name}")
 
 
