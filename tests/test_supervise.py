@@ -203,36 +203,42 @@ def test_a_solver_that_ran_in_the_parent_still_runs_in_the_child():
 # ---------------------------------------------------------------- Forked: a child beside work
 
 
-def _no_children_left() -> bool:
-    try:
-        os.waitpid(-1, os.WNOHANG)
-    except ChildProcessError:
-        return True
-    return False
+def children() -> set[int]:
+    """This process's child processes, running or not yet collected (Linux's
+    ``/proc/self/task/*/children``): a test compares them before and after, since a test
+    worker may have children of its own."""
+    found: set[int] = set()
+    for task in Path("/proc/self/task").iterdir():
+        found.update(int(pid) for pid in (task / "children").read_text().split())
+    return found
 
 
 def test_a_forked_child_answers_while_the_parent_works():
+    before = children()
     child = supervise.Forked(lambda: os.getpid())
     deadline = time.monotonic() + 30
     while not child.ready() and time.monotonic() < deadline:
         time.sleep(0.01)  # the parent's own work
     answer = child.answer()
     assert isinstance(answer, int) and answer != os.getpid()
-    assert _no_children_left()
+    assert children() <= before
 
 
 def test_a_forked_child_that_raises_or_dies_answers_nothing():
     def dies() -> None:
         os.kill(os.getpid(), signal.SIGKILL)
 
+    before = children()
     assert supervise.Forked(lambda: 1 / 0).answer() is None
     assert supervise.Forked(dies).answer() is None
-    assert _no_children_left()
+    assert children() <= before
 
 
 def test_a_forked_child_not_needed_is_stopped_and_collected():
+    before = children()
     child = supervise.Forked(lambda: time.sleep(3600))
     assert not child.ready()
+    assert len(children() - before) == 1
     child.stop()
-    assert _no_children_left()
+    assert children() <= before
     assert not child.ready() and child.answer() is None

@@ -25,7 +25,7 @@ from tamp_core.grounding import GroundingStatus
 from tamp_core.skeleton import Skeleton
 from tamp_core.supervise import Forked
 from tests.plugins.grounders.optimization.test_outer import SKELETONS, _program, programs
-from tests.test_supervise import _no_children_left
+from tests.test_supervise import children
 
 BRANCHING = (
     [((0.0, 0.3), (0.0, 0.3), 0.02), ((0.0, 0.3), (0.0, 0.3), 0.02)],
@@ -59,6 +59,7 @@ def _feasible(model) -> bool:
 @settings(max_examples=8, deadline=None, derandomize=True)
 @given(programs())
 def test_a_race_proves_what_one_solve_proves(args):
+    before = children()
     alone = run(make_solver("scip"), "scip", _program(*args), 120)
     model = _program(*args)
     raced = run(make_solver("scip"), "scip", model, 120, race=True)
@@ -68,10 +69,11 @@ def test_a_race_proves_what_one_solve_proves(args):
         assert raced.objective == pytest.approx(alone.objective, abs=1e-6)
         assert _feasible(model)
         assert pyo.value(model.objective) == pytest.approx(raced.objective, abs=1e-6)
-    assert _no_children_left()
+    assert children() <= before
 
 
 def test_the_childs_proof_ends_the_parents_search_and_its_values_are_loaded():
+    before = children()
     alone = run(make_solver("scip"), "scip", _program(*BRANCHING), 120)
     model, solver = _program(*BRANCHING), make_solver("scip")
     # the parent starts SCIP only once the child has long answered: its first LP ends it
@@ -81,16 +83,17 @@ def test_the_childs_proof_ends_the_parents_search_and_its_values_are_loaded():
     assert outcome.objective == pytest.approx(alone.objective, abs=1e-6)
     assert _feasible(model)
     assert pyo.value(model.objective) == pytest.approx(outcome.objective, abs=1e-6)
-    assert _no_children_left()
+    assert children() <= before
     # the interrupted parent's model solves again, as the next program will
     assert run(solver, "scip", model, 120, race=True).status == "optimal"
 
 
 def test_a_parent_that_proves_first_stops_the_child():
+    before = children()
     model, solver = _program(*BRANCHING), make_solver("scip")
     outcome = race.raced(_solve_for(solver, model, child_wait=3600.0), solver, model)
     assert outcome.status == "optimal" and outcome.reason == ""
-    assert _no_children_left()
+    assert children() <= before
 
 
 def test_a_child_without_a_proof_leaves_the_parents_outcome():
