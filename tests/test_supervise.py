@@ -237,7 +237,11 @@ def test_a_forked_child_that_raises_or_dies_answers_nothing():
 def test_a_forked_child_not_needed_is_stopped_and_collected():
     before = children()
     child = supervise.Forked(lambda: time.sleep(3600))
+    asked = time.monotonic()
     assert not child.ready()
+    # ready() only looks (a solver's callback asks it between nodes): it never waits, here
+    # where waiting would be the child's hour; half a second is no figure of speed
+    assert time.monotonic() - asked < 0.5
     assert len(children() - before) == 1
     child.stop()
     assert children() <= before

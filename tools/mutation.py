@@ -179,6 +179,19 @@ PROFILES = {
             )
         ),
     ),
+    # a forked child beside the parent's work (the race of two SCIP settings runs on it)
+    "forked": Profile(
+        ("supervise.py",),
+        tuple(
+            f"tests/test_supervise.py::test_a_forked_child_{name}"
+            for name in (
+                "answers_while_the_parent_works",
+                "that_raises_or_dies_answers_nothing",
+                "not_needed_is_stopped_and_collected",
+            )
+        ),
+        functions=("tamp_core.supervise.xǁForkedǁ*__mutmut_*",),
+    ),
     "files": Profile(("files.py",), ("tests/test_files.py", "tests/test_files_writes.py")),
     "contracts": Profile(("contracts.py",), ("tests/test_contracts.py",)),
     # CI's short pass (make mutation-quick): the geometric rules and the validator's checks of
@@ -224,7 +237,23 @@ ONE_LENGTH = (
     "picks and the places always have one length"
 )
 
+NO_FORK_ONLY = "the value before fork is read only where fork does not exist (not on Linux)"
+ONE_WAY = "each end of the pipe is used one way only: its readable/writable flag refuses nothing"
 EQUIVALENT: dict[tuple[str, str], str] = {
+    ("xǁForkedǁ__init__", "self._conn: Connection | None = ''"): NO_FORK_ONLY,
+    ("xǁForkedǁ__init__", "self._pid = None"): NO_FORK_ONLY,
+    ("xǁForkedǁ__init__", "self._pid = 1"): NO_FORK_ONLY,
+    **{
+        ("xǁForkedǁ__init__", f"_child(lambda _send: work(), Connection(write_fd{flag}))"): ONE_WAY
+        for flag in ("", ", readable=None", ", readable=True")
+    },
+    **{
+        ("xǁForkedǁ__init__", f"self._conn, self._pid = (Connection(read_fd{flag}), pid)"): ONE_WAY
+        for flag in ("", ", writable=None", ", writable=True")
+    },
+    ("xǁForkedǁanswer", "return cast(None, payload) if kind == 'done' else None"): (
+        "typing.cast does nothing at run time"
+    ),
     **{
         (
             "xǁRearrangementǁgrounding",
