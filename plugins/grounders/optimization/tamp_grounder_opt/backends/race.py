@@ -5,8 +5,8 @@ The programs of circle OP-6 solves (seeds 2, 102, 104), exported and solved one 
 took 44-51 % less CPU in all with SCIP's sub-MIP heuristics off (:data:`ALTERNATIVE`), and
 no program took longer; seed 100's took 56 % more, two of its programs 1.5x and over 4x
 longer (the last: 29.9 s as shipped, not proven in 120 s without them; design notes,
-"Circles: two settings raced"). Neither wins throughout,
-so both run: SCIP as the grounder set it in this process, the alternative in a forked child
+"Circles: two settings raced"). Neither wins throughout, so both run: SCIP as the grounder
+set it in this process, the alternative in a forked child
 (:class:`tamp_core.supervise.Forked`), each on its own copy of the model (and its own
 capture lock, :func:`.solve.own_capture_lock`). This process asks between SCIP's nodes
 whether the child has answered (an event handler) and, once the child holds a proof,
@@ -41,8 +41,9 @@ ALTERNATIVE: Mapping[str, int] = MappingProxyType(
 )
 """The child's settings on top of the grounder's: SCIP without its sub-MIP heuristics (and
 MPEC and undercover), which took 6.5 s of one 8.2 s OP-6 program (clique 3.4 s, RENS 3.1 s)
-and found nothing that its NLP heuristics did not; without them some programs find no
-incumbent at all, which is why the settings as shipped race beside them."""
+and found nothing that its NLP heuristics did not; but without them one program of seed 100
+was not proven in 120 s (29.9 s with them), which is why the settings as shipped race
+beside them."""
 
 PROOFS = frozenset({"optimal", "infeasible"})
 """The outcomes that end the race: each is as final as a solve can be."""
