@@ -57,17 +57,8 @@ def supervised(
     the parent (or any exception there) kills the child too."""
     if not hasattr(os, "fork"):
         return work(on_note)
-    read_fd, write_fd = os.pipe()
-    for stream in (sys.stdout, sys.stderr):
-        stream.flush()  # else the child would print the parent's buffered output again
-    parent = os.getpid()
-    pid = os.fork()
-    if pid == 0:  # pragma: no cover - the child; its effects are what the tests see
-        os.close(read_fd)
-        _die_with_parent(parent)
-        _child(work, Connection(write_fd, readable=False))
-    os.close(write_fd)
-    with Connection(read_fd, writable=False) as conn:
+    pid, conn = _fork(work)
+    with conn:
         try:
             return cast(T, _await(conn, pid, deadline + grace_s, on_note))  # work's result
         finally:
@@ -86,17 +77,7 @@ class Forked(Generic[T]):
         self._pid = 0
         if not hasattr(os, "fork"):
             return
-        read_fd, write_fd = os.pipe()
-        for stream in (sys.stdout, sys.stderr):
-            stream.flush()
-        parent = os.getpid()
-        pid = os.fork()
-        if pid == 0:  # pragma: no cover - the child; its answer is what the tests see
-            os.close(read_fd)
-            _die_with_parent(parent)
-            _child(lambda _send: work(), Connection(write_fd, readable=False))
-        os.close(write_fd)
-        self._conn, self._pid = Connection(read_fd, writable=False), pid
+        self._pid, self._conn = _fork(lambda _send: work())
 
     def ready(self) -> bool:
         """Whether the child has answered or ended (then :meth:`answer` does not block)."""
@@ -121,6 +102,22 @@ class Forked(Generic[T]):
             self._conn.close()
             self._conn = None
             _reap(self._pid)
+
+
+def _fork(work: Callable[[Send], T]) -> tuple[int, Connection]:
+    """``work(send)`` started in a forked child that dies with this process: the child's pid,
+    and the end of the pipe its notes and its answer arrive on (:func:`_child`)."""
+    read_fd, write_fd = os.pipe()
+    for stream in (sys.stdout, sys.stderr):
+        stream.flush()  # else the child would print the parent's buffered output again
+    parent = os.getpid()
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child; its effects are what the tests see
+        os.close(read_fd)
+        _die_with_parent(parent)
+        _child(work, Connection(write_fd, readable=False))
+    os.close(write_fd)
+    return pid, Connection(read_fd, writable=False)
 
 
 def _child(work: Callable[[Send], T], conn: Connection) -> None:

@@ -190,7 +190,10 @@ PROFILES = {
                 "not_needed_is_stopped_and_collected",
             )
         ),
-        functions=("tamp_core.supervise.xǁForkedǁ*__mutmut_*",),
+        functions=(
+            "tamp_core.supervise.xǁForkedǁ*__mutmut_*",
+            "tamp_core.supervise.x__fork__mutmut_*",
+        ),
     ),
     "files": Profile(("files.py",), ("tests/test_files.py", "tests/test_files_writes.py")),
     "contracts": Profile(("contracts.py",), ("tests/test_contracts.py",)),
@@ -244,11 +247,11 @@ EQUIVALENT: dict[tuple[str, str], str] = {
     ("xǁForkedǁ__init__", "self._pid = None"): NO_FORK_ONLY,
     ("xǁForkedǁ__init__", "self._pid = 1"): NO_FORK_ONLY,
     **{
-        ("xǁForkedǁ__init__", f"_child(lambda _send: work(), Connection(write_fd{flag}))"): ONE_WAY
+        ("x__fork", f"_child(work, Connection(write_fd{flag}))"): ONE_WAY
         for flag in ("", ", readable=None", ", readable=True")
     },
     **{
-        ("xǁForkedǁ__init__", f"self._conn, self._pid = (Connection(read_fd{flag}), pid)"): ONE_WAY
+        ("x__fork", f"return (pid, Connection(read_fd{flag}))"): ONE_WAY
         for flag in ("", ", writable=None", ", writable=True")
     },
     ("xǁForkedǁanswer", "return cast(None, payload) if kind == 'done' else None"): (
