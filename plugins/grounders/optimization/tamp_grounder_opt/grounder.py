@@ -164,6 +164,16 @@ class OptOptions(BaseModel):
         "every program goes to the solver",
         default=True,
     )
+    hulls: bool = _option(
+        "search",
+        "research",
+        "circle-miqcp with points: the whole program of joined lone discs from a start (the "
+        "greedy rearrangement's) settled by a branch and bound of our own over boxes of the "
+        "buffers' centres, each box less its discs relaxed to its convex hull "
+        "(search/hulls.py); false: SCIP",
+        default=True,
+    )
+
     decide: Literal["cpsat"] | None = _option(
         "search",
         "research",
@@ -387,18 +397,22 @@ class _OptimizationGrounder(Grounder[OptOptions]):
         """The whole program of joined lone discs solved from ``start`` (:meth:`ground_from`),
         improved first by the discs' descent (:meth:`.search.points.LonePoints.descend`):
         SCIP's heuristics did not better the greedy's poses in 38 s (rearrange D = 0.6, seed
-        2: gap 108 %), where the descent takes milliseconds. The bound is the better of
-        SCIP's and the lone programs' own (:meth:`~.search.points.LonePoints.least_cost`).
-        Where SCIP finds nothing, not even the start, the descent's centres stand if they
-        keep every rule; else the grounder has run out of time, and the core keeps its
-        own."""
+        2: gap 108 %), where the descent takes milliseconds. Then the branch and bound over
+        the buffers' hulls (:mod:`.search.hulls`; option ``hulls``), or SCIP. The bound is
+        the better of the solver's and the lone programs' own
+        (:meth:`~.search.points.LonePoints.least_cost`). Where the solver finds nothing, not
+        even the start, the descent's centres stand if they keep every rule; else the
+        grounder has run out of time, and the core keeps its own."""
         from tamp_grounder_opt.backends import proven
 
         at = {s.step: s.hand_pose[:2] for s in start.steps}
         centres = lone.descend([at[p.step] for p in lone.programs], deadline)
         cost = _centres_at(gm, lone, centres)
         log.debug(f"    lone discs: a start, {cost:.6g} after the descent; one solve from it")
-        outcome = self.solve_once(gm, deadline, kind="table", start=True)
+        if self.options.hulls:
+            outcome = self._hulls(gm, lone, centres, deadline)
+        else:
+            outcome = self.solve_once(gm, deadline, kind="table", start=True)
         if outcome.status == "error":
             return self._stopped(outcome)
         if outcome.status == "infeasible":
@@ -413,6 +427,28 @@ class _OptimizationGrounder(Grounder[OptOptions]):
         if result.status == GroundingStatus.ERROR and outcome.objective is None:
             return GroundingResult(GroundingStatus.TIMEOUT, reason=outcome.reason)
         return result
+
+    def _hulls(
+        self,
+        gm: GroundingModel,
+        lone: LonePoints,
+        centres: list[tuple[float, float]],
+        deadline: float,
+    ) -> Outcome:
+        """:func:`.search.hulls.branch_and_bound` from ``centres``, its incumbent written to
+        ``gm``; its outcome on the program's scale."""
+        from tamp_grounder_opt.search.hulls import branch_and_bound
+
+        started = time.monotonic()
+        solved = branch_and_bound(lone, centres, deadline)
+        outcome = solved.outcome
+        log.debug(
+            f"    hulls: {outcome.status} in {time.monotonic() - started:.2f}s, "
+            f"{solved.nodes} nodes, objective {outcome.objective}, bound {outcome.bound}"
+        )
+        if solved.centres is not None:
+            _centres_at(gm, lone, solved.centres)
+        return outcome
 
     def _polish(self, gm: GroundingModel, deadline: float) -> None:
         """Solve once more with every binary fixed where the solution has it: a solver's

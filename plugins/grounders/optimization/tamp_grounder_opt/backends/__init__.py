@@ -22,7 +22,8 @@ package only, and this is all of it:
   :mod:`.race`) has the two cores it needs;
 - :data:`HIGHS_SEARCH`, :func:`quiet_highs`: HiGHS as the grounder runs it;
   :func:`solve_rows` and :func:`least_cover`, programs handed to HiGHS as arrays (the
-  relaxations over buffers, and the bound from their cuts);
+  relaxations over buffers, and the bound from their cuts); :class:`ConvexQP`, one convex
+  QP solved many times over with other bounds and rows (the nodes of :mod:`..search.hulls`);
 - :func:`points_apart` with :class:`Point`: SCIP on whether points in the plane can stand
   apart (coupled buffers of round objects).
 
@@ -37,9 +38,15 @@ May import: nothing of the other layers (``tamp_core`` and third-party libraries
 tools may import its modules directly.
 """
 
-from tamp_grounder_opt.backends.highs import HIGHS_SEARCH, least_cover, quiet_highs, solve_rows
+from tamp_grounder_opt.backends.highs import (
+    HIGHS_SEARCH,
+    ConvexQP,
+    least_cover,
+    quiet_highs,
+    solve_rows,
+)
 from tamp_grounder_opt.backends.lattice import PACKING_MIN, Box, Side
-from tamp_grounder_opt.backends.outcome import PROOF_GAP, Outcome, Status, proven
+from tamp_grounder_opt.backends.outcome import PROOF_GAP, PROVEN_GAP, Outcome, Status, proven
 from tamp_grounder_opt.backends.program import mark_valid
 from tamp_grounder_opt.backends.race import available_cores
 from tamp_grounder_opt.backends.scip import Point, points_apart
@@ -49,7 +56,9 @@ __all__ = [
     "HIGHS_SEARCH",
     "PACKING_MIN",
     "PROOF_GAP",
+    "PROVEN_GAP",
     "Box",
+    "ConvexQP",
     "Outcome",
     "Point",
     "Side",

@@ -8,9 +8,11 @@ Shared by the Pyomo back end (:mod:`solve`), the programs that call highspy dire
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Mapping, Sequence
 from types import MappingProxyType
+from typing import Literal
 
 import numpy as np
 
@@ -112,3 +114,75 @@ def least_cover(n: int, covers: Sequence[tuple[Sequence[int], float]]) -> float:
         h.addRow(bound, highspy.kHighsInf, len(idx), idx, np.ones(len(idx)))
     h.run()
     return float(h.getInfo().objective_function_value)
+
+
+QP_TOLERANCE = 1e-8
+"""HiGHS's primal and dual feasibility tolerances in :class:`ConvexQP`. At 1e-9 its QP solver
+refused optima whose rows it met to 1.2e-9 ("claims optimality, but with … primal
+infeasibilities": a solve error), on the hulls of rearrange D = 0.6; 1e-8 is ten times
+tighter than its default."""
+QP_RETRY_TOLERANCE = 1e-7
+"""The tolerances of a second try where the first ends in a solve error: HiGHS's defaults. A
+point that misses the rows by that much is still a relaxation's (its value no higher than the
+rows' optimum, to first order), so a bound from it stands."""
+
+
+class ConvexQP:
+    """``min ½ xᵀHx + c·x + const`` over the columns' bounds and rows ``row_lower <= A x``,
+    solved by HiGHS's QP solver, many times over with other bounds and rows: one HiGHS instance
+    kept, the model passed afresh each time. ``hessian`` is positive semidefinite (dense; its
+    lower triangle is passed)."""
+
+    def __init__(self, hessian: np.ndarray, cost: np.ndarray, const: float = 0.0):
+        import highspy
+
+        self.n = len(cost)
+        self.cost, self.const = np.asarray(cost, float), float(const)
+        lower = np.tril(hessian)
+        cols = [np.nonzero(lower[:, j])[0] for j in range(self.n)]
+        self._start = np.cumsum([0] + [len(c) for c in cols]).astype(np.int32)
+        self._index = np.concatenate(cols).astype(np.int32) if cols else np.zeros(0, np.int32)
+        self._value = np.concatenate([lower[c, j] for j, c in enumerate(cols)]).astype(float)
+        self._h = quiet_highs()
+        self._h.setOptionValue("primal_feasibility_tolerance", QP_TOLERANCE)
+        self._h.setOptionValue("dual_feasibility_tolerance", QP_TOLERANCE)
+        self._highspy = highspy
+
+    def solve(
+        self,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        rows: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    ) -> tuple[Literal["optimal", "infeasible", "error"], float, np.ndarray | None]:
+        """The optimum within ``lower <= x <= upper`` and ``rows`` (CSR ``starts``, ``index``,
+        ``value`` and each row's lower side): ``("optimal", value, x)``, ``("infeasible", inf,
+        None)``, or ``("error", nan, None)`` for anything else, which proves nothing. No time
+        limit: HiGHS counts one against the instance's time over all its runs, and these
+        programs (tens of columns) take a millisecond; the caller watches its deadline between
+        them."""
+        hs, h = self._highspy, self._h
+        h.clearModel()
+        h.addVars(self.n, lower, upper)
+        h.changeColsCost(self.n, np.arange(self.n, dtype=np.int32), self.cost)
+        starts, index, value, row_lower = rows
+        if len(row_lower):
+            upper_side = np.full(len(row_lower), hs.kHighsInf)
+            h.addRows(len(row_lower), row_lower, upper_side, len(index), starts, index, value)
+        if len(self._value):
+            kind = hs.HessianFormat.kTriangular
+            h.passHessian(self.n, len(self._value), kind, self._start, self._index, self._value)
+        h.run()
+        status = h.getModelStatus()
+        if status == hs.HighsModelStatus.kSolveError:  # see QP_TOLERANCE: once more, looser
+            for name in ("primal_feasibility_tolerance", "dual_feasibility_tolerance"):
+                h.setOptionValue(name, QP_RETRY_TOLERANCE)
+            h.run()
+            status = h.getModelStatus()
+            for name in ("primal_feasibility_tolerance", "dual_feasibility_tolerance"):
+                h.setOptionValue(name, QP_TOLERANCE)
+        if status == hs.HighsModelStatus.kOptimal:
+            x = np.array(h.getSolution().col_value)
+            return "optimal", h.getInfo().objective_function_value + self.const, x
+        if status == hs.HighsModelStatus.kInfeasible:
+            return "infeasible", math.inf, None
+        return "error", math.nan, None

@@ -178,12 +178,13 @@ def _candidates(target, centres, reach, box) -> np.ndarray:
             h = r * r - (y - cy) ** 2
             if h >= 0:
                 out += [(cx + math.sqrt(h), y), (cx - math.sqrt(h), y)]
-    out += _circle_pairs(centres, reach)
+    out += circle_pairs(centres, reach)
     return np.array(out, dtype=float).reshape(-1, 2)
 
 
-def _circle_pairs(centres: np.ndarray, reach: np.ndarray) -> list[tuple[float, float]]:
-    """The intersection points of every pair of circles."""
+def circle_pairs(centres: np.ndarray, reach: np.ndarray) -> list[tuple[float, float]]:
+    """The intersection points of every pair of circles (also the vertices of
+    :mod:`.hulls`)."""
     n = len(reach)
     if n < 2:
         return []
