@@ -36,12 +36,15 @@ loop's incumbent, its seed 4 run again at ``dee0315``, where each run is supervi
 the grounder runs out of time, and the greedy's states told apart by cells; D = 0.3,
 n = 50, the stretch, from ``runs-n50.jsonl`` at ``bfcfefe``; then ``runs-start-d60.jsonl``
 at ``3a093cd``, the greedy's poses as the grounder's start; then
-``runs-portfolio-d60.jsonl`` at ``64fda27``, the greedy twice as fast, with four searches).
+``runs-portfolio-d60.jsonl`` at ``64fda27``, the greedy twice as fast, with four searches;
+then ``runs-hulls-d60.jsonl`` at ``118e0a4``, the greedy's groundings by the branch and bound
+over hulls).
 ``rearrange-fresh``: the same cells on seeds 100-109, which nothing was tuned on
 (``runs-multistay-fresh.jsonl``; D = 0.6 from ``runs-incumbent-d60-fresh.jsonl`` at
 ``dee0315``, then ``runs-own-d60-fresh.jsonl`` at ``a165ea2``, then
 ``runs-start-d60-fresh.jsonl`` at ``9fab376``, the greedy's poses as the grounder's start,
-then ``runs-portfolio-d60-fresh.jsonl`` at ``64fda27``). With
+then ``runs-portfolio-d60-fresh.jsonl`` at ``64fda27``, then ``runs-hulls-d60-fresh.jsonl``
+at ``118e0a4``). With
 ``--table-i`` the same records are printed in Table I's layout as well, as ``tamp bench``
 writes ``table.md`` (:func:`tamp_core.bench.table.table_markdown`).
 """
@@ -88,6 +91,7 @@ RUNS = {
         ROOT / "docs/data/rearrange/runs-n50.jsonl",
         ROOT / "docs/data/rearrange/runs-start-d60.jsonl",
         ROOT / "docs/data/rearrange/runs-portfolio-d60.jsonl",
+        ROOT / "docs/data/rearrange/runs-hulls-d60.jsonl",
     ),
     "rearrange-fresh": (
         ROOT / "docs/data/rearrange/runs-multistay-fresh.jsonl",
@@ -95,6 +99,7 @@ RUNS = {
         ROOT / "docs/data/rearrange/runs-own-d60-fresh.jsonl",
         ROOT / "docs/data/rearrange/runs-start-d60-fresh.jsonl",
         ROOT / "docs/data/rearrange/runs-portfolio-d60-fresh.jsonl",
+        ROOT / "docs/data/rearrange/runs-hulls-d60-fresh.jsonl",
     ),
     "table-i": (ROOT / "docs/data/table-i/runs-0-49.jsonl",),
     "table-i-fresh": (ROOT / "docs/data/table-i/runs-10000-10049.jsonl",),

@@ -121,6 +121,11 @@ QP_TOLERANCE = 1e-8
 refused optima whose rows it met to 1.2e-9 ("claims optimality, but with … primal
 infeasibilities": a solve error), on the hulls of rearrange D = 0.6; 1e-8 is ten times
 tighter than its default."""
+QP_LIMIT = 2.0
+"""The longest one :meth:`ConvexQP.solve` may take, in seconds. These QPs (tens of columns, a
+few hundred rows) take a millisecond, but HiGHS's QP solver ran one for minutes (rearrange
+D = 0.6 seed 106, 717 s of a 300 s run, and a test draw), so a long one is cut off and
+proves nothing."""
 QP_RETRY_TOLERANCE = 1e-7
 """The tolerances of a second try where the first ends in a solve error: HiGHS's defaults. A
 point that misses the rows by that much is still a relaxation's (its value no higher than the
@@ -153,13 +158,14 @@ class ConvexQP:
         lower: np.ndarray,
         upper: np.ndarray,
         rows: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+        time_limit: float,
     ) -> tuple[Literal["optimal", "infeasible", "error"], float, np.ndarray | None]:
         """The optimum within ``lower <= x <= upper`` and ``rows`` (CSR ``starts``, ``index``,
         ``value`` and each row's lower side): ``("optimal", value, x)``, ``("infeasible", inf,
-        None)``, or ``("error", nan, None)`` for anything else, which proves nothing. No time
-        limit: HiGHS counts one against the instance's time over all its runs, and these
-        programs (tens of columns) take a millisecond; the caller watches its deadline between
-        them."""
+        None)``, or ``("error", nan, None)`` for anything else, which proves nothing: a solve
+        longer than ``time_limit`` seconds (or :data:`QP_LIMIT`) among them. HiGHS counts its
+        ``time_limit`` against the instance's run time over all its solves, so the limit is
+        set from that sum."""
         hs, h = self._highspy, self._h
         h.clearModel()
         h.addVars(self.n, lower, upper)
@@ -171,6 +177,8 @@ class ConvexQP:
         if len(self._value):
             kind = hs.HessianFormat.kTriangular
             h.passHessian(self.n, len(self._value), kind, self._start, self._index, self._value)
+        limit = max(min(time_limit, QP_LIMIT), 1e-3)
+        h.setOptionValue("time_limit", h.getRunTime() + limit)
         h.run()
         status = h.getModelStatus()
         if status == hs.HighsModelStatus.kSolveError:  # see QP_TOLERANCE: once more, looser

@@ -58,6 +58,10 @@ is within :data:`NEAR` of keeping every disc tries it always."""
 NEAR = 1e-7
 RESTRICT_ROUNDS = 10
 """At most this many tangent restrictions in a row, each from the last one's point."""
+MIN_SIDE = 1e-6
+"""A box no longer than this is not split: its hull misses its region by a sagitta under
+1e-12 m, so a QP point that still enters a disc does so by the solver's tolerance. Such a
+node is set aside, its bound kept in the search's (:meth:`_Search.run`), which ends."""
 CACHE = 200_000
 """Hulls kept (one per box a buffer or a coupled pair has had); the cache is emptied when
 full."""
@@ -78,8 +82,66 @@ def branch_and_bound(
     lone: LonePoints, start: Sequence[tuple[float, float]] | None, deadline: float
 ) -> Solved:
     """The optimum of ``lone``'s whole program (see the module), from the feasible centres
-    ``start`` (one per program; None: none known), by ``deadline`` (monotonic)."""
-    return _Search(lone).run(start, deadline)
+    ``start`` (one per program; None: none known), by ``deadline`` (monotonic).
+
+    The program falls apart into the components that moves and couplings join, each solved on
+    its own (a lone buffer exactly, by :meth:`PointProgram.solve`): where two independent
+    buffers each have a ring of optima (the mean of its moves' ends at a disc's centre), one
+    search over both would cover the product of the rings with boxes (a hypothesis draw: 44 000
+    nodes in 60 s, unfinished), two searches cover one ring each."""
+    steps_of = [p.step for p in lone.programs]
+    at = {} if start is None else dict(zip(steps_of, start, strict=True))
+    parts = []
+    for steps in _parts(lone):
+        part = _part(lone, steps)
+        if len(steps) == 1:
+            (program,) = part.programs
+            centre = program.solve()
+            if centre is None:
+                return Solved(Outcome("infeasible", reason="a buffer has no place"), None, 0)
+            value = program.cost(centre)
+            parts.append((steps, Solved(Outcome("optimal", value, value), [centre], 0)))
+            continue
+        begin = [at[t] for t in steps] if start is not None else None
+        solved = _Search(part).run(begin, deadline)
+        if solved.outcome.status == "infeasible":
+            return solved
+        parts.append((steps, solved))
+    return _joined(lone, parts)
+
+
+def _parts(lone: LonePoints) -> list[list[int]]:
+    """The steps of the buffers that moves and couplings join, component by component."""
+    linked = {p.step: {p.step} for p in lone.programs}
+    for a, b in [c.steps for c in lone.couplings] + [(a, b) for a, b, _ in lone.joins]:
+        merged = linked[a] | linked[b]
+        for t in merged:
+            linked[t] = merged
+    return sorted({tuple(sorted(c)) for c in linked.values()}, key=lambda c: c[0])
+
+
+def _part(lone: LonePoints, steps: Sequence[int]) -> LonePoints:
+    inside = set(steps)
+    return LonePoints(
+        [p for p in lone.programs if p.step in inside],
+        [c for c in lone.couplings if c.steps[0] in inside],
+        tuple(j for j in lone.joins if j[0] in inside),
+    )
+
+
+def _joined(lone: LonePoints, parts: list[tuple[Sequence[int], Solved]]) -> Solved:
+    """The parts' outcomes as one: optimal if each is, their objectives and bounds summed."""
+    nodes = sum(s.nodes for _, s in parts)
+    if any(s.centres is None for _, s in parts):
+        return Solved(Outcome("timeout", reason="no feasible point found"), None, nodes)
+    found = {t: c for steps, s in parts for t, c in zip(steps, s.centres or (), strict=True)}
+    centres = [found[p.step] for p in lone.programs]
+    value = sum(s.outcome.objective or 0.0 for _, s in parts)
+    if all(s.outcome.status == "optimal" for _, s in parts):
+        return Solved(Outcome("optimal", value, value), centres, nodes)
+    bound = sum(s.outcome.bound or 0.0 for _, s in parts)
+    why = next(s.outcome.reason for _, s in parts if s.outcome.status != "optimal")
+    return Solved(Outcome("timeout", value, bound, why), centres, nodes)
 
 
 class _Search:
@@ -174,9 +236,9 @@ class _Search:
                 parts.append(([2 * a, 2 * a + 1, 2 * b, 2 * b + 1], rows))
         return boxes, _csr(parts)
 
-    def solve(self, boxes: np.ndarray, rows):
+    def solve(self, boxes: np.ndarray, rows, deadline: float):
         lower, upper = boxes[:, [0, 2]].reshape(-1), boxes[:, [1, 3]].reshape(-1)
-        status, value, x = self.qp.solve(lower, upper, rows)
+        status, value, x = self.qp.solve(lower, upper, rows, deadline - time.monotonic())
         return status, value, None if x is None else x.reshape(-1, 2)
 
     # ---- incumbents
@@ -189,7 +251,7 @@ class _Search:
         for _ in range(RESTRICT_ROUNDS):
             if time.monotonic() >= deadline:
                 break
-            got = self.solve(self.boxes, self._tangents(x))
+            got = self.solve(self.boxes, self._tangents(x), deadline)
             if got[0] != "optimal":
                 break
             y = np.clip(got[2], self.boxes[:, [0, 2]], self.boxes[:, [1, 3]])
@@ -241,10 +303,11 @@ class _Search:
         root = self.relax(self.boxes)
         if root is None:
             return Solved(Outcome("infeasible", reason="a buffer has no place"), None, 0)
-        status, value, x = self.solve(*root)
+        status, value, x = self.solve(*root, deadline)
         if status == "infeasible":
             return Solved(Outcome("infeasible", reason="no places apart"), None, 0)
         open_: list = []
+        aside = math.inf  # the least bound of nodes too small to split (MIN_SIDE)
         count = nodes = 0
         if status == "optimal":
             open_.append((value, 0, root[0], x))
@@ -275,11 +338,14 @@ class _Search:
                 if best is not None:
                     boxes = self._tightened(boxes, x, best[0] - lb)
                 children = self._split(boxes, x, worst)
+                if not children:
+                    aside = min(aside, lb)
+                    continue
             for child in children:
                 relaxed = self.relax(child)
                 if relaxed is None:
                     continue
-                status, value, y = self.solve(*relaxed)
+                status, value, y = self.solve(*relaxed, deadline)
                 if status == "infeasible":
                     continue
                 if status != "optimal":
@@ -287,7 +353,7 @@ class _Search:
                 if best is None or value < best[0] - _gap(best[0]):
                     count += 1
                     heapq.heappush(open_, (value, count, relaxed[0], y))
-        return self._solved(best, open_, nodes)
+        return self._solved(best, open_, aside, nodes)
 
     def _tightened(self, boxes: np.ndarray, x: np.ndarray, slack: float) -> np.ndarray:
         """``boxes`` cut to where a point of the node can cost less than the incumbent.
@@ -320,7 +386,7 @@ class _Search:
     def _split(self, boxes: np.ndarray, x: np.ndarray | None, worst: int) -> list[np.ndarray]:
         """The two halves of the box of the buffer that enters disc ``worst`` (of a coupling:
         the one of the two with the longer side), cut at ``x``; without a point, the longest
-        box cut in the middle."""
+        box cut in the middle. None when that box is within :data:`MIN_SIDE`."""
         n = len(self.disc_of)
         if x is None:
             i = int(np.argmax([_side(b) for b in boxes]))
@@ -330,6 +396,8 @@ class _Search:
             a, b = int(self.pair_a[worst - n]), int(self.pair_b[worst - n])
             i = a if _side(boxes[a]) >= _side(boxes[b]) else b
         x0, x1, y0, y1 = boxes[i]
+        if _side(boxes[i]) <= MIN_SIDE:
+            return []
         axis = 0 if x1 - x0 >= y1 - y0 else 1
         lo, hi = boxes[i][2 * axis], boxes[i][2 * axis + 1]
         at = (lo + hi) / 2 if x is None else x[i, axis]
@@ -339,8 +407,8 @@ class _Search:
         above[i, 2 * axis] = cut
         return [below, above]
 
-    def _solved(self, best, open_, nodes: int) -> Solved:
-        bound = open_[0][0] if open_ else math.inf
+    def _solved(self, best, open_, aside: float, nodes: int) -> Solved:
+        bound = min(aside, open_[0][0] if open_ else math.inf)
         if best is None:
             if math.isinf(bound) and bound > 0:
                 return Solved(Outcome("infeasible", reason="every node pruned"), None, nodes)
@@ -350,7 +418,8 @@ class _Search:
         bound = min(bound, value)
         if bound >= value - _gap(value):
             return Solved(Outcome("optimal", value, value), centres, nodes)
-        return Solved(Outcome("timeout", value, max(bound, 0.0), "time limit"), centres, nodes)
+        why = "time limit" if open_ else "nodes too small to split (the QP solver's tolerance)"
+        return Solved(Outcome("timeout", value, max(bound, 0.0), why), centres, nodes)
 
 
 def _gap(value: float) -> float:
