@@ -25,6 +25,7 @@ from tamp_core.greedy import greedy_rearrangement
 from tamp_core.grounding import GroundingStatus
 from tamp_core.plan import solved_plan
 from tamp_core.validate import validate
+from tests.plugins.grounders.optimization.test_points import _feasible
 
 FAR = 1e9
 LIMIT = 20.0
@@ -117,21 +118,6 @@ def _scip(lone: LonePoints) -> tuple[str, float | None]:
     return "optimal", m.getObjVal()
 
 
-def _keeps(lone: LonePoints, centres) -> bool:
-    at = {p.step: c for p, c in zip(lone.programs, centres, strict=True)}
-    for p in lone.programs:
-        (x, y), (x0, x1, y0, y1) = at[p.step], p.inner
-        if not (x0 - 1e-9 <= x <= x1 + 1e-9 and y0 - 1e-9 <= y <= y1 + 1e-9):
-            return False
-        if any(math.hypot(x - d.x, y - d.y) < d.reach - 1e-9 for d in p.discs):
-            return False
-    return all(
-        math.hypot(at[a][0] - at[b][0], at[a][1] - at[b][1]) >= c.reach - 1e-9
-        for c in lone.couplings
-        for a, b in [c.steps]
-    )
-
-
 @settings(max_examples=25, deadline=None, derandomize=True, phases=NO_SHRINK)
 @given(programs())
 def test_the_branch_and_bound_and_scip_agree_on_status_and_optimum(lone):
@@ -143,12 +129,12 @@ def test_the_branch_and_bound_and_scip_agree_on_status_and_optimum(lone):
     tolerance = 1e-6 * max(1, optimum or 0.0) + 1e-7  # PROVEN_GAP, absolute below 1; SCIP's
     if solved.outcome.status == "timeout" and status == "optimal":
         assert solved.outcome.bound - tolerance <= optimum <= solved.outcome.objective + tolerance
-        assert _keeps(lone, solved.centres)
+        assert _feasible(lone, solved.centres)
         return
     assert solved.outcome.status == status
     if status == "optimal":
         assert solved.outcome.objective == pytest.approx(optimum, abs=tolerance)
-        assert _keeps(lone, solved.centres)
+        assert _feasible(lone, solved.centres)
         at = {p.step: c for p, c in zip(lone.programs, solved.centres, strict=True)}
         assert lone.cost(at) == pytest.approx(solved.outcome.objective, abs=1e-12)
 
@@ -160,7 +146,7 @@ def test_the_bound_is_below_every_feasible_point_sampled(lone, seed):
     costs less; and the incumbent is never dearer than the start it was given."""
     rng = np.random.default_rng(seed)
     points = rng.uniform(-0.5, 0.5, size=(4000, len(lone.programs), 2))
-    feasible = [c for c in points if _keeps(lone, c)]
+    feasible = [c for c in points if _feasible(lone, c)]
     start = feasible[0] if feasible else None
     for limit in (0.0, 0.05):
         solved = branch_and_bound(lone, start, time.monotonic() + limit)
@@ -174,7 +160,7 @@ def test_the_bound_is_below_every_feasible_point_sampled(lone, seed):
         if start is not None:
             at = {p.step: tuple(xy) for p, xy in zip(lone.programs, start, strict=True)}
             assert solved.outcome.objective <= lone.cost(at) + 1e-12
-            assert _keeps(lone, solved.centres)
+            assert _feasible(lone, solved.centres)
 
 
 @settings(max_examples=40, deadline=None, derandomize=True)

@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tamp_grounder_opt.backends import PROVEN_GAP, ConvexQP, Outcome
-from tamp_grounder_opt.search.points import LonePoints, circle_pairs
+from tamp_grounder_opt.search.points import LonePoints, circle_pairs, components, edge_points
 
 FEASIBLE = 1e-9
 """How far a point may enter a disc and still keep it: far below the discs' reach margin
@@ -111,13 +111,12 @@ def branch_and_bound(
 
 
 def _parts(lone: LonePoints) -> list[list[int]]:
-    """The steps of the buffers that moves and couplings join, component by component."""
-    linked = {p.step: {p.step} for p in lone.programs}
-    for a, b in [c.steps for c in lone.couplings] + [(a, b) for a, b, _ in lone.joins]:
-        merged = linked[a] | linked[b]
-        for t in merged:
-            linked[t] = merged
-    return sorted({tuple(sorted(c)) for c in linked.values()}, key=lambda c: c[0])
+    """The steps of the buffers that moves and couplings join, component by component (a
+    buffer joined to none alone)."""
+    pairs = {c.steps: 0.0 for c in lone.couplings} | {(a, b): 0.0 for a, b, _ in lone.joins}
+    joined = components(pairs)
+    alone = {p.step for p in lone.programs} - {t for c in joined for t in c}
+    return sorted(joined + [[t] for t in alone], key=lambda c: c[0])
 
 
 def _part(lone: LonePoints, steps: Sequence[int]) -> LonePoints:
@@ -134,7 +133,7 @@ def _joined(lone: LonePoints, parts: list[tuple[Sequence[int], Solved]]) -> Solv
     nodes = sum(s.nodes for _, s in parts)
     if any(s.centres is None for _, s in parts):
         return Solved(Outcome("timeout", reason="no feasible point found"), None, nodes)
-    found = {t: c for steps, s in parts for t, c in zip(steps, s.centres or (), strict=True)}
+    found = {t: c for steps, s in parts if s.centres for t, c in zip(steps, s.centres, strict=True)}
     centres = [found[p.step] for p in lone.programs]
     value = sum(s.outcome.objective or 0.0 for _, s in parts)
     if all(s.outcome.status == "optimal" for _, s in parts):
@@ -272,7 +271,7 @@ class _Search:
             flat = norm < 1e-12
             q = np.where(flat[:, None], [1.0, 0.0], q)
             parts.append(q / np.where(flat, 1.0, norm)[:, None])
-        (nd, npair), n = parts, len(d) + len(p)
+        nd, npair = parts
         starts = np.concatenate([np.arange(len(d)) * 2, 2 * len(d) + np.arange(len(p)) * 4])
         index = np.concatenate(
             [
@@ -289,7 +288,6 @@ class _Search:
                 self.pair_reach + TANGENT_MARGIN,
             ]
         )
-        assert len(lower) == n
         return starts.astype(np.int32), index.astype(np.int32), value, lower
 
     # ---- the search
@@ -477,15 +475,7 @@ def _vertices(box: tuple, centres: np.ndarray, reach: np.ndarray) -> np.ndarray:
         if np.any(far < reach):
             return np.zeros((0, 2))  # one disc covers the box
     out = [(x0, y0), (x0, y1), (x1, y0), (x1, y1)]
-    for (cx, cy), r in zip(centres, reach, strict=True):
-        for x in (x0, x1):
-            h = r * r - (x - cx) ** 2
-            if h >= 0:
-                out += [(x, cy + math.sqrt(h)), (x, cy - math.sqrt(h))]
-        for y in (y0, y1):
-            h = r * r - (y - cy) ** 2
-            if h >= 0:
-                out += [(cx + math.sqrt(h), y), (cx - math.sqrt(h), y)]
+    out += edge_points(centres, reach, box)
     out += circle_pairs(centres, reach)
     points = np.array(out, dtype=float)
     inside = (

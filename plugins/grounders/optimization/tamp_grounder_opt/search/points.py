@@ -170,6 +170,17 @@ def _candidates(target, centres, reach, box) -> np.ndarray:
             ]
         else:  # the target at the centre: every point of the circle is as near
             out += [(cx + r, cy), (cx - r, cy), (cx, cy + r), (cx, cy - r)]
+    out += edge_points(centres, reach, box)
+    out += circle_pairs(centres, reach)
+    return np.array(out, dtype=float).reshape(-1, 2)
+
+
+def edge_points(centres, reach, box) -> list[tuple[float, float]]:
+    """Where each circle meets the lines of the box's edges (also the vertices of
+    :mod:`.hulls`)."""
+    x0, x1, y0, y1 = box
+    out: list[tuple[float, float]] = []
+    for (cx, cy), r in zip(centres, reach, strict=True):
         for x in (x0, x1):
             h = r * r - (x - cx) ** 2
             if h >= 0:
@@ -178,8 +189,7 @@ def _candidates(target, centres, reach, box) -> np.ndarray:
             h = r * r - (y - cy) ** 2
             if h >= 0:
                 out += [(cx + math.sqrt(h), y), (cx - math.sqrt(h), y)]
-    out += circle_pairs(centres, reach)
-    return np.array(out, dtype=float).reshape(-1, 2)
+    return out
 
 
 def circle_pairs(centres: np.ndarray, reach: np.ndarray) -> list[tuple[float, float]]:
@@ -395,7 +405,7 @@ class LonePoints:
         if any(g not in at and g not in coupled for g in groups):
             return None
         reach = {c.steps: c.reach for g in groups if (c := coupled.get(g)) is not None}
-        part_of = {t: i for i, ts in enumerate(_components(reach)) for t in ts}
+        part_of = {t: i for i, ts in enumerate(components(reach)) for t in ts}
         split: dict[object, list[Group]] = {}
         for g in groups:
             t = coupled[g].steps[0] if g in coupled else at[g]
@@ -437,7 +447,7 @@ def _apart(
         gap = np.linalg.norm(points[a][:, None, :] - points[b][None, :, :], axis=2)
         if not (gap >= r - EPS).any():
             return False, []  # these two alone have no places apart
-    larger = [c for c in _components(reach) if len(c) > 2]
+    larger = [c for c in components(reach) if len(c) > 2]
     undecided = [c for c in larger if not _search(points, reach, c)]
     return (None if undecided else True), undecided
 
@@ -454,8 +464,9 @@ def _solve_apart(
     return points_apart(points, [(*c.steps, c.reach) for c in couplings], deadline)
 
 
-def _components(reach: dict[tuple[int, int], float]) -> list[list[int]]:
-    """The connected components of the buffers joined by couplings."""
+def components(reach: dict[tuple[int, int], float]) -> list[list[int]]:
+    """The connected components of the buffers joined by couplings (by any pairs: the keys;
+    also :mod:`.hulls`'s parts)."""
     linked: dict[int, set[int]] = {}
     for a, b in reach:
         linked.setdefault(a, set()).add(b)
