@@ -30,12 +30,22 @@ EXIT_BROKEN_PIPE = 141
 SIGPIPE: the command's work, its files included, is done up to that point."""
 
 
+DEADLINE_COMMANDS = ("solve", "bench")
+"""The commands whose runs keep a deadline, which warn where the scheduler defeats it."""
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     started = time.monotonic()  # a solve's timeout counts from here: set-up is part of it
     parser = _parser()
     args = parser.parse_args(argv)
     args.started = started
     args.traceback = debugging(args)
+    if args.command in DEADLINE_COMMANDS:
+        from tamp_core.supervise import scheduling_hazard
+
+        hazard = scheduling_hazard()
+        if hazard is not None:
+            print(f"tamp: warning: {hazard}", file=sys.stderr)
     try:
         return args.run(args)
     except InputError as err:

@@ -35,6 +35,31 @@ timeout keeps its own statistics and message."""
 PR_SET_PDEATHSIG = 1
 
 
+SCHEDULING_HAZARD = (
+    "this process runs at first-in-first-out real-time priority (SCHED_FIFO, `chrt -f`), "
+    "where a thread that computes keeps its core from every thread of the same priority: a "
+    "solver's own timer, the supervising parent and the bench's runner then cannot run, and "
+    "no deadline holds; for a benchmark pinned to a core use round-robin (`chrt -r`)"
+)
+
+
+def scheduling_hazard() -> str | None:
+    """:data:`SCHEDULING_HAZARD` when this process runs under ``SCHED_FIFO``, else None.
+
+    Found on a benchmark pinned to one core at ``chrt -f``: the SMT planner's z3 check, in its
+    worker thread, never yielded the core, and the run went minutes past its timeout
+    (design notes, "Deadlines by a supervising parent"). The kernel's scheduler is beyond any
+    deadline of ours, so the commands that keep deadlines say so before they start."""
+    policy_of = getattr(os, "sched_getscheduler", None)
+    fifo = getattr(os, "SCHED_FIFO", None)
+    if policy_of is None or fifo is None:
+        return None
+    try:
+        return SCHEDULING_HAZARD if policy_of(0) == fifo else None
+    except OSError:
+        return None
+
+
 class Overran(Exception):
     """The work did not end by its deadline plus the grace period, and was killed."""
 

@@ -246,3 +246,46 @@ def test_a_forked_child_not_needed_is_stopped_and_collected():
     child.stop()
     assert children() <= before
     assert not child.ready() and child.answer() is None
+
+
+def _under(policy: str, argv: list[str]) -> subprocess.CompletedProcess:
+    """``argv`` run by ``chrt`` at real-time ``policy`` (``-f``, ``-r``) priority 1; the test
+    is skipped where the kernel or the user may not set it."""
+    try:
+        done = subprocess.run(
+            ["chrt", policy, "1", *argv], capture_output=True, text=True, timeout=60
+        )
+    except FileNotFoundError:
+        pytest.skip("chrt (util-linux) is not installed")
+    if "failed to set pid" in done.stderr or "Operation not permitted" in done.stderr:
+        pytest.skip("real-time priority is not permitted here")
+    return done
+
+
+@pytest.mark.parametrize("command", ["solve", "bench"])
+def test_solve_and_bench_warn_under_fifo_scheduling_and_not_under_round_robin(command, tmp_path):
+    """Under SCHED_FIFO no deadline holds (a computing thread keeps its core from the timer
+    and the supervisor), so ``tamp solve`` and ``tamp bench`` say so first; round-robin
+    shares the core, and they stay silent. Each then fails on its bad argument as it would."""
+    from tests.installed import tamp_command
+
+    argv = {
+        "solve": [str(tamp_command()), "solve", str(tmp_path / "missing.yaml")],
+        "bench": [str(tamp_command()), "bench", "--suite", "nope", "--out", str(tmp_path / "b")],
+    }[command]
+    fifo, round_robin = _under("-f", argv), _under("-r", argv)
+    assert fifo.returncode == round_robin.returncode == 2
+    warning = f"tamp: warning: {supervise.SCHEDULING_HAZARD}\n"
+    assert fifo.stderr.startswith(warning)
+    assert fifo.stderr[len(warning) :] == round_robin.stderr
+    assert "warning" not in round_robin.stderr
+
+
+def test_the_hazard_is_this_process_policy():
+    """In the test's own process (ordinary scheduling) there is no hazard; in a child at
+    SCHED_FIFO there is."""
+    if os.sched_getscheduler(0) == os.SCHED_FIFO:
+        pytest.skip("the tests themselves run under SCHED_FIFO")
+    assert supervise.scheduling_hazard() is None
+    code = "from tamp_core.supervise import scheduling_hazard as h; print(h() is not None)"
+    assert _under("-f", [sys.executable, "-c", code]).stdout.strip() == "True"

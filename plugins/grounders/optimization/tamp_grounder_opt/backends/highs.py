@@ -123,9 +123,10 @@ infeasibilities": a solve error), on the hulls of rearrange D = 0.6; 1e-8 is ten
 tighter than its default."""
 QP_LIMIT = 2.0
 """The longest one :meth:`ConvexQP.solve` may take, in seconds. These QPs (tens of columns, a
-few hundred rows) take a millisecond, but HiGHS's QP solver ran one for minutes (rearrange
-D = 0.6 seed 106, 717 s of a 300 s run, and a test draw), so a long one is cut off and
-proves nothing."""
+few hundred rows) take a millisecond, but HiGHS's QP solver ran one for minutes on a test
+draw, so a long one is cut off and proves nothing. (Rearrange D = 0.6 seed 106 running 717 s
+of a 300 s benchmark was first put down to this too; that run was under ``chrt -f``, which
+defeats every deadline: design notes, "Deadlines by a supervising parent".)"""
 QP_RETRY_TOLERANCE = 1e-7
 """The tolerances of a second try where the first ends in a solve error: HiGHS's defaults. A
 point that misses the rows by that much is still a relaxation's (its value no higher than the
