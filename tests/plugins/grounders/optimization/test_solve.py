@@ -211,3 +211,58 @@ def test_a_node_limit_says_it_was_a_node_limit():
     outcome = run(make_solver("scip"), "scip", _program(*BRANCHING), 60, nodes=1)
     assert outcome.status in ("feasible", "timeout")
     assert "node limit" in outcome.reason and "time" not in outcome.reason
+
+
+def _one_side_chosen(chosen: float):
+    """The row "one side of the pair" over four selectors, the second fixed at ``chosen``."""
+    import pyomo.environ as pyo
+
+    m = pyo.ConcreteModel()
+    m.d = pyo.Var(range(4), domain=pyo.Binary)
+    m.x = pyo.Var(bounds=(0, 1))
+    m.one_side = pyo.Constraint(expr=sum(m.d[k] for k in range(4)) >= 1)
+    m.near = pyo.Constraint(expr=m.x >= 0.5 * m.d[1])
+    for k in range(4):
+        m.d[k].fix(0.0)
+    m.d[1].fix(chosen)
+    m.objective = pyo.Objective(expr=m.x)
+    return m
+
+
+def test_a_loaded_solution_leaves_each_fixed_variable_at_its_fixed_value():
+    """HiGHS returned a binary the polish had fixed at 1 as 0.9999999999999997 (OP-9 seed 10);
+    whatever a solution says of a fixed variable, the variable keeps the value it was fixed
+    at, and the free ones take the solution's."""
+    from tamp_grounder_opt.backends.solve import keeping_fixed_values
+
+    m = _one_side_chosen(1.0)
+
+    def load():  # what HiGHS's loader did: every column's value, fixed ones included
+        m.d[1].set_value(0.9999999999999997, skip_validation=True)
+        m.x.set_value(0.5)
+
+    keeping_fixed_values(m, load)
+    assert m.d[1].value == 1.0 and m.x.value == 0.5
+    assert [m.d[k].value for k in (0, 2, 3)] == [0.0, 0.0, 0.0]
+
+
+def test_a_highs_solve_of_a_fixed_program_keeps_the_fixed_values():
+    """The same through a real HiGHS solve, the polish's way (the binaries fixed, the
+    persistent interface told only the variables changed)."""
+    from tamp_grounder_opt.backends import make_solver, run
+
+    m = _one_side_chosen(1.0)
+    solver = make_solver("highs")
+    got = run(solver, "highs", m, 60.0, vars_only=True)
+    assert got.status == "optimal" and got.objective == pytest.approx(0.5)
+    assert [m.d[k].value for k in range(4)] == [0.0, 1.0, 0.0, 0.0]
+
+
+def test_the_size_of_a_program_whose_fixed_row_misses_by_a_rounding_is_still_counted():
+    """``-vv`` logs each program's size through Pyomo's standard-form writer, which calls a
+    row whose variables are all fixed "trivially infeasible" when it misses its bound by
+    3e-16: the log counts the rows instead, and the solve goes on (it ended in an error)."""
+    from tamp_grounder_opt.tools.export import program_size
+
+    assert program_size(_one_side_chosen(0.9999999999999997)) == (5, 2, 4)
+    assert program_size(_one_side_chosen(1.0))[1] == 1  # the standard form drops the fixed row

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager, suppress
 from types import MappingProxyType
 
@@ -294,7 +294,7 @@ def _solved(solver, name, model, time_limit, gap, options, start, vars_only) -> 
         return Outcome("infeasible")
     has_solution = res.solution_status in (SolutionStatus.optimal, SolutionStatus.feasible)
     if has_solution:
-        res.solution_loader.load_vars()
+        keeping_fixed_values(model, res.solution_loader.load_vars)
     if tc == TerminationCondition.convergenceCriteriaSatisfied and has_solution:
         inc, bound = res.incumbent_objective, res.objective_bound
         optimal = gap == 0.0 and proven(inc, bound)
@@ -306,6 +306,22 @@ def _solved(solver, name, model, time_limit, gap, options, start, vars_only) -> 
             return Outcome("feasible", res.incumbent_objective, res.objective_bound, limit)
         return Outcome("timeout", reason=f"{limit} reached inside the solver")
     return Outcome("error", reason=f"{name}: termination {tc.name}")
+
+
+def keeping_fixed_values(model, load: Callable[[], object]) -> None:
+    """``load()`` a solution into ``model``, every fixed variable then set back to the value
+    it was fixed at.
+
+    HiGHS, given a fixed variable as a column with equal bounds, returns that column's value
+    as its arithmetic left it: the polish of OP-9 seed 10 fixed a binary at 1 and got
+    0.9999999999999997 back. The grounding read from it was right, but its row "one side of
+    the pair" no longer held exactly, and Pyomo's standard-form writer (the program's size in
+    ``-vv``'s log, ``--export-programs``, CP-SAT's translation) raised "trivially
+    infeasible constraint": the solve ended in an error."""
+    fixed = [(v, v.value) for v in model.component_data_objects(pyo.Var) if v.fixed]
+    load()
+    for var, value in fixed:
+        var.set_value(value, skip_validation=True)
 
 
 def _start_every_value(solver, model) -> None:

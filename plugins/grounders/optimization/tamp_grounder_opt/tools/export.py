@@ -35,7 +35,7 @@ import time
 from pathlib import Path
 
 import pyomo.environ as pyo
-from pyomo.common.errors import InvalidExpressionError
+from pyomo.common.errors import InfeasibleConstraintException, InvalidExpressionError
 from pyomo.core.expr.visitor import identify_variables
 
 from tamp_core.errors import InputError
@@ -121,8 +121,10 @@ def program_size(model) -> Size:
     """``model``'s active program's :data:`Size`, counted as its export counts it."""
     try:
         return _size(from_pyomo(model))
-    except InvalidExpressionError:  # quadratic
-        return _quadratic_size(model)
+    except (InvalidExpressionError, InfeasibleConstraintException):
+        # quadratic; or a row with every variable fixed that misses its bounds (by a
+        # rounding, or a fixing that is infeasible: a size is still a size)
+        return _counted_size(model)
 
 
 def _size(lp) -> Size:
@@ -130,7 +132,9 @@ def _size(lp) -> Size:
     return columns, rows, int(lp.binaries().sum())
 
 
-def _quadratic_size(model) -> Size:
+def _counted_size(model) -> Size:
+    """The size counted over the model's active rows: the variables their bodies use, fixed
+    ones too (the standard form's count leaves those out)."""
     cons = list(model.component_data_objects(pyo.Constraint, active=True))
     used = {id(v): v for c in cons for v in identify_variables(c.body)}
     binaries = sum(v.is_binary() for v in used.values())
@@ -161,4 +165,4 @@ def _write_quadratic(model, folder: Path, stem: str) -> tuple[str, str, Size]:
         copy.add_component("zero_objective", pyo.Objective(expr=0.0))
     with replacing(folder / f"{stem}.lp") as temporary:
         copy.write(str(temporary), format="lp", io_options={"symbolic_solver_labels": True})
-    return f"{stem}.lp", sense, _quadratic_size(model)
+    return f"{stem}.lp", sense, _counted_size(model)
