@@ -44,7 +44,8 @@ over hulls).
 ``dee0315``, then ``runs-own-d60-fresh.jsonl`` at ``a165ea2``, then
 ``runs-start-d60-fresh.jsonl`` at ``9fab376``, the greedy's poses as the grounder's start,
 then ``runs-portfolio-d60-fresh.jsonl`` at ``64fda27``, then ``runs-hulls-d60-fresh.jsonl``
-at ``118e0a4``). With
+at ``118e0a4``, then ``runs-rr-d60-fresh.jsonl`` at ``e53afec``, the first at round-robin
+priority). With
 ``--table-i`` the same records are printed in Table I's layout as well, as ``tamp bench``
 writes ``table.md`` (:func:`tamp_core.bench.table.table_markdown`).
 """
@@ -100,6 +101,7 @@ RUNS = {
         ROOT / "docs/data/rearrange/runs-start-d60-fresh.jsonl",
         ROOT / "docs/data/rearrange/runs-portfolio-d60-fresh.jsonl",
         ROOT / "docs/data/rearrange/runs-hulls-d60-fresh.jsonl",
+        ROOT / "docs/data/rearrange/runs-rr-d60-fresh.jsonl",
     ),
     "table-i": (ROOT / "docs/data/table-i/runs-0-49.jsonl",),
     "table-i-fresh": (ROOT / "docs/data/table-i/runs-10000-10049.jsonl",),
