@@ -21,7 +21,7 @@ import pickle
 import signal
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from multiprocessing.connection import Connection
 from typing import Generic, TypeVar, cast
 
@@ -33,6 +33,8 @@ GRACE_S = 3.0
 that does look at the deadline to return and for the plan to be validated, so that a cooperative
 timeout keeps its own statistics and message."""
 PR_SET_PDEATHSIG = 1
+RACE_POLL_S = 0.01
+"""How often :func:`first_final` looks for an answer: a race lasts seconds."""
 
 
 SCHEDULING_HAZARD = (
@@ -127,6 +129,36 @@ class Forked(Generic[T]):
             self._conn.close()
             self._conn = None
             _reap(self._pid)
+
+
+def first_final(
+    works: Sequence[Callable[[], T]],
+    final: Callable[[T], bool],
+    kill_at: float,
+) -> list[T | None]:
+    """Every work at once, each in a forked child of its own (:class:`Forked`), for a race:
+    their answers, in the works' order, once one answer is ``final`` (the children still
+    running are stopped, and answer None) or every child has answered. A child still running
+    at ``kill_at`` (a :func:`time.monotonic` time) is stopped and answers None; so is one
+    that raised or died. The parent only waits (it polls every :data:`RACE_POLL_S`), so the
+    children have the cores."""
+    racers = [Forked(work) for work in works]
+    answers: list[T | None] = [None] * len(racers)
+    running = set(range(len(racers)))
+    try:
+        while running and time.monotonic() < kill_at:
+            done = [i for i in sorted(running) if racers[i].ready()]
+            for i in done:
+                running.discard(i)
+                answers[i] = racers[i].answer()
+                if answers[i] is not None and final(cast(T, answers[i])):
+                    return answers
+            if not done:
+                time.sleep(RACE_POLL_S)
+    finally:
+        for racer in racers:
+            racer.stop()
+    return answers
 
 
 def _fork(work: Callable[[Send], T]) -> tuple[int, Connection]:

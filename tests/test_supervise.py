@@ -248,6 +248,54 @@ def test_a_forked_child_not_needed_is_stopped_and_collected():
     assert not child.ready() and child.answer() is None
 
 
+# ---------------------------------------------------------------- first_final: a race of children
+
+
+def test_a_race_ends_at_the_first_final_answer_and_stops_the_others():
+    """The slow racer would sleep an hour: the race ends once the fast one's final answer
+    is in, the slow one answers None, and no child is left."""
+    before = children()
+    answers = supervise.first_final(
+        [lambda: time.sleep(3600), lambda: "proof"],
+        lambda a: a == "proof",
+        time.monotonic() + 3600,  # only the final answer ends this race
+    )
+    assert answers == [None, "proof"]
+    assert children() <= before
+
+
+def test_a_race_without_a_final_answer_has_every_answer():
+    """Answers that are not final end no race: every one arrives, in the works' order (the
+    second racer answers first); one that raises or dies answers None."""
+
+    def dies() -> None:
+        os.kill(os.getpid(), signal.SIGKILL)
+
+    def later() -> int:
+        time.sleep(0.3)
+        return 1
+
+    before = children()
+    answers = supervise.first_final(
+        [later, lambda: 2, lambda: 1 / 0, dies],
+        lambda a: False,
+        time.monotonic() + 3600,  # only the last answer ends this race
+    )
+    assert answers == [1, 2, None, None]
+    assert children() <= before
+
+
+def test_a_race_past_its_time_stops_every_racer():
+    """At ``kill_at`` the racers still running are stopped and answer None; an answer that
+    came in before stays."""
+    before = children()
+    answers = supervise.first_final(
+        [lambda: time.sleep(3600), lambda: 7], lambda a: a == 0, time.monotonic() + 3.0
+    )
+    assert answers == [None, 7]
+    assert children() <= before
+
+
 def _under(policy: str, argv: list[str]) -> subprocess.CompletedProcess:
     """``argv`` run by ``chrt`` at real-time ``policy`` (``-f``, ``-r``) priority 1; the test
     is skipped where the kernel or the user may not set it."""

@@ -179,7 +179,8 @@ PROFILES = {
             )
         ),
     ),
-    # a forked child beside the parent's work (the race of two SCIP settings runs on it)
+    # a forked child beside the parent's work, and a race of children (the race of two SCIP
+    # settings runs on the one, the race of CP-SAT's decision and the proof on the other)
     "forked": Profile(
         ("supervise.py",),
         tuple(
@@ -189,10 +190,19 @@ PROFILES = {
                 "that_raises_or_dies_answers_nothing",
                 "not_needed_is_stopped_and_collected",
             )
+        )
+        + tuple(
+            f"tests/test_supervise.py::test_a_race_{name}"
+            for name in (
+                "ends_at_the_first_final_answer_and_stops_the_others",
+                "without_a_final_answer_has_every_answer",
+                "past_its_time_stops_every_racer",
+            )
         ),
         functions=(
             "tamp_core.supervise.xǁForkedǁ*__mutmut_*",
             "tamp_core.supervise.x__fork__mutmut_*",
+            "tamp_core.supervise.x_first_final__mutmut_*",
         ),
     ),
     "files": Profile(("files.py",), ("tests/test_files.py", "tests/test_files_writes.py")),
@@ -256,6 +266,16 @@ EQUIVALENT: dict[tuple[str, str], str] = {
     },
     ("xǁForkedǁanswer", "return cast(None, payload) if kind == 'done' else None"): (
         "typing.cast does nothing at run time"
+    ),
+    ("x_first_final", "if answers[i] is not None and final(cast(None, answers[i])):"): (
+        "typing.cast does nothing at run time"
+    ),
+    ("x_first_final", "while running and time.monotonic() <= kill_at:"): (
+        "the monotonic clock is never read exactly at kill_at"
+    ),
+    ("x_first_final", "if done:"): (
+        "the pause only paces the polling: without it the loop polls without rest, and the "
+        "answers are the same"
     ),
     **{
         (

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import time
 from dataclasses import replace
 from functools import partial
@@ -84,10 +85,10 @@ class OptOptions(BaseModel):
     formulation, the back ends, the search, the tools.
 
     A user sets ``objective``, ``solver`` (with ``solver: cpsat``, also ``workers`` and
-    ``lattice_m``) and ``export_programs``. The others (``proof_solver``, ``outer`` and the
-    search's ``confine``, ``points``, ``decide``, ``lazy``, ``iis``) are research knobs: each
-    changes how a skeleton's program is settled, and its default is the measured best
-    (docs/grounders.md)."""
+    ``lattice_m``) and ``export_programs``. The others (``proof_solver``, ``outer``, ``race``
+    and the search's ``confine``, ``points``, ``hulls``, ``decide``, ``race_decide``,
+    ``lazy``, ``iis``) are research knobs: each changes how a skeleton's program is settled,
+    and its default is the measured best (docs/grounders.md)."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
@@ -181,6 +182,16 @@ class OptOptions(BaseModel):
         "the optimum of a hard skeleton, decided one by one by CP-SAT with its packing "
         "constraint (see search/confined.py); none: the proof_solver proves the optimum",
         default="cpsat",
+    )
+    race_decide: bool = _option(
+        "search",
+        "research",
+        "with decide, two cores or more and no export_programs: a hard guess is decided by "
+        "CP-SAT on one core and proven by the proof_solver on the other at once, each in a "
+        "forked child, and the first proof wins (search/confined.py; OP-9 seed 10: 36 s "
+        "against 61 s, docs/design-notes.md); false: CP-SAT first, then the proof_solver if "
+        "CP-SAT cannot answer",
+        default=True,
     )
     lazy: bool = _option(
         "search",
@@ -531,6 +542,16 @@ class _OptimizationGrounder(Grounder[OptOptions]):
         except ValueError:
             return False
         return True
+
+    def races(self) -> bool:
+        """Whether a hard guess races CP-SAT's decision against the proof solver's proof
+        (option ``race_decide``): it needs two cores, ``fork``, and no programs written out
+        (a race's programs are solved in children, in no fixed order)."""
+        if not self.options.race_decide or self.export is not None or not hasattr(os, "fork"):
+            return False
+        from tamp_grounder_opt.backends import available_cores
+
+        return available_cores() >= 2
 
     def solver_for(self, gm: GroundingModel, name: str):
         """A solver kept for ``gm``: CP-SAT gets the packings of its boxes

@@ -142,7 +142,8 @@ def test_cpsat_decisions_prove_the_optimum_highs_proves(size, seed, monkeypatch)
     monkeypatch.setattr(search_module, "RUNG_NODES", 0)
     monkeypatch.setattr(search_module, "PROOF_TRY_NODES", 1)
     monkeypatch.setattr(search_module.ConfinedSearch, "_decide", counted)
-    plan = solve(problem, opt_iis_with(), timeout_s=300)
+    # in this process, not raced: the count is this process's (test_decide_race.py races)
+    plan = solve(problem, opt_iis_with(race_decide=False), timeout_s=300)
     assert plan.status == "solved" and validate(problem, plan) == []
     assert any(decided), "no guess went to CP-SAT"
     assert plan.stats.objective_optimal is True

@@ -221,6 +221,9 @@ class GroundingModel:
     from (:mod:`tamp_grounder_opt.search.warmstart`)."""
     forbids: dict[tuple[int, int], Group] = field(default_factory=dict)
     """(binary's id, value) -> a group that forbids that value of that binary by itself."""
+    boxes: dict[int, Box] | None = None
+    """The boxes it was built within (None: the table): the same build again is the same
+    program, with the same variables' names (a raced proof's answer is loaded into it)."""
 
     def turns(self) -> dict[int, tuple[int, ...]]:
         """Per step, the hand's turns that no group over fixed poses forbids by itself."""
@@ -336,9 +339,11 @@ class ModelBuilder:
         self.boxes = boxes or {}
         self.first_conflict = first_conflict
         try:
-            return self._build(skeleton)
+            gm = self._build(skeleton)
         except _Conflict as conflict:
-            return conflict.model
+            gm = conflict.model
+        gm.boxes = boxes
+        return gm
 
     def _build(self, skeleton: Skeleton) -> GroundingModel:
         m = pyo.ConcreteModel()

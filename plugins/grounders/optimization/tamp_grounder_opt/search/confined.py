@@ -20,6 +20,8 @@ import time
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any, Protocol
 
+import pyomo.environ as pyo
+
 from tamp_grounder_opt.backends import PROOF_GAP, Outcome
 from tamp_grounder_opt.formulation.bounds import Bounds, Box, Free
 from tamp_grounder_opt.formulation.model import GroundingModel, ModelBuilder
@@ -37,6 +39,10 @@ if TYPE_CHECKING:
 
 Found = tuple[GroundingModel, Outcome]
 """A model that holds a solution, and that solution's outcome."""
+Portable = tuple[
+    "dict[int, Box] | None", str | None, "dict[str, float | None] | None", Outcome, float
+]
+"""A raced result as a child sends it (:meth:`ConfinedSearch._portable`)."""
 
 
 class SearchOptions(Protocol):
@@ -100,6 +106,8 @@ class Grounding(Protocol):
 
     def decides(self) -> bool: ...
 
+    def races(self) -> bool: ...
+
 
 GUESS_SLACK = 0.04
 """The first guessed cost: this fraction above the least cost, plus ``GUESS_MIN``."""
@@ -122,6 +130,9 @@ cost about as much as the proof. Nodes, not seconds, so that every run ends the 
 DECIDE_CLOSE = 0.01
 """A lower bound within this fraction of the incumbent: CP-SAT's next round is the proof (see
 :meth:`ConfinedSearch._decide`)."""
+RACE_GRACE_S = 2.0
+"""How long past the deadline a race waits for its sides' answers (each stops at the deadline
+with its best grounding) before it stops them."""
 QUICK_PROOF_RELAXATIONS = 22
 """No more relaxations than this (one over no buffer, six single buffers, fifteen pairs: up to
 OP-7) and a proof is tried first; with more, the relaxations come first (measured on OP-7 and
@@ -142,6 +153,8 @@ class ConfinedSearch:
         self.g, self.skeleton, self.whole, self.deadline = grounder, skeleton, whole, deadline
         self.lower = 0.0
         """The best lower bound on the program's optimum proven so far."""
+        self.cpsat_workers: int | None = None
+        """CP-SAT's workers in :meth:`_decide` (None: the grounder's); one when it races."""
 
     def run(self) -> Found:
         """The search's result (:meth:`_search`); a grounding not proven optimal carries, as
@@ -266,15 +279,88 @@ class ConfinedSearch:
                 return self._proven(*found, gm, outcome)
             if g.decides():
                 # a hard guess: the optimum is near, and CP-SAT decides from here
+                if g.races():
+                    return self._race(bounds, cuts, others, found, boxes)
                 decided = self._decide(bounds, cuts, others, found)
                 if decided is not None:
                     return decided
             break  # a hard guess: as hard as the proof itself, which follows
+        return self._by_proof_solver(bounds, cuts, others, found, boxes)
+
+    def _by_proof_solver(
+        self, bounds: Bounds, cuts: list[Cut], others, found: Found, boxes: dict[int, Box]
+    ) -> Found:
+        """The proof of :meth:`_prove`'s end: the program within the bounds of the found
+        cost, by the proof solver, from the found grounding."""
+        g, cost = self.g, found[1].objective
         tight = bounds.implied(cost, others=others) or boxes
         proof = g.options.proof_solver
-        gm, outcome = g.solve_within(skeleton, tight, cuts, deadline, solver=proof, start=found[0])
+        gm, outcome = g.solve_within(
+            self.skeleton, tight, cuts, self.deadline, solver=proof, start=found[0]
+        )
         self._learn_within(outcome, cost)
         return self._proven(*found, gm, outcome)
+
+    def _race(
+        self, bounds: Bounds, cuts: list[Cut], others, found: Found, boxes: dict[int, Box]
+    ) -> Found:
+        """CP-SAT's decision (:meth:`_decide`, its workers on one core) and the proof
+        solver's proof (:meth:`_by_proof_solver`) at once, each in a forked child on a core of
+        its own; the first proof wins, and the other is stopped. Without a proof by the
+        deadline, the better grounding of the two. Exact either way: each side is exact on
+        its own, and only a proof ends the other early.
+
+        Neither solver wins throughout: on OP-9 seed 10's hard guess HiGHS took 44.5 s where
+        CP-SAT took 64.7 s, on seeds 3 and 4 CP-SAT was the faster (25.0 against 33.0 s, 8.8
+        against 11.4 s), and CP-SAT alone proved OP-12 seed 8 (design notes, "A hard proof
+        raced"). A child answers in :data:`Portable` form, and the winner's program is built
+        here again (the same boxes give the same program) with its values loaded."""
+        from tamp_core.supervise import first_final
+
+        def decision() -> Portable | None:
+            self.cpsat_workers = 1
+            return self._portable(self._decide(bounds, cuts, others, found), found)
+
+        def proof() -> Portable | None:
+            return self._portable(self._by_proof_solver(bounds, cuts, others, found, boxes), found)
+
+        answers = first_final(
+            [decision, proof], lambda a: a[3].status == "optimal", self.deadline + RACE_GRACE_S
+        )
+        results = [self._loaded(a, found) for a in answers if a is not None]
+        proven = [r for r in results if r[1].status == "optimal"]
+        if proven:
+            return proven[0]
+        if not results:
+            return found[0], replace(found[1], status="feasible", reason="time limit")
+        return min(results, key=lambda r: r[1].objective)
+
+    def _portable(self, result: Found | None, found: Found) -> Portable | None:
+        """A racer's result as it crosses to the parent: the boxes its program was built
+        within, its solver, its variables' values by name (None for the found grounding's own
+        model, which the parent holds), its outcome, and the lower bound it proved."""
+        if result is None:
+            return None
+        gm, outcome = result
+        if gm is found[0]:
+            return None, None, None, outcome, self.lower
+        values = {v.name: v.value for v in gm.model.component_data_objects(pyo.Var)}
+        return gm.boxes, gm.solver_name, values, outcome, self.lower
+
+    def _loaded(self, answer: Portable, found: Found) -> Found:
+        """A racer's answer as a model that holds its solution: the found grounding's own, or
+        the racer's program built again with its values."""
+        boxes, solver_name, values, outcome, lower = answer
+        self._learn(lower)
+        if values is None:
+            return found[0], outcome
+        gm = self.g.builder.build(self.skeleton, boxes)
+        gm.solver_name = solver_name
+        for v in gm.model.component_data_objects(pyo.Var):
+            value = values.get(v.name)
+            if value is not None:
+                v.set_value(value, skip_validation=True)
+        return gm, outcome
 
     def _decide(self, bounds: Bounds, cuts: list[Cut], others, found: Found) -> Found | None:
         """Is anything cheaper than the incumbent? Asked of CP-SAT with its packing constraint
@@ -306,6 +392,8 @@ class ConfinedSearch:
             if tight is not None:
                 gm = g.builder.build(skeleton, tight)
                 gm.solver_name, gm.solver = "cpsat", g.solver_for(gm, "cpsat")
+                if self.cpsat_workers is not None:
+                    gm.solver.workers = self.cpsat_workers
                 gm.solver.stall = not proof  # a watched search is slower (STALL_FRACTION)
                 outcome = g.solve_model(gm, cuts, deadline, budget=cap)
                 gm.solver.stall = False
