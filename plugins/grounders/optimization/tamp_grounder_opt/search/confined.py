@@ -310,11 +310,12 @@ class ConfinedSearch:
         deadline, the better grounding of the two. Exact either way: each side is exact on
         its own, and only a proof ends the other early.
 
-        Neither solver wins throughout: on OP-9 seed 10's hard guess HiGHS took 44.5 s where
-        CP-SAT took 64.7 s, on seeds 3 and 4 CP-SAT was the faster (25.0 against 33.0 s, 8.8
-        against 11.4 s), and CP-SAT alone proved OP-12 seed 8 (design notes, "A hard proof
-        raced"). A child answers in :data:`Portable` form, and the winner's program is built
-        here again (the same boxes give the same program) with its values loaded."""
+        Neither solver wins throughout: OP-9 seed 10 took 44.5 s with HiGHS proving and
+        64.7 s with CP-SAT deciding, seeds 3 and 4 the other way round (33.0 against 25.0 s,
+        11.4 against 8.8 s); raced, seed 10 took 36.2 s (design notes, "A hard proof
+        raced", which also has the scale suites, where the race is no clear gain). A child
+        answers in :data:`Portable` form, and the winner's program is built here again (the
+        same boxes give the same program) with its values loaded."""
         from tamp_core.supervise import first_final
 
         def decision() -> Portable | None:
