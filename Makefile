@@ -38,10 +38,13 @@ $(VIEWER_JS): web/package.json web/package-lock.json web/three-entry.js
 # pip brings uv, which installs the requirements: the same packages, resolved and fetched in
 # parallel, in about 15 s where pip takes about 2.5 min on the 2-core machine (most of CI's
 # set-up). pip itself stays in the venv, current, for `pip install -e` of a user's plugin.
+# uv writes no bytecode unless asked, and where PYTHONDONTWRITEBYTECODE is set (this machine)
+# Python never writes it either: every run then compiled SciPy, Pyomo, NumPy and z3 from source,
+# and `tamp solve` on OP-3 took 2.5 s of wall clock where it takes 0.86 s with the bytecode.
 $(STAMP): $(PYPROJECTS)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(PIP) install --quiet --upgrade pip uv $(QUIET_INDEXES)
-	PYTHONWARNINGS="ignore:Editable installation" $(BIN)/uv pip install --quiet --python $(BIN)/python -r requirements.txt
+	PYTHONWARNINGS="ignore:Editable installation" $(BIN)/uv pip install --quiet --compile-bytecode --python $(BIN)/python -r requirements.txt
 	touch $@
 
 demo: install
