@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import replace
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
 import pyomo.environ as pyo
 
@@ -39,10 +39,20 @@ if TYPE_CHECKING:
 
 Found = tuple[GroundingModel, Outcome]
 """A model that holds a solution, and that solution's outcome."""
-Portable = tuple[
-    "dict[int, Box] | None", str | None, "dict[str, float | None] | None", Outcome, float
-]
-"""A raced result as a child sends it (:meth:`ConfinedSearch._portable`)."""
+
+
+class Portable(NamedTuple):
+    """A raced result as a child sends it (:meth:`ConfinedSearch._portable`): a Pyomo model
+    does not cross a pipe, so the parent builds the same program again from ``boxes``."""
+
+    boxes: dict[int, Box] | None
+    solver_name: str | None
+    values: dict[str, float | None] | None
+    """Every variable's value by name; None: the found grounding's own model, which the
+    parent holds."""
+    outcome: Outcome
+    lower: float
+    """The lower bound on the optimum the racer proved."""
 
 
 class SearchOptions(Protocol):
@@ -153,8 +163,6 @@ class ConfinedSearch:
         self.g, self.skeleton, self.whole, self.deadline = grounder, skeleton, whole, deadline
         self.lower = 0.0
         """The best lower bound on the program's optimum proven so far."""
-        self.cpsat_workers: int | None = None
-        """CP-SAT's workers in :meth:`_decide` (None: the grounder's); one when it races."""
 
     def run(self) -> Found:
         """The search's result (:meth:`_search`); a grounding not proven optimal carries, as
@@ -319,14 +327,15 @@ class ConfinedSearch:
         from tamp_core.supervise import first_final
 
         def decision() -> Portable | None:
-            self.cpsat_workers = 1
-            return self._portable(self._decide(bounds, cuts, others, found), found)
+            return self._portable(self._decide(bounds, cuts, others, found, workers=1), found)
 
         def proof() -> Portable | None:
             return self._portable(self._by_proof_solver(bounds, cuts, others, found, boxes), found)
 
         answers = first_final(
-            [decision, proof], lambda a: a[3].status == "optimal", self.deadline + RACE_GRACE_S
+            [decision, proof],
+            lambda answer: answer.outcome.status == "optimal",
+            self.deadline + RACE_GRACE_S,
         )
         results = [self._loaded(a, found) for a in answers if a is not None]
         proven = [r for r in results if r[1].status == "optimal"]
@@ -344,29 +353,31 @@ class ConfinedSearch:
             return None
         gm, outcome = result
         if gm is found[0]:
-            return None, None, None, outcome, self.lower
+            return Portable(None, None, None, outcome, self.lower)
         values = {v.name: v.value for v in gm.model.component_data_objects(pyo.Var)}
-        return gm.boxes, gm.solver_name, values, outcome, self.lower
+        return Portable(gm.boxes, gm.solver_name, values, outcome, self.lower)
 
     def _loaded(self, answer: Portable, found: Found) -> Found:
         """A racer's answer as a model that holds its solution: the found grounding's own, or
         the racer's program built again with its values."""
-        boxes, solver_name, values, outcome, lower = answer
-        self._learn(lower)
-        if values is None:
-            return found[0], outcome
-        gm = self.g.builder.build(self.skeleton, boxes)
-        gm.solver_name = solver_name
+        self._learn(answer.lower)
+        if answer.values is None:
+            return found[0], answer.outcome
+        gm = self.g.builder.build(self.skeleton, answer.boxes)
+        gm.solver_name = answer.solver_name
         for v in gm.model.component_data_objects(pyo.Var):
-            value = values.get(v.name)
+            value = answer.values.get(v.name)
             if value is not None:
                 v.set_value(value, skip_validation=True)
-        return gm, outcome
+        return gm, answer.outcome
 
-    def _decide(self, bounds: Bounds, cuts: list[Cut], others, found: Found) -> Found | None:
+    def _decide(
+        self, bounds: Bounds, cuts: list[Cut], others, found: Found, workers: int | None = None
+    ) -> Found | None:
         """Is anything cheaper than the incumbent? Asked of CP-SAT with its packing constraint
         (:mod:`packing`), in rounds, each with a cap on the cost; None if CP-SAT cannot answer
-        (a program off its lattice), and the proof is left to the proof solver.
+        (a program off its lattice), and the proof is left to the proof solver. ``workers``:
+        CP-SAT's (None: the grounder's; one in a race, which holds the other core).
 
         Each round solves the program within the bounds of its cap, with the row "costs at
         most the cap", until its solutions stop improving. Until a round finds a grounding, and
@@ -393,8 +404,8 @@ class ConfinedSearch:
             if tight is not None:
                 gm = g.builder.build(skeleton, tight)
                 gm.solver_name, gm.solver = "cpsat", g.solver_for(gm, "cpsat")
-                if self.cpsat_workers is not None:
-                    gm.solver.workers = self.cpsat_workers
+                if workers is not None:
+                    gm.solver.workers = workers
                 gm.solver.stall = not proof  # a watched search is slower (STALL_FRACTION)
                 outcome = g.solve_model(gm, cuts, deadline, budget=cap)
                 gm.solver.stall = False
