@@ -79,9 +79,10 @@ def programs(draw):
     return _lone(discs, anchors, pairs, joins)
 
 
-def _scip(lone: LonePoints) -> tuple[str, float | None]:
+def _scip(lone: LonePoints) -> tuple[str, float | None, float | None]:
     """SCIP's spatial branch and bound on the same program, to a gap of 1e-7 and a feasibility
-    tolerance of 1e-8 (at 1e-9 and 1e-9 one draw took it over ten minutes)."""
+    tolerance of 1e-8 (at 1e-9 and 1e-9 one draw took it over ten minutes): its status
+    (optimal, infeasible, or timeout at ``LIMIT``), its best objective and its bound."""
     import pyscipopt
 
     m = pyscipopt.Model()
@@ -113,23 +114,33 @@ def _scip(lone: LonePoints) -> tuple[str, float | None]:
     m.optimize()
     status = m.getStatus()
     if status == "infeasible":
-        return "infeasible", None
+        return "infeasible", None, None
+    found = m.getObjVal() if m.getNSols() else None
+    if status == "timelimit":
+        return "timeout", found, m.getDualbound()
     assert status in ("optimal", "gaplimit"), status  # gaplimit: the gap asked for is met
-    return "optimal", m.getObjVal()
+    return "optimal", found, found
 
 
 @settings(max_examples=25, deadline=None, derandomize=True, phases=NO_SHRINK)
 @given(programs())
 def test_the_branch_and_bound_and_scip_agree_on_status_and_optimum(lone):
-    """The same status, and the same optimum within both proofs' tolerances; a search that
-    the deadline stops (a ring of optima is covered by many small boxes) holds SCIP's optimum
-    between its bound and its incumbent."""
+    """The same status, and the same optimum within both proofs' tolerances. Where a deadline
+    stops either search (a ring of optima is covered by many small boxes; some draws take both
+    past ``LIMIT``), each one's bound stays below the other's incumbent, and an incumbent keeps
+    every rule."""
     solved = branch_and_bound(lone, None, time.monotonic() + LIMIT)
-    status, optimum = _scip(lone)
+    status, optimum, bound = _scip(lone)
     tolerance = 1e-6 * max(1, optimum or 0.0) + 1e-7  # PROVEN_GAP, absolute below 1; SCIP's
-    if solved.outcome.status == "timeout" and status == "optimal":
-        assert solved.outcome.bound - tolerance <= optimum <= solved.outcome.objective + tolerance
-        assert _feasible(lone, solved.centres)
+    if "timeout" in (solved.outcome.status, status):
+        ours = solved.outcome
+        assert ours.status != "infeasible" or optimum is None  # SCIP found no point either
+        assert status != "infeasible" or ours.objective is None
+        if ours.objective is not None:
+            assert _feasible(lone, solved.centres)
+            assert bound is None or bound <= ours.objective + tolerance
+        if optimum is not None and ours.bound is not None:
+            assert ours.bound <= optimum + tolerance
         return
     assert solved.outcome.status == status
     if status == "optimal":
