@@ -9,7 +9,8 @@ both in milliseconds where the state space is small, which is where it matters.
 The order of the search follows the lower bound's argument: an object waiting in a buffer
 whose goal is free goes home; then the objects that can go straight to their goals, in the
 dependency graph's order; then a park, first of an object that others wait for and that is
-in a minimum feedback vertex set. Every skeleton it proposes is checked by z3 with every step
+in a minimum feedback vertex set, and among objects without a goal the one nearest the hand
+(a shorter path, and on OP-10 and OP-11 a first skeleton 16-18 % cheaper and faster to prove). Every skeleton it proposes is checked by z3 with every step
 fixed (so the proposal need not be trusted). The search is *complete* for the planner's
 semantics (exactly one action per step, the goal reached first at the horizon, a constraint
 forbidding its action wherever its literals hold, a stay constraint's stretches kept in
@@ -28,7 +29,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from tamp_core.constraints import Constraint, Feedback, StayConstraint
@@ -36,6 +37,8 @@ from tamp_core.domains import GroundAction, GroundedTask, Literal_
 from tamp_core.graphs import minimum_feedback_vertex_set
 from tamp_planner_smt.horizon import OneHand
 
+Places = tuple[tuple[float, float] | None, tuple[float, float] | None]
+"""An object's start and goal positions in the plane (None: unknown, or a goal region)."""
 _Memory = tuple[frozenset[tuple[str, Literal_]], frozenset[tuple[int, frozenset[str]]]]
 """A replay's marks and pending moments of the stays (:class:`_Replay`)."""
 _NO_MEMORY: _Memory = (frozenset(), frozenset())
@@ -59,8 +62,17 @@ class Guide:
     """Proposes skeletons for a one-hand task whose objects with goals have one goal release
     each (``goal_release``: each goal release action and its object)."""
 
-    def __init__(self, task: GroundedTask, hand: OneHand, goal_release: dict[str, str]):
+    def __init__(
+        self,
+        task: GroundedTask,
+        hand: OneHand,
+        goal_release: dict[str, str],
+        places: Mapping[str, Places] | None = None,
+    ):
         self.task = task
+        self.places = dict(places or {})
+        """Where each object starts and where its goal is, by name: the search parks first
+        the object nearest where the hand is (:meth:`_Search._order`)."""
         self.goal_action = {o: a for a, o in goal_release.items()}
         self.grasps: dict[str, list[GroundAction]] = {}
         self.releases: dict[str, list[GroundAction]] = {}
@@ -70,6 +82,7 @@ class Guide:
             else:
                 self.releases.setdefault(hand.releases[a.name], []).append(a)
         self.per_move = _goal_literals_per_move(task, hand)
+        self.moved_by = {a.name: o for o, acts in self.grasps.items() for a in acts}
         self.rejected: set[tuple[str, ...]] = set()
         self.proposed: set[tuple[str, ...]] = set()
         self.dead: dict[int, dict[tuple[frozenset[str], int], list[_Memory]]]
@@ -168,7 +181,7 @@ class _Search:
         if any(m <= marks and p <= pending for m, p in self.dead.get((state, left), ())):
             return None
         skipped = self.skipped
-        for obj, release_first in self._order(replay):
+        for obj, release_first in self._order(replay, names):
             for grasp in self.guide.grasps.get(obj, ()):
                 held = replay.step(grasp)
                 if held is None:
@@ -202,13 +215,39 @@ class _Search:
             return None
         return list(names)
 
+    def _hand_after(self, names: Sequence[str]) -> tuple[float, float] | None:
+        """Roughly where the hand is after ``names``: the last object's goal if it went
+        there, else its start (None: no move yet, or no places known)."""
+        if not names:
+            return None
+        obj = self.guide.moved_by.get(names[-2])
+        start, goal = self.guide.places.get(obj, (None, None)) if obj else (None, None)
+        return goal if goal is not None and names[-1] == self.guide.goal_action.get(obj) else start
+
+    def _away(self, hand: tuple[float, float] | None, obj: str) -> float:
+        """How far ``obj``'s start is from ``hand``; 0 (the name decides) for an object with
+        a goal: its buffer is a stop on its way there, not near its start, and on rearrange
+        D = 0.4, n = 10 the nearest first made two of five plans dearer (one by 11 %)."""
+        start = self.guide.places.get(obj, (None, None))[0]
+        if hand is None or start is None or obj in self.guide.goal_action:
+            return 0.0
+        return math.hypot(start[0] - hand[0], start[1] - hand[1])
+
     def _releases(self, obj: str, goal_first: bool) -> list[GroundAction]:
         releases = self.guide.releases.get(obj, [])
         goal = self.guide.goal_action.get(obj)
         return sorted(releases, key=lambda a: (a.name == goal) != goal_first)
 
-    def _order(self, replay: _Replay) -> list[tuple[str, bool]]:
-        """(object, try its goal release first?) in the order tried."""
+    def _order(self, replay: _Replay, names: Sequence[str] = ()) -> list[tuple[str, bool]]:
+        """(object, try its goal release first?) in the order tried, after the moves
+        ``names``.
+
+        Parks of equal standing (waited for, in the feedback vertex set) of objects without
+        a goal go nearest first: the start nearest where the last move left the hand (that
+        object's goal, or its start, near which its buffer is). Every order is complete, so this changes only which
+        of the shortest skeletons comes first; by name, the hand crossed the table and back
+        (OP-10 seed 3: 1.84 against 1.54 for the first skeleton that grounds, and 10 times as
+        long to prove; docs/design-notes.md#nearest-park)."""
         state, graph = replay.state, self.graph
         home = self.guide.goal_action
         at_goal = {o for o in home if replay.released_at_goal(o)}
@@ -223,7 +262,10 @@ class _Search:
                 parks.append(o)
             else:
                 rest.append(o)
-        parks.sort(key=lambda o: (o not in self.waited, o not in self.buffered, o))
+        hand = self._hand_after(names)
+        parks.sort(
+            key=lambda o: (o not in self.waited, o not in self.buffered, self._away(hand, o), o)
+        )
         order = [(o, True) for o in parked + ready]
         order += [(o, False) for o in parks]
         return order + [(o, True) for o in rest]

@@ -38,7 +38,7 @@ from tamp_core.domains import GroundedTask, Literal_
 from tamp_core.model import Problem
 from tamp_core.roles import OptionError, PlanningTimeout, TaskPlanner
 from tamp_core.skeleton import Skeleton
-from tamp_planner_smt.guide import Guide
+from tamp_planner_smt.guide import Guide, Places
 from tamp_planner_smt.horizon import (
     OneHand,
     action_landmarks,
@@ -196,7 +196,7 @@ class SmtPlanner(TaskPlanner[SmtOptions]):
         self._dependencies: dict[str, set[str]] | None = None
         releases = goal_releases(self._hand, self._landmarks) if self._hand else None
         self._guide = (
-            Guide(task, self._hand, releases)
+            Guide(task, self._hand, releases, _places(problem))
             if self._hand is not None and releases is not None and options.guide
             else None
         )
@@ -511,3 +511,12 @@ class SmtPlanner(TaskPlanner[SmtOptions]):
         self._solver.add_assertion(
             self._fm.Implies(self._goal_at(h), self._fm.Not(self._fm.And(chosen)))
         )
+
+
+def _places(problem: Problem) -> dict[str, Places]:
+    """Each object's start and goal positions (the guide parks the nearest first)."""
+    out: dict[str, Places] = {}
+    for o in problem.objects:
+        goal = problem.goal_of(o.name)
+        out[o.name] = (problem.start_pose(o.name)[:2], None if goal is None else goal[:2])
+    return out

@@ -142,3 +142,36 @@ def test_the_guide_stops_at_its_deadline_without_claiming_a_proof():
     fresh = Guide(task, hand, goal_releases(hand, action_landmarks(task)))
     late = fresh.propose(graph, _proofs(problem), below, time.monotonic() - 1.0)
     assert late.names is None and not late.exhausted
+
+
+def test_parks_of_equal_standing_go_nearest_the_hand_first():
+    """OP-6 with every blocker in the target's way: the guide parks all five, and after the
+    first each next one is the nearest of those left to where the hand was (the last one's
+    start), not the next by name; the plan is as long either way."""
+    from tamp_planner_smt.planner import _places
+
+    from tamp_core.families.op import OpFamily
+
+    problem = OpFamily().generate(6, 0, "box")
+    task = ground(problem)
+    hand = OneHand.of(task)
+    releases = goal_releases(hand, action_landmarks(task))
+    blockers = [o.name for o in problem.objects if o.name != "target"]
+    proofs = [Constraint(frozenset({(f"at({b}, start)", True)}), "pick(target)") for b in blockers]
+    places = _places(problem)
+    by_name = Guide(task, hand, releases).propose({}, proofs, 12).names
+    nearest = Guide(task, hand, releases, places).propose({}, proofs, 12).names
+    assert by_name is not None and nearest is not None and len(by_name) == len(nearest) == 12
+    assert _replays_to_goal(task, nearest, proofs)
+    parked = [n[len("pick(") : -1] for n in nearest[0:10:2]]
+    assert sorted(parked) == sorted(blockers)
+    for before, now in zip(parked, parked[1:], strict=False):
+        left = parked[parked.index(before) + 1 :]
+        here = places[before][0]
+
+        def away(b, here=here):
+            there = places[b][0]
+            return (there[0] - here[0]) ** 2 + (there[1] - here[1]) ** 2
+
+        assert now == min(left, key=away)
+    assert parked != sorted(blockers)  # the name order is not the nearest one here
