@@ -10,8 +10,9 @@ The order of the search follows the lower bound's argument: an object waiting in
 whose goal is free goes home; then the objects that can go straight to their goals, in the
 dependency graph's order; then a park, first of an object that others wait for and that is
 in a minimum feedback vertex set, and among objects without a goal the one nearest the hand
-(a shorter path, and on OP-10 and OP-11 a first skeleton 16-18 % cheaper and faster to prove). Every skeleton it proposes is checked by z3 with every step
-fixed (so the proposal need not be trusted). The search is *complete* for the planner's
+(a shorter path: on OP-10 and OP-11 a first skeleton 16-18 % cheaper, and faster to prove).
+Every skeleton it proposes is checked by z3 with every step fixed (so the proposal need not be
+trusted). The search is *complete* for the planner's
 semantics (exactly one action per step, the goal reached first at the horizon, a constraint
 forbidding its action wherever its literals hold, a stay constraint's stretches kept in
 memory, rejected skeletons blocked at their own horizon), and it prunes only what cannot
@@ -82,7 +83,8 @@ class Guide:
             else:
                 self.releases.setdefault(hand.releases[a.name], []).append(a)
         self.per_move = _goal_literals_per_move(task, hand)
-        self.moved_by = {a.name: o for o, acts in self.grasps.items() for a in acts}
+        self.moved_by = hand.grasps
+        """The object each grasp action picks up (the hand's own map)."""
         self.rejected: set[tuple[str, ...]] = set()
         self.proposed: set[tuple[str, ...]] = set()
         self.dead: dict[int, dict[tuple[frozenset[str], int], list[_Memory]]]
@@ -221,7 +223,7 @@ class _Search:
         if not names:
             return None
         obj = self.guide.moved_by.get(names[-2])
-        start, goal = self.guide.places.get(obj, (None, None)) if obj else (None, None)
+        start, goal = self.guide.places.get(obj, (None, None))
         return goal if goal is not None and names[-1] == self.guide.goal_action.get(obj) else start
 
     def _away(self, hand: tuple[float, float] | None, obj: str) -> float:
@@ -244,10 +246,10 @@ class _Search:
 
         Parks of equal standing (waited for, in the feedback vertex set) of objects without
         a goal go nearest first: the start nearest where the last move left the hand (that
-        object's goal, or its start, near which its buffer is). Every order is complete, so this changes only which
-        of the shortest skeletons comes first; by name, the hand crossed the table and back
-        (OP-10 seed 3: 1.84 against 1.54 for the first skeleton that grounds, and 10 times as
-        long to prove; docs/design-notes.md#nearest-park)."""
+        object's goal, or its start, near which its buffer is). Every order is complete, so
+        this changes only which of the shortest skeletons comes first; by name, the hand
+        crossed the table and back (OP-10 seed 3: 1.84 against 1.54 for the first skeleton
+        that grounds, and 10 times as long to prove; docs/design-notes.md#nearest-park)."""
         state, graph = replay.state, self.graph
         home = self.guide.goal_action
         at_goal = {o for o in home if replay.released_at_goal(o)}

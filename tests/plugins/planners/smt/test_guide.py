@@ -8,10 +8,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from tamp_planner_smt.guide import Guide
 from tamp_planner_smt.horizon import OneHand, action_landmarks, goal_releases
-from tamp_planner_smt.planner import SmtOptions, SmtPlanner
+from tamp_planner_smt.planner import SmtOptions, SmtPlanner, _places
 
 from tamp_core.constraints import Constraint
 from tamp_core.domains import ground
+from tamp_core.families.op import OpFamily
 from tamp_core.families.rearrange import RearrangeFamily, dependency_graph
 from tamp_core.graphs import minimum_feedback_vertex_set
 from tamp_core.skeleton import apply_effects
@@ -148,10 +149,6 @@ def test_parks_of_equal_standing_go_nearest_the_hand_first():
     """OP-6 with every blocker in the target's way: the guide parks all five, and after the
     first each next one is the nearest of those left to where the hand was (the last one's
     start), not the next by name; the plan is as long either way."""
-    from tamp_planner_smt.planner import _places
-
-    from tamp_core.families.op import OpFamily
-
     problem = OpFamily().generate(6, 0, "box")
     task = ground(problem)
     hand = OneHand.of(task)
