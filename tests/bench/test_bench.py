@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 import pytest
 
@@ -164,6 +166,25 @@ def test_a_seed_range_resumes_and_its_records_reproduce_their_runs(tmp_path, cap
     assert alone["objective_optimal"] and first["objective_optimal"]
     assert alone["objective"] == pytest.approx(first["objective"], abs=1e-6)
     capsys.readouterr()
+
+
+def test_a_bench_of_optimization_runs_leaves_no_semaphore_behind(tmp_path):
+    """Each run is a spawned process whose supervised solve forks a child that imports Pyomo
+    and ends by ``os._exit``; Pyomo's output-capture lock was a named semaphore there, never
+    unregistered, and every benchmark ended with multiprocessing's resource tracker warning
+    "There appear to be N leaked semaphore objects" (N the runs). The tracker says so on the
+    benchmark's stderr, at the exit of the process, so the benchmark runs as its own."""
+    out = tmp_path / "bench"
+    argv = ["bench", "--suite", "op-3", "--methods", "opt-iis", "--seeds", "0..1"]
+    done = subprocess.run(
+        [sys.executable, "-m", "tamp_core.cli", *argv, "--timeout", "60", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    assert [r["status"] for r in read_records(out / "runs.jsonl")] == ["solved", "solved"]
+    assert "leaked semaphore" not in done.stderr, done.stderr
 
 
 def test_a_circle_suite_runs_cylinders_and_leaves_the_box_suite_as_it_was(

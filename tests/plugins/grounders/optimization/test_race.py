@@ -113,10 +113,15 @@ def test_a_child_solves_though_another_process_holds_pyomos_capture_lock():
     """The lock a killed loser left taken: Pyomo's capture lock is a semaphore shared across
     fork once multiprocessing is imported, so a child that died holding it blocked every
     later solve (200 s, then "Deadlock starting capture_output"). Every forked child now
-    has its own (``solve.own_capture_lock``, registered at fork), a supervised one too."""
-    import multiprocessing  # noqa: F401 - what makes Pyomo's lock a shared semaphore
+    has its own (``solve.own_capture_lock``, registered at fork), a supervised one too. The
+    grounder's own process drops Pyomo's semaphore at import, so the shared one here is
+    Pyomo's kind, put back as another library that set it would."""
+    import multiprocessing
 
-    shared = dependencies.capture_output_lock
+    mine = dependencies.capture_output_lock
+    assert isinstance(mine, type(threading.Lock()))  # dropped at import (own_capture_lock)
+    shared = multiprocessing.Lock()
+    dependencies.capture_output_lock = shared
     assert shared.acquire(timeout=10)
     try:
 
@@ -129,10 +134,10 @@ def test_a_child_solves_though_another_process_holds_pyomos_capture_lock():
             time.sleep(0.05)
         assert child.ready(), "the child waited for the lock another process held"
         assert child.answer() == "optimal"
+        assert dependencies.capture_output_lock is shared  # the parent's is untouched
     finally:
         shared.release()
-    assert isinstance(dependencies.capture_output_lock, type(shared))  # ours is untouched
-    assert not isinstance(shared, type(threading.Lock()))
+        dependencies.capture_output_lock = mine
 
 
 def test_the_circle_grounder_racing_finds_the_optimum_of_one_solve():

@@ -182,15 +182,23 @@ def solver_output_discarded() -> Iterator[None]:
 
 
 def own_capture_lock() -> None:
-    """Give this process a lock of its own for Pyomo's output capture; run in every forked
-    child (``os.register_at_fork``, below).
+    """Give this process a lock of its own for Pyomo's output capture; run once here, at
+    import, and in every forked child (``os.register_at_fork``, below).
 
     Once :mod:`multiprocessing` is imported, the lock that every Pyomo ``capture_output``
     takes is a ``multiprocessing.Lock``: a semaphore that a forked child shares with its
     parent. A child killed while it held it (a racer that lost, :mod:`.race`; a supervised
     solve stopped at its deadline) left it taken for good: the parent's next solve waited
     200 s for it and failed ("Deadlock starting capture_output"). Each process captures
-    only its own descriptors, so its own lock is all it needs."""
+    only its own descriptors, so its own lock is all it needs.
+
+    At import, too: where multiprocessing starts processes by ``spawn`` (``tamp bench``'s
+    runs), that semaphore is a named one, registered with multiprocessing's resource
+    tracker and unregistered only by a finaliser. The supervised solve's forked child
+    (:mod:`tamp_core.supervise`), which first imports Pyomo there, ends by ``os._exit``,
+    where no finaliser runs, so every run left one behind and the benchmark ended with
+    "There appear to be 450 leaked semaphore objects". Dropped here, the semaphore is
+    unlinked and unregistered at once."""
     import threading
 
     from pyomo.common import dependencies
@@ -198,6 +206,7 @@ def own_capture_lock() -> None:
     dependencies.capture_output_lock = threading.Lock()
 
 
+own_capture_lock()
 if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=own_capture_lock)
 
