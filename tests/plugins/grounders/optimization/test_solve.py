@@ -266,3 +266,58 @@ def test_the_size_of_a_program_whose_fixed_row_misses_by_a_rounding_is_still_cou
 
     assert program_size(_one_side_chosen(0.9999999999999997)) == (5, 2, 4)
     assert program_size(_one_side_chosen(1.0))[1] == 1  # the standard form drops the fixed row
+
+
+FOUR_DISCS = [
+    (-0.16245616529030604, -0.18866100939119748),
+    (0.1343060415679479, -0.02689317283797865),
+    (0.1049120329831768, -0.19915757865955575),
+    (-0.021845122378079423, 0.08861601293631305),
+]
+"""Targets of four discs 0.2 apart, each drawn to its own: the optimum has discs touching."""
+
+
+def _discs_drawn_to(targets, apart: float = 0.2):
+    """Points in the square [-1, 1]², each at least ``apart`` from the others, the sum of
+    their squared distances to ``targets`` minimised: a circle program in miniature."""
+    import pyomo.environ as pyo
+
+    m = pyo.ConcreteModel()
+    n = range(len(targets))
+    m.x = pyo.Var(n, bounds=(-1, 1))
+    m.y = pyo.Var(n, bounds=(-1, 1))
+    m.t = pyo.Var(n, bounds=(0, None))
+    m.near = pyo.Constraint(
+        n, rule=lambda m, i: (m.x[i] - targets[i][0]) ** 2 + (m.y[i] - targets[i][1]) ** 2 <= m.t[i]
+    )
+    pairs = [(i, j) for i in n for j in n if i < j]
+    m.apart = pyo.Constraint(
+        pairs, rule=lambda m, i, j: (m.x[i] - m.x[j]) ** 2 + (m.y[i] - m.y[j]) ** 2 >= apart**2
+    )
+    m.objective = pyo.Objective(expr=sum(m.t[i] for i in n))
+    return m
+
+
+def test_a_scip_proof_ends_once_the_gap_is_within_the_proof_gap(monkeypatch):
+    """A proof stops at PROOF_GAP, as HiGHS's does, not at a gap of exactly 0: SCIP's spatial
+    branching spends its longest stretch closing the last 1e-8 where discs touch (OP-8 seed
+    2 with cylinders: 8.5 s to a gap of 8.7e-8, not closed in 297 s, and no plan). Here
+    SCIP proves within 1000 nodes the optimum that a gap of exactly 0 leaves open past
+    them; the bound is the optimum's to PROOF_GAP, and the optimum the one that the gap of
+    0 proves in the end."""
+    from tamp_grounder_opt.backends import solve
+    from tamp_grounder_opt.backends.outcome import PROOF_GAP
+
+    def proof(nodes: int | None):
+        return solve.run(
+            solve.make_solver("scip"), "scip", _discs_drawn_to(FOUR_DISCS), 60, nodes=nodes
+        )
+
+    within = proof(1000)
+    assert within.status == "optimal", within
+    assert 0 <= within.objective - within.bound <= PROOF_GAP
+    monkeypatch.setattr(solve, "_scip_gaps", lambda gap: {"limits/gap": 0.0})
+    assert proof(1000).status == "feasible"  # a gap of 0: still open at the node limit
+    exact = proof(None)
+    assert exact.status == "optimal"
+    assert abs(within.objective - exact.objective) <= PROOF_GAP

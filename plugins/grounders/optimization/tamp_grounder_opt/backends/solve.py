@@ -120,11 +120,26 @@ solvers from writing in the first place. CP-SAT (:mod:`cpsat`), outside Pyomo, l
 either."""
 
 
+def _scip_gaps(gap: float) -> dict[str, float]:
+    """SCIP's gap limits: a proof (``gap`` 0) stops at :data:`PROOF_GAP`, relative or
+    absolute, as HiGHS's does (``mip_abs_gap``), not at a gap of exactly 0.
+
+    On a circle program, discs touching at the optimum, SCIP's spatial branch and bound
+    closes the last 1e-8 of a gap by ever smaller boxes: OP-8 seed 2's hardest guess program
+    (cylinders) had an incumbent and a bound 8.7e-8 apart after 8.5 s, and asked for a gap
+    of 0 it was still open after 297 s (147 060 nodes in 60 s), the run ending without a
+    plan. A bound within :data:`PROOF_GAP` is a proof as the grounder takes every solver's
+    (:func:`~.outcome.proven`)."""
+    if gap == 0:
+        return {"limits/gap": PROOF_GAP, "limits/absgap": PROOF_GAP}
+    return {"limits/gap": gap}
+
+
 def _options(name: str, gap: float, nodes: int | None) -> dict:
     if name == "scip":
         # SCIP's default feasibility tolerance applies to squared distances; see STACK.md
         limit = {} if nodes is None else {"limits/totalnodes": nodes}
-        return {"numerics/feastol": 1e-9, "limits/gap": gap, **limit, **SILENT[name]}
+        return {"numerics/feastol": 1e-9, **_scip_gaps(gap), **limit, **SILENT[name]}
     if name == "gurobi":
         # no Cutoff (the solvers but HiGHS ignore it) and no node limit (a try, not a proof)
         return {"MIPGap": gap, **SILENT[name]}
