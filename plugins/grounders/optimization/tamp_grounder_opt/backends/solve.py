@@ -1,9 +1,11 @@
 """Solving a grounding model with HiGHS, SCIP, Gurobi or CP-SAT, and reading back the proven
 status.
 
-A grounding is called optimal only when the solver says it converged with a gap of zero; a
-time limit, a solver that is missing, or a solver that cannot handle the model are outcomes
-with a reason, never an exception and never a grounding presented as optimal.
+A grounding is called optimal only when the solver, asked for a proof, says it converged, its
+bound within :data:`~.outcome.PROVEN_GAP` of its incumbent (HiGHS and SCIP are asked to close
+the gap to :data:`~.outcome.PROOF_GAP`); a time limit, a solver that is missing, or a solver
+that cannot handle the model are outcomes with a reason, never an exception and never a
+grounding presented as optimal.
 """
 
 from __future__ import annotations
@@ -257,8 +259,9 @@ def run(
     vars_only: bool = False,
     race: bool = False,
 ) -> Outcome:
-    """Solve ``model`` within ``time_limit`` seconds, to a relative ``gap`` (0: proven
-    optimal); load the solution when there is one. Only gap 0 can report ``optimal``.
+    """Solve ``model`` within ``time_limit`` seconds, to a relative ``gap`` (0: a proof, to
+    :data:`~.outcome.PROOF_GAP`); load the solution when there is one. Only gap 0 can report
+    ``optimal``.
 
     ``nodes``: a limit on branch-and-bound nodes, a measure of effort that, unlike time,
     gives the same outcome on every run (HiGHS and SCIP; CP-SAT has no nodes, Gurobi is not
