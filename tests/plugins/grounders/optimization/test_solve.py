@@ -299,7 +299,7 @@ def _discs_drawn_to(targets, apart: float = 0.2):
 
 
 def test_a_scip_proof_ends_once_the_gap_is_within_the_proof_gap(monkeypatch):
-    """A proof stops at PROOF_GAP, as HiGHS's does, not at a gap of exactly 0: SCIP's spatial
+    """A SCIP proof stops at PROOF_GAP, not at a gap of exactly 0: SCIP's spatial
     branching spends its longest stretch closing the last 1e-8 where discs touch (OP-8 seed
     2 with cylinders: 8.5 s to a gap of 8.7e-8, not closed in 297 s, and no plan). Here
     SCIP proves within 1000 nodes the optimum that a gap of exactly 0 leaves open past

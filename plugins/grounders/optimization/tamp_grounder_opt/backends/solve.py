@@ -123,8 +123,9 @@ either."""
 
 
 def _scip_gaps(gap: float) -> dict[str, float]:
-    """SCIP's gap limits: a proof (``gap`` 0) stops at :data:`PROOF_GAP`, relative or
-    absolute, as HiGHS's does (``mip_abs_gap``), not at a gap of exactly 0.
+    """SCIP's gap limits: a proof (``gap`` 0) stops at :data:`PROOF_GAP` as it is defined
+    (relative, and absolute below 1: both limits at once), not at a gap of exactly 0; HiGHS
+    is given the same gap as its absolute one (``mip_abs_gap``).
 
     On a circle program, discs touching at the optimum, SCIP's spatial branch and bound
     closes the last 1e-8 of a gap by ever smaller boxes: OP-8 seed 2's hardest guess program
